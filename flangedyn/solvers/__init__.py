@@ -1,0 +1,239 @@
+"""Solvers: one module per way of solving, one entry point (`simulate`).
+
+Contract
+--------
+A solver is a function ``solve(problem) -> Result`` registered in `SOLVERS` under
+its public name. It receives a `Problem` (validated system, initial state in
+spring coordinates, output instants, tolerances) and must return a `Result` with
+the state at every output instant it reached, the exact list of zone switches,
+a status from `flangedyn.result.STATUSES` with a one-line message, and the wall
+time of the solve alone (no JIT compilation: `warmup` is called first).
+
+=================  ===========================================================
+``closed-form``    linear springs: Eqs. 26-29, exact
+``exact-modal``    bilinear springs: zone-by-zone modal propagation, exact
+``dop853``         any polynomial spring: compiled adaptive DOP853 + dense output
+=================  ===========================================================
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..result import Result, Switch
+from ..springs import Bilinear, Linear, PolynomialSpring
+from ..system import State, System
+from . import dop853, modal
+
+DEFAULT_RTOL = 1e-12
+
+
+@dataclass(frozen=True)
+class Problem:
+    system: System
+    initial: State
+    delta0: np.ndarray      # (δ1, δ2)
+    delta_dot0: np.ndarray  # (δ̇1, δ̇2)
+    zone0: int
+    t: np.ndarray
+    t_end: float
+    rtol: float
+    delta_scale: float
+    velocity_scale: float
+    fixed_step: float | None = None
+
+
+def _switches(t, fr, to, n) -> list[Switch]:
+    return [Switch(float(t[i]), int(fr[i]), int(to[i])) for i in range(n)]
+
+
+def _switch_capacity(p: Problem, omega_max: float) -> int:
+    return int(8 * p.t_end * omega_max / (2 * math.pi)) + 64
+
+
+def _modal_run(p: Problem, k_tension: float, k_compression: float):
+    s = p.system
+    omega, phi, proj = modal.zone_modes_delta(s, k_tension, k_compression)
+    n = p.t.size
+    outs = [np.empty(n) for _ in range(4)]
+    zone = np.empty(n, dtype=np.int8)
+    cap = _switch_capacity(p, omega.max())
+    while True:
+        sw_t, sw_f, sw_to = np.empty(cap), np.empty(cap, np.int8), np.empty(cap, np.int8)
+        status, nsw, nseg = modal.propagate(
+            omega, phi, proj, p.delta0, p.delta_dot0, p.zone0 - 1, p.t, p.t_end,
+            p.delta_scale, sw_t, sw_f, sw_to, cap, *outs, zone)
+        if status != modal.SWITCH_CAPACITY:
+            break
+        cap *= 4
+    return status, outs, zone, _switches(sw_t, sw_f, sw_to, nsw), nseg
+
+
+def _result(p, solver, outs, zone, switches, status, message, seconds, n=None,
+            t_stop=None, **stats):
+    n = p.t.size if n is None else n
+    return Result(system=p.system, initial=p.initial, t=p.t[:n].copy(),
+                  delta1=outs[0][:n], delta2=outs[1][:n], delta_dot1=outs[2][:n],
+                  delta_dot2=outs[3][:n], zone=zone[:n], switches=switches,
+                  initial_zone=p.zone0, status=status, message=message,
+                  solver=solver, solve_seconds=seconds, t_requested=p.t_end,
+                  t_stop=t_stop, stats=stats)
+
+
+def solve_closed_form(p: Problem) -> Result:
+    """Linear springs: u and θ are independent harmonic motions (Eqs. 26-29)."""
+    s = p.system
+    a = s.spring.a
+    t0 = time.perf_counter()
+    w1 = math.sqrt(2 * a / s.m)
+    w2 = math.sqrt(2 * a * s.L**2 / s.J)
+    u0, th0 = s.from_delta(*p.delta0)
+    ud0, thd0 = s.from_delta(*p.delta_dot0)
+    t = p.t
+    c1, s1 = np.cos(w1 * t), np.sin(w1 * t)
+    c2, s2 = np.cos(w2 * t), np.sin(w2 * t)
+    u = u0 * c1 + ud0 / w1 * s1
+    ud = -u0 * w1 * s1 + ud0 * c1
+    th = th0 * c2 + thd0 / w2 * s2
+    thd = -th0 * w2 * s2 + thd0 * c2
+    d1, d2 = s.to_delta(u, th)
+    v1, v2 = s.to_delta(ud, thd)
+    # The switch instants are the sign changes of δi(t) = u(t) ± Lθ(t): the same
+    # root finder as the bilinear solver, with k+ = k−.
+    status, _, zone, switches, _ = _modal_run(p, a, a)
+    seconds = time.perf_counter() - t0
+    return _result(p, "closed-form", (d1, d2, v1, v2), zone, switches, "ok",
+                   "closed-form solution (Eqs. 26-29)", seconds)
+
+
+def solve_exact_modal(p: Problem) -> Result:
+    """Bilinear springs: exact zone-by-zone modal propagation (model.md §4)."""
+    spring = p.system.spring
+    t0 = time.perf_counter()
+    if isinstance(spring, Linear):
+        kt = kc = spring.a
+    else:
+        kt, kc = spring.a, spring.b
+    status, outs, zone, switches, nseg = _modal_run(p, kt, kc)
+    seconds = time.perf_counter() - t0
+    if status == modal.SWITCH_LIMIT:
+        n = int(np.searchsorted(p.t, switches[-1].t, side="right")) if switches else 0
+        return _result(p, "exact-modal", outs, zone, switches, "failed",
+                       f"stopped after {len(switches)} zone switches", seconds, n=n,
+                       t_stop=switches[-1].t if switches else 0.0, segments=nseg)
+    return _result(p, "exact-modal", outs, zone, switches, "ok",
+                   f"exact modal solution, {nseg} zone segments", seconds, segments=nseg)
+
+
+_DOP_MESSAGES = {
+    dop853.ESCAPED: ("escaped", "a spring crossed its potential barrier at t = {t:.6g} s: "
+                     "the motion runs off to infinity (escape)"),
+    dop853.NON_FINITE: ("non-finite", "the state became non-finite at t = {t:.6g} s"),
+    dop853.STEP_TOO_SMALL: ("failed", "step size became too small at t = {t:.6g} s"),
+    dop853.TOO_MANY_STEPS: ("failed", "step limit reached at t = {t:.6g} s"),
+}
+
+
+def solve_dop853(p: Problem) -> Result:
+    """Any polynomial spring: compiled DOP853 with dense output."""
+    s = p.system
+    p1, p2, p3 = s.spring.force_poly(s.formulation)
+    g11, g12 = s.inverse_mass_delta
+    lo, hi = s.spring.escape_limits(s.formulation)
+    y0 = np.array([*p.delta0, *p.delta_dot0], dtype=float)
+    atol = p.rtol * np.array([p.delta_scale] * 2 + [p.velocity_scale] * 2)
+    w_max = math.sqrt(abs(p1) * (abs(g11) + abs(g12)))
+    fixed = p.fixed_step is not None
+    h0 = p.fixed_step if fixed else 2 * math.pi / w_max / 100
+    n = p.t.size
+    out = np.empty((n, 4))
+    tension0 = np.array([p.zone0 in (1, 2), p.zone0 in (1, 4)])
+    cap = _switch_capacity(p, w_max)
+    t0 = time.perf_counter()
+    while True:
+        sw_t, sw_f, sw_to = np.empty(cap), np.empty(cap, np.int8), np.empty(cap, np.int8)
+        status, k, nsw, t_stop, nsteps, nrej = dop853.integrate(
+            y0, p.t, p.t_end, g11, g12, p1, p2, p3, p.rtol, atol, h0, fixed,
+            lo, hi, tension0, sw_t, sw_f, sw_to, 20_000_000, out)
+        if status != dop853.SWITCH_CAPACITY:
+            break
+        cap *= 4
+    seconds = time.perf_counter() - t0
+    outs = (out[:, 0], out[:, 1], out[:, 2], out[:, 3])
+    d1, d2, v1, v2 = (o[:k] for o in outs)
+    zone = s.zone(d1, d2, v1, v2).astype(np.int8) if k else np.empty(0, np.int8)
+    switches = _switches(sw_t, sw_f, sw_to, nsw)
+    stats = dict(steps=nsteps, rejected=nrej, rtol=p.rtol)
+    if status == dop853.OK:
+        return _result(p, "dop853", outs, zone, switches, "ok",
+                       f"DOP853, {nsteps} steps, rtol {p.rtol:g}", seconds, n=k, **stats)
+    name, msg = _DOP_MESSAGES[status]
+    return _result(p, "dop853", outs, zone, switches, name, msg.format(t=t_stop),
+                   seconds, n=k, t_stop=t_stop, **stats)
+
+
+#: public solver name -> function
+SOLVERS = {
+    "closed-form": solve_closed_form,
+    "exact-modal": solve_exact_modal,
+    "dop853": solve_dop853,
+}
+
+
+def default_solver(system: System) -> str:
+    if isinstance(system.spring, Linear):
+        return "closed-form"
+    if isinstance(system.spring, Bilinear):
+        return "exact-modal"
+    if isinstance(system.spring, PolynomialSpring):
+        return "dop853"
+    raise ValueError(f"no solver for spring {system.spring!r}")
+
+
+_compile_seconds: float | None = None
+
+
+def warmup() -> float:
+    """Compile (or load from numba's on-disk cache) every kernel; returns seconds.
+
+    Called once per process by `simulate` before it times anything.
+    """
+    global _compile_seconds
+    if _compile_seconds is None:
+        from ..springs import make_spring
+        t0 = time.perf_counter()
+        for model in ("bilinear", "cubic"):
+            sys_ = System(1.0, 1.0, 1.0, make_spring(model))
+            _solve(sys_, State(theta_dot=1e-3), 0.01, 3, DEFAULT_RTOL, None, None)
+        _compile_seconds = time.perf_counter() - t0
+    return _compile_seconds
+
+
+def _solve(system, initial, t_end, n_points, rtol, method, fixed_step):
+    s = system
+    d0 = np.array(s.to_delta(initial.u, initial.theta), dtype=float)
+    v0 = np.array(s.to_delta(initial.u_dot, initial.theta_dot), dtype=float)
+    zone0 = int(s.zone(d0[0], d0[1], v0[0], v0[1]))
+    e0 = float(s.energy(d0[0], d0[1], v0[0], v0[1]))
+    k0 = float(s.spring.tangent(0.0, s.formulation))
+    g11, g12 = s.inverse_mass_delta
+    delta_scale = max(np.abs(d0).max(), math.sqrt(2 * abs(e0) / k0), 1e-300)
+    velocity_scale = max(np.abs(v0).max(), math.sqrt(2 * abs(e0) * (g11 + abs(g12))), 1e-300)
+    t = np.linspace(0.0, t_end, n_points)
+    p = Problem(s, initial, d0, v0, zone0, t, float(t_end), rtol, delta_scale,
+                velocity_scale, fixed_step)
+    method = method or default_solver(s)
+    if method not in SOLVERS:
+        raise ValueError(f"method must be one of {', '.join(SOLVERS)}, got {method!r}")
+    if method == "exact-modal" and not isinstance(s.spring, (Linear, Bilinear)):
+        raise ValueError("method 'exact-modal' needs a linear or bilinear spring")
+    if method == "closed-form" and not isinstance(s.spring, Linear):
+        raise ValueError("method 'closed-form' needs a linear spring")
+    if method == "dop853" and not isinstance(s.spring, PolynomialSpring):
+        raise ValueError("method 'dop853' needs a polynomial spring "
+                         "(linear, quadratic or cubic)")
+    return SOLVERS[method](p)
