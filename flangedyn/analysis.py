@@ -1,0 +1,139 @@
+"""What the article reads off a response (model.md §5).
+
+Natural frequencies and mode shapes of each zone, zones visited, dominant axial
+and transverse frequencies, maximum amplitudes and energy drift.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.linalg import eigh
+
+from .result import Result
+from .springs import Bilinear
+from .system import ZONE_NAMES, ZONE_SPRINGS, System
+
+
+@dataclass(frozen=True)
+class ZoneModes:
+    """Natural frequencies [Hz] (ascending) and mode shapes of one zone.
+
+    ``shapes[:, j]`` is mode j in (u [m], θ [rad]) scaled so that its largest of
+    (|u|, |Lθ|) is 1. ``linearised`` is true for polynomial springs, whose modes
+    are those of the small motion about δ = 0 (the same in every zone).
+    """
+
+    zone: int
+    k1: float
+    k2: float
+    frequencies_hz: tuple[float, float]
+    shapes: np.ndarray
+    linearised: bool
+
+
+def zone_modes(system: System) -> dict[int, ZoneModes]:
+    """Modes of ``K_z φ = ω² M φ`` for each zone I-IV (Eqs. 34, 39-40, 44-45, 48)."""
+    spring = system.spring
+    if isinstance(spring, Bilinear):
+        kt, kc, lin = spring.a, spring.b, False
+    else:
+        k0 = float(spring.tangent(0.0, system.formulation))
+        kt = kc = k0
+        lin = not (spring.name == "linear")
+    out = {}
+    for z, (t1, t2) in ZONE_SPRINGS.items():
+        k1 = kt if t1 else kc
+        k2 = kt if t2 else kc
+        w2, vec = eigh(system.stiffness_matrix(k1, k2), system.mass_matrix)
+        scale = np.maximum(np.abs(vec[0]), np.abs(vec[1]) * system.L)
+        vec = vec / scale
+        # a deterministic sign: the larger component positive
+        for j in range(2):
+            big = 0 if abs(vec[0, j]) >= abs(vec[1, j]) * system.L else 1
+            if vec[big, j] < 0:
+                vec[:, j] = -vec[:, j]
+        f = tuple(float(math.sqrt(max(w, 0.0)) / (2 * math.pi)) for w in w2)
+        out[z] = ZoneModes(z, k1, k2, f, vec, lin)
+    return out
+
+
+def natural_frequencies_hz(system: System) -> dict[str, list[float]]:
+    return {ZONE_NAMES[z]: list(m.frequencies_hz) for z, m in zone_modes(system).items()}
+
+
+@dataclass(frozen=True)
+class Peak:
+    """A dominant frequency, or ``None`` with the reason."""
+
+    frequency_hz: float | None
+    reason: str = ""
+
+
+def dominant_frequency(t: np.ndarray, x: np.ndarray, *, min_cycles: float = 2.0,
+                       rel_floor: float = 1e-9, scale: float | None = None) -> Peak:
+    """Dominant frequency of a sampled signal [Hz].
+
+    A Hann-windowed FFT (zero-padded 8×) whose highest non-DC peak is refined by
+    Gaussian (log-parabolic) interpolation. Honest on short or flat records:
+    returns ``None`` when the signal does not move (peak-to-peak below
+    ``rel_floor`` of ``scale``, by default of its own magnitude), when the
+    record holds fewer than ``min_cycles`` periods of the peak, or when it has
+    fewer than 8 samples.
+    """
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    n = x.size
+    if n < 8 or not np.all(np.isfinite(x)):
+        return Peak(None, "too few (finite) samples")
+    span = t[-1] - t[0]
+    ref = scale if scale is not None else max(np.max(np.abs(x)), 1e-300)
+    if np.ptp(x) <= rel_floor * ref or np.ptp(x) == 0:
+        return Peak(None, "no motion")
+    dt = span / (n - 1)
+    y = (x - x.mean()) * np.hanning(n)
+    nfft = 8 * (1 << int(math.ceil(math.log2(n))))
+    spec = np.abs(np.fft.rfft(y, nfft))
+    spec[0] = 0.0
+    i = int(np.argmax(spec[1:-1])) + 1
+    a, b, c = (np.log(max(v, 1e-300)) for v in spec[i - 1:i + 2])
+    denom = a - 2 * b + c
+    shift = 0.5 * (a - c) / denom if denom != 0 else 0.0
+    f = (i + shift) / (nfft * dt)
+    if f * span < min_cycles:
+        return Peak(None, f"record too short: {f * span:.2g} cycles of the peak")
+    return Peak(float(f), "")
+
+
+def summary(result: Result) -> dict:
+    """Everything the CLI's ``--json`` and the dashboard's summary report."""
+    s = result.system
+    L = s.L
+    amp_scale = max(np.max(np.abs(result.delta1), initial=0.0),
+                    np.max(np.abs(result.delta2), initial=0.0), 1e-300)
+    fu = dominant_frequency(result.t, result.u, scale=amp_scale)
+    fth = dominant_frequency(result.t, result.theta, scale=amp_scale / L)
+
+    def mx(a):
+        return float(np.max(np.abs(a))) if a.size else None
+
+    return {
+        "status": result.status,
+        "message": result.message,
+        "solver": result.solver,
+        "solve_seconds": result.solve_seconds,
+        "t_stop": result.t_stop,
+        "energy_drift": result.energy_drift,
+        "energy0_J": result.energy0,
+        "zones_visited": [ZONE_NAMES[z] for z in result.zones_visited],
+        "switches": [sw.as_dict() for sw in result.switches],
+        "dominant_frequency_hz": {"u": fu.frequency_hz, "theta": fth.frequency_hz},
+        "dominant_frequency_note": {"u": fu.reason, "theta": fth.reason},
+        "natural_frequencies_hz": natural_frequencies_hz(s),
+        "coupling_mL2_over_J": s.coupling,
+        "uncoupled": s.is_uncoupled,
+        "max_abs": {"u": mx(result.u), "theta": mx(result.theta),
+                    "delta1": mx(result.delta1), "delta2": mx(result.delta2)},
+    }

@@ -1,0 +1,185 @@
+"""The command line: parse, call the library, print. Bad input exits 2 with one line."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+from . import analysis
+from .presets import PRESETS, get_preset
+from .simulate import initial_state, simulate
+from .solvers import warmup
+from .springs import FORMULATIONS, SPRING_MODELS, make_spring
+from .system import System
+
+#: defaults when no preset is given: the article's standard case
+DEFAULTS = {"model": "bilinear", "m": 1000.0, "J": 2500.0, "L": 1.0, "u0": 0.0,
+            "theta0": 0.0, "u_dot0": 0.0, "theta_dot0": 1.0, "formulation": "paper",
+            "t_end": 1.0}
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # one line, exit 2, never a traceback or usage dump
+        sys.stderr.write(f"flangedyn: error: {message}\n")
+        raise SystemExit(2)
+
+
+def _fail(message: str) -> None:
+    sys.stderr.write(f"flangedyn: error: {message}\n")
+    raise SystemExit(2)
+
+
+def _clean(x):
+    """JSON-safe: NaN/inf -> null."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _clean(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_clean(v) for v in x]
+    return x
+
+
+def add_model_arguments(p: argparse.ArgumentParser) -> None:
+    """The model and parameter flags shared by every command that simulates."""
+    p.add_argument("--preset", choices=list(PRESETS), help="start from an article parameter set")
+    p.add_argument("--model", choices=list(SPRING_MODELS), help="spring law (default bilinear)")
+    p.add_argument("--a", type=float, help="coefficient a [SI]; bilinear: tension stiffness [N/m]")
+    p.add_argument("--b", type=float, help="coefficient b [SI]; bilinear: compression stiffness [N/m]")
+    p.add_argument("--c", type=float, help="coefficient c [N/m] (cubic)")
+    p.add_argument("--m", type=float, help="mass [kg] (default 1000)")
+    p.add_argument("--J", type=float, help="rotary inertia [kg·m²] (default 2500)")
+    p.add_argument("--L", type=float, help="spring distance from the centre [m] (default 1)")
+    p.add_argument("--u0", type=float, help="initial axial displacement [m]")
+    p.add_argument("--theta0", type=float, help="initial rotation [rad]")
+    p.add_argument("--u-dot0", dest="u_dot0", type=float, help="initial axial velocity [m/s]")
+    p.add_argument("--theta-dot0", dest="theta_dot0", type=float,
+                   help="initial angular velocity, the impact [rad/s] (default 1)")
+    p.add_argument("--formulation", choices=list(FORMULATIONS),
+                   help="spring force: paper (article's U = ½kδ²) or load-curve (f = F(δ))")
+    p.add_argument("--t-end", dest="t_end", type=float, help="simulated time [s] (default 1)")
+
+
+def resolve_parameters(args) -> dict:
+    """Preset values, then explicit flags on top; everything used, defaults included."""
+    params = dict(DEFAULTS)
+    coeffs = {}
+    if args.preset:
+        pre = get_preset(args.preset)
+        params.update({k: v for k, v in pre.parameters().items() if k not in "abc"})
+        coeffs = dict(pre.coefficients)
+    if args.model and args.model != params["model"]:
+        coeffs = {}  # another law: start from its own (article) defaults
+    if args.model:
+        params["model"] = args.model
+    cls = SPRING_MODELS[params["model"]]
+    defaults = cls()
+    for name in "abc":
+        given = getattr(args, name)
+        if name not in cls.coefficient_info:
+            if given is not None:
+                raise ValueError(f"the {params['model']} model has no coefficient {name} "
+                                 f"(it takes {', '.join(cls.coefficient_info)})")
+            continue
+        params[name] = given if given is not None else coeffs.get(name, getattr(defaults, name))
+    for name in ("m", "J", "L", "u0", "theta0", "u_dot0", "theta_dot0", "formulation", "t_end"):
+        v = getattr(args, name, None)
+        if v is not None:
+            params[name] = v
+    return params
+
+
+def build(params: dict):
+    coeffs = {k: params[k] for k in "abc" if k in params}
+    system = System(params["m"], params["J"], params["L"],
+                    make_spring(params["model"], **coeffs), params["formulation"])
+    state = initial_state(system, u0=params["u0"], theta0=params["theta0"],
+                          u_dot0=params["u_dot0"], theta_dot0=params["theta_dot0"])
+    return system, state
+
+
+def _cmd_simulate(args) -> int:
+    params = resolve_parameters(args)
+    if not 2 <= args.points <= 10_000_000:
+        raise ValueError(f"--points must be from 2 to 10000000, got {args.points}")
+    params["points"] = args.points
+    system, state = build(params)
+    warmup()  # so that solve_seconds is the solve alone
+    result = simulate(system, state, t_end=params["t_end"], n_points=args.points)
+    if args.out:
+        try:
+            result.to_csv(args.out)
+        except OSError as e:
+            _fail(f"--out: cannot write {args.out}: {e.strerror}")
+    info = analysis.summary(result)
+    info["parameters"] = params
+    if args.json:
+        print(json.dumps(_clean(info)))
+    else:
+        _print_human(info, args.out)
+    return 0  # an escaped motion is a result, not an error: see "status"
+
+
+def _print_human(info, out):
+    p = info["parameters"]
+    print(f"{p['model']} springs ({p['formulation']}), m={p['m']:g} kg, J={p['J']:g} kg·m², "
+          f"L={p['L']:g} m, mL²/J={info['coupling_mL2_over_J']:.4g}")
+    print(f"status: {info['status']} — {info['message']}")
+    print(f"solver: {info['solver']}, {info['solve_seconds'] * 1e3:.3f} ms, "
+          f"energy drift {info['energy_drift']:.2e}")
+    print(f"zones visited: {' → '.join(info['zones_visited'])}, "
+          f"{len(info['switches'])} switches")
+    fd = info["dominant_frequency_hz"]
+    fmt = lambda f: "—" if f is None else f"{f:.4g} Hz"  # noqa: E731
+    print(f"dominant frequency: u {fmt(fd['u'])}, θ {fmt(fd['theta'])}")
+    for z, f in info["natural_frequencies_hz"].items():
+        print(f"  zone {z:>3}: natural frequencies {f[0]:.4g}, {f[1]:.4g} Hz")
+    mx = info["max_abs"]
+    print(f"max |u| {mx['u']:.4g} m, |θ| {mx['theta']:.4g} rad, "
+          f"|δ1| {mx['delta1']:.4g} m, |δ2| {mx['delta2']:.4g} m")
+    if out:
+        print(f"wrote {out}")
+
+
+def _cmd_presets(args) -> int:
+    rows = {name: {"title": p.title, **p.parameters(), "notes": p.notes}
+            for name, p in PRESETS.items()}
+    if args.json:
+        print(json.dumps(_clean(rows)))
+        return 0
+    for name, r in rows.items():
+        coeffs = ", ".join(f"{k}={r[k]:.6g}" for k in "abc" if r[k] is not None)
+        print(f"{name:7} {r['title']}")
+        print(f"        {r['model']}: {coeffs}; m={r['m']:g} J={r['J']:g} L={r['L']:g} "
+              f"u̇0={r['u_dot0']:g} θ̇0={r['theta_dot0']:g}")
+    return 0
+
+
+def make_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="flangedyn", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    sim = sub.add_parser("simulate", help="simulate one case")
+    add_model_arguments(sim)
+    sim.add_argument("--points", type=int, default=2001,
+                     help="output instants, evenly spaced from 0 to --t-end inclusive")
+    sim.add_argument("--out", help="write the response as CSV")
+    sim.add_argument("--json", action="store_true", help="print one JSON object")
+    sim.set_defaults(func=_cmd_simulate)
+    pre = sub.add_parser("presets", help="list the article's parameter sets")
+    pre.add_argument("--json", action="store_true")
+    pre.set_defaults(func=_cmd_presets)
+    return parser
+
+
+def main(argv=None) -> int:
+    args = make_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except ValueError as e:
+        _fail(str(e))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
