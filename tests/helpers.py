@@ -1,0 +1,22 @@
+"""Shared test helpers: the list of all models kept in one place."""
+
+import numpy as np
+
+import flangedyn as fd
+from flangedyn.reference import reference_solution
+
+#: (model, J) pairs covering every law, coupled (J = 2500) and uncoupled (J = 1000)
+ALL_MODELS = [(m, J) for m in fd.SPRING_MODELS for J in (1000.0, 2500.0)]
+
+
+def article_system(model, J=2500.0, L=1.0, formulation="paper", m=1000.0, **coeffs):
+    return fd.System(m, J, L, fd.make_spring(model, **coeffs), formulation)
+
+
+def relative_error_vs_reference(result, rtol=1e-13):
+    """max|Δδi| / max|δi| against the independent scipy integration."""
+    y, events = reference_solution(result.system, result.initial, result.t, rtol=rtol)
+    d1, d2 = result.system.to_delta(y[0], y[1])
+    scale = max(np.abs(result.delta1).max(), np.abs(result.delta2).max())
+    err = max(np.abs(d1 - result.delta1).max(), np.abs(d2 - result.delta2).max()) / scale
+    return err, events

@@ -1,0 +1,56 @@
+import math
+
+import numpy as np
+import pytest
+
+import flangedyn as fd
+from flangedyn.analysis import dominant_frequency, natural_frequencies_hz, summary, zone_modes
+from helpers import article_system
+
+
+def test_dominant_frequency_interpolates_between_bins():
+    t = np.linspace(0, 1, 2001)
+    for f in (7.3, 21.83, 33.96, 101.01):
+        peak = dominant_frequency(t, np.sin(2 * math.pi * f * t + 0.3))
+        assert peak.frequency_hz == pytest.approx(f, rel=2e-3)
+
+
+def test_dominant_frequency_is_honest_on_short_and_flat_records():
+    t = np.linspace(0, 0.05, 201)
+    short = dominant_frequency(t, np.sin(2 * math.pi * 10 * t))  # half a cycle
+    assert short.frequency_hz is None and "too short" in short.reason
+    flat = dominant_frequency(t, np.zeros_like(t))
+    assert flat.frequency_hz is None and flat.reason == "no motion"
+
+
+def test_zone_modes_closed_forms_eqs_34_40():
+    s = article_system("bilinear", J=2500.0)
+    kp, km = s.spring.a, s.spring.b
+    modes = zone_modes(s)
+    two_pi = 2 * math.pi
+    # zones I and III are uncoupled: ω² = 2k/m axial, 2kL²/J transverse
+    for z, k in ((1, kp), (3, km)):
+        f = sorted([math.sqrt(2 * k / s.m) / two_pi, math.sqrt(2 * k * s.L**2 / s.J) / two_pi])
+        assert modes[z].frequencies_hz == pytest.approx(tuple(f), rel=1e-12)
+    # zones II and IV: roots of det(K − ω² M) = 0 (Eq. 40)
+    K = s.stiffness_matrix(kp, km)
+    tr = K[0, 0] / s.m + K[1, 1] / s.J
+    det = (K[0, 0] * K[1, 1] - K[0, 1] ** 2) / (s.m * s.J)
+    w2 = sorted([(tr - math.sqrt(tr * tr - 4 * det)) / 2, (tr + math.sqrt(tr * tr - 4 * det)) / 2])
+    for z in (2, 4):
+        assert modes[z].frequencies_hz == pytest.approx(tuple(math.sqrt(w) / two_pi for w in w2))
+        shape = modes[z].shapes
+        assert abs(shape[0, 0]) > 0 and abs(shape[1, 0]) > 0   # coupled modes
+    assert abs(modes[1].shapes[1, 0]) < 1e-12 or abs(modes[1].shapes[0, 0]) < 1e-12
+
+
+def test_summary_fields_and_zones_visited():
+    r = fd.simulate(article_system("bilinear"), theta_dot0=1.0)
+    info = summary(r)
+    assert info["zones_visited"][0] == "II"
+    assert set(info["zones_visited"]) <= {"I", "II", "III", "IV"}
+    assert len(info["switches"]) == len(r.switches)
+    assert info["max_abs"]["delta1"] == pytest.approx(np.abs(r.delta1).max())
+    assert set(info["natural_frequencies_hz"]) == {"I", "II", "III", "IV"}
+    assert info["dominant_frequency_hz"]["theta"] == pytest.approx(
+        natural_frequencies_hz(r.system)["II"][0], rel=0.15)

@@ -1,0 +1,45 @@
+"""Property tests over random parameter sets: every run is either finite with the
+energy bound, or ends with a clear status."""
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import flangedyn as fd
+
+pos = st.floats(min_value=1e-2, max_value=1e4, allow_nan=False)
+stiff = st.floats(min_value=1e3, max_value=1e9, allow_nan=False)
+
+
+@st.composite
+def systems(draw):
+    model = draw(st.sampled_from(list(fd.SPRING_MODELS)))
+    cls = fd.SPRING_MODELS[model]
+    coeffs = {}
+    for name in cls.coefficient_info:
+        if name in cls.stiff_coefficients:
+            coeffs[name] = draw(stiff)
+        else:
+            coeffs[name] = draw(st.floats(min_value=-1e9, max_value=1e9, allow_nan=False))
+    s = fd.System(draw(pos), draw(pos), draw(st.floats(0.05, 5.0)),
+                  fd.make_spring(model, **coeffs),
+                  draw(st.sampled_from(fd.FORMULATIONS)))
+    return s
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(s=systems(), v=st.floats(-10, 10), w=st.floats(-10, 10),
+       periods=st.floats(0.5, 20))
+def test_random_runs_are_finite_with_energy_bound_or_clear_status(s, v, w, periods):
+    k0 = float(s.spring.tangent(0.0, s.formulation))
+    g = sum(abs(x) for x in s.inverse_mass_delta)
+    period = 2 * np.pi / np.sqrt(k0 * g)
+    r = fd.simulate(s, u_dot0=v, theta_dot0=w, t_end=periods * period, n_points=257)
+    assert r.status in fd.STATUSES and r.message
+    arrays = (r.delta1, r.delta2, r.delta_dot1, r.delta_dot2, r.energy)
+    assert all(np.all(np.isfinite(a)) for a in arrays)
+    if r.ok:
+        assert r.t.size == 257
+        assert r.energy_drift <= 1e-9, r.energy_drift
+    else:
+        assert r.t_stop is not None and r.t.size <= 257
