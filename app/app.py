@@ -1,0 +1,243 @@
+"""flangedyn dashboard: wiring and template only.
+
+Serve with ``panel serve app/app.py`` from the repository root.
+"""
+
+from __future__ import annotations
+
+import io
+import logging
+import pathlib
+import sys
+
+import panel as pn
+import param
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+# `panel serve app/app.py` runs this file as a script with app/ first on sys.path,
+# where `app` would name this file instead of the package: put the repository first.
+sys.path[:] = [str(ROOT)] + [p for p in sys.path if p != str(ROOT)]
+if not hasattr(sys.modules.get("app"), "__path__"):
+    sys.modules.pop("app", None)
+
+from app.state import CUSTOM, FlangeState, coefficient_label  # noqa: E402
+from app.views import DeltaView, SummaryView, TimeView, UThetaView  # noqa: E402
+from flangedyn.presets import PRESETS  # noqa: E402
+
+ASSETS = ROOT / "assets"
+log = logging.getLogger("flangedyn.app")
+
+MODEL_TEXT = """
+### The model (article sections 4–5)
+
+A rigid body (mass **m**, inertia **J**) on two axial springs at ±**L**, hit by a
+transverse impact θ̇0. Spring deformations, + = tension:
+**δ1 = u + Lθ**, **δ2 = u − Lθ**. Equations of motion for every spring law:
+
+    m ü = −( f(δ1) + f(δ2) )
+    J θ̈ = −L ( f(δ1) − f(δ2) )
+
+Spring laws (load curve F, Eq. 10): linear F = aδ; bilinear F = aδ (δ ≥ 0),
+bδ (δ < 0); quadratic F = aδ² + bδ; cubic F = aδ³ + bδ² + cδ. The **paper**
+formulation uses the article's potential ½k(δ)δ²; **load-curve** uses f = F(δ).
+Zones: I both springs in tension, II spring 1 tension / spring 2 compression,
+III both compressed, IV spring 1 compressed / spring 2 tension. The mass matrix in
+spring coordinates is diagonal (uncoupled) exactly when mL² = J.
+
+Linear: closed form; bilinear: exact zone-by-zone modal solution with exact
+switch instants; quadratic and cubic: compiled DOP853 (rtol 1e-12).
+The full equations and where the article is inconsistent (the app shows what
+the equations give, not the article's figures): `docs/model.md`.
+"""
+
+SLIDERS = {  # name: (label, start, end, step)
+    "m": ("m — mass [kg]", 100.0, 5000.0, 10.0),
+    "J": ("J — rotary inertia [kg·m²]", 100.0, 10000.0, 10.0),
+    "L": ("L — spring distance [m]", 0.1, 5.0, 0.01),
+    "theta_dot0": ("θ̇0 — transverse impact [rad/s]", 0.0, 10.0, 0.1),
+}
+
+
+def _css(name):
+    return [f"fd-{name}"]
+
+
+class FlangeApp(pn.viewable.Viewer):
+    state = param.ClassSelector(class_=FlangeState)
+
+    def __init__(self, **params):
+        params.setdefault("state", FlangeState())
+        super().__init__(**params)
+        st = self.state
+        self._pending = False
+        self._doc = pn.state.curdoc
+        if self._doc is not None and self._doc.session_context is not None:
+            st.scheduler = self._schedule
+        self.views = [TimeView(state=st), UThetaView(state=st), DeltaView(state=st),
+                      SummaryView(state=st)]
+        self._build_controls()
+        st.param.watch(self._redraw, "generation")
+        st.param.watch(self._model_changed, "model")
+        st.param.watch(self._show_message, ["message", "message_kind"])
+        self._redraw()
+        self._model_changed()
+        self._show_message()
+
+    # ---- controls ---------------------------------------------------------
+    def _build_controls(self):
+        st = self.state
+        labels = {"custom (your own values)": CUSTOM} | {
+            f"{n} — {p.title}": n for n, p in PRESETS.items()}
+        self.w_preset = pn.widgets.Select.from_param(
+            st.param.preset, name="Preset (the article's figures)", options=labels,
+            css_classes=_css("preset"), sizing_mode="stretch_width")
+        self.w_model = pn.widgets.Select.from_param(
+            st.param.model, name="Stiffness model", css_classes=_css("model"),
+            sizing_mode="stretch_width")
+        self.w_coeffs = {k: pn.widgets.FloatInput.from_param(
+            st.param[k], css_classes=_css(k), format="0.[000000]e+0", sizing_mode="stretch_width")
+            for k in "abc"}
+        self.w_formulation = pn.widgets.RadioButtonGroup.from_param(
+            st.param.formulation, name="Force formulation", css_classes=_css("formulation"),
+            button_type="default", sizing_mode="stretch_width")
+        self.formulation_help = pn.pane.Markdown(
+            pn.bind(lambda f: f"*{st.formulation_help}*", st.param.formulation),
+            css_classes=["fd-formulation-help"], margin=(0, 10))
+        rows = []
+        self.w_sliders = {}
+        for name, (label, lo, hi, step) in SLIDERS.items():
+            slider = pn.widgets.FloatSlider.from_param(
+                st.param[name], name=label, start=lo, end=hi, step=step,
+                css_classes=_css(name), sizing_mode="stretch_width")
+            # the exact entry takes any number (start/end None): the library, not
+            # the widget, says what is wrong with J = 0 or a negative m
+            entry = pn.widgets.FloatInput.from_param(
+                st.param[name], name="", width=95, css_classes=_css(f"{name}-entry"),
+                margin=(22, 5, 5, 5), start=None, end=None)
+            self.w_sliders[name] = (slider, entry)
+            rows.append(pn.Row(slider, entry, sizing_mode="stretch_width"))
+        self.w_uncouple = pn.widgets.Button(name="Make it uncoupled (J = mL²)",
+                                            css_classes=_css("uncouple"),
+                                            sizing_mode="stretch_width")
+        self.w_uncouple.on_click(lambda e: st.make_uncoupled())
+        self.coupling = pn.pane.HTML(pn.bind(self._coupling_html, st.param.m, st.param.J,
+                                             st.param.L), css_classes=["fd-coupling"])
+        init = [pn.widgets.FloatInput.from_param(st.param[k], name=lab, css_classes=_css(k),
+                                                 sizing_mode="stretch_width")
+                for k, lab in (("u0", "u0 [m]"), ("theta0", "θ0 [rad]"),
+                               ("u_dot0", "u̇0 [m/s]"))]
+        self.w_spring1 = pn.widgets.Checkbox.from_param(
+            st.param.spring1_only, name="Only spring 1 moving (δ̇2(0) = 0)",
+            css_classes=_css("spring1_only"))
+        self.w_dd1 = pn.widgets.FloatInput.from_param(
+            st.param.delta_dot1_0, name="δ̇1(0) [m/s]", css_classes=_css("delta_dot1_0"),
+            sizing_mode="stretch_width")
+        self.w_t_end = pn.widgets.FloatInput.from_param(
+            st.param.t_end, name="Duration [s]", css_classes=_css("t_end"),
+            sizing_mode="stretch_width", start=None, end=None)
+        self.w_n = pn.widgets.IntInput.from_param(
+            st.param.n_points, name="Output points", css_classes=_css("n_points"),
+            sizing_mode="stretch_width")
+        self.init_card = pn.Card(*init, self.w_spring1, self.w_dd1, self.w_t_end, self.w_n,
+                                 title="Initial state and duration", collapsed=False,
+                                 css_classes=["fd-initial"], sizing_mode="stretch_width")
+        self.dl_csv = pn.widgets.FileDownload(
+            callback=self._csv, filename="flangedyn-response.csv", label="Download response (CSV)",
+            css_classes=_css("download-csv"), button_type="primary", sizing_mode="stretch_width")
+        self.dl_json = pn.widgets.FileDownload(
+            callback=self._json, filename="flangedyn-summary.json", label="Download summary (JSON)",
+            css_classes=_css("download-json"), sizing_mode="stretch_width")
+        self.message = pn.pane.Alert("", alert_type="info", visible=False,
+                                     css_classes=["fd-message"], sizing_mode="stretch_width")
+        self.sidebar = [self.w_preset, self.w_model, *self.w_coeffs.values(),
+                        self.w_formulation, self.formulation_help, *rows, self.w_uncouple,
+                        self.coupling, self.init_card, self.dl_csv, self.dl_json]
+
+    def _coupling_html(self, m, J, L):
+        try:
+            ratio = m * L * L / J
+        except (ZeroDivisionError, TypeError):
+            return "<span>mL²/J undefined</span>"
+        unc = abs(ratio - 1) <= 1e-12
+        color = "#1a7f37" if unc else "#8250df"
+        text = "uncoupled" if unc else "inertially coupled"
+        return (f"<span class='fd-coupling-state' style='color:{color};font-weight:bold'>"
+                f"{text}</span> (mL²/J = {ratio:.4g})")
+
+    def _model_changed(self, *_):
+        model = self.state.model
+        for k, w in self.w_coeffs.items():
+            label = coefficient_label(model, k)
+            w.visible = label is not None
+            if label:
+                w.name = label
+
+    def _show_message(self, *_):
+        st = self.state
+        self.message.object = st.message
+        self.message.alert_type = st.message_kind
+        self.message.visible = bool(st.message)
+
+    # ---- computation and drawing --------------------------------------------
+    def _schedule(self):
+        # Coalesce a burst of control changes (a dragged slider) into one
+        # computation on the next tick: no backlog builds up.
+        if self._pending:
+            return
+        self._pending = True
+        self._doc.add_next_tick_callback(self._run)
+
+    def _run(self):
+        self._pending = False
+        self.state.compute()
+
+    def _redraw(self, *_):
+        res = self.state.result
+        if res is None:
+            return
+        gen = self.state.generation
+        with pn.io.hold(self._doc):
+            for v in self.views:
+                v.update(res, gen)
+
+    def _csv(self):
+        return io.StringIO(self.state.result.csv_text())
+
+    def _json(self):
+        return io.StringIO(self.state.summary_json())
+
+    # ---- layout ---------------------------------------------------------------
+    def __panel__(self):
+        time_v, uth, dl, summ = self.views
+        about = pn.Row(pn.pane.Markdown(MODEL_TEXT, sizing_mode="stretch_width"),
+                       pn.pane.SVG(str(ASSETS / "schematic.svg"), width=380,
+                                   css_classes=["fd-schematic"]),
+                       sizing_mode="stretch_width")
+        return pn.Column(self.message, summ,
+                         pn.Row(uth, dl, sizing_mode="stretch_width"),
+                         time_v,
+                         pn.Card(about, title="About the model", collapsed=True,
+                                 sizing_mode="stretch_width"),
+                         sizing_mode="stretch_width")
+
+    def template(self):
+        # Bootstrap's template pulls nothing from a CDN: the page works offline
+        tpl = pn.template.BootstrapTemplate(
+            title="flangedyn — bolted flange joint vibration",
+            sidebar=self.sidebar, main=[self], sidebar_width=380,
+            header_background="#0b3d5c")
+        return tpl
+
+
+def serve_app():
+    st = FlangeState()
+    app = FlangeApp(state=st)
+    if pn.state.location is not None:
+        pn.state.location.sync(st, {k: k for k in ("preset", *FlangeState.CONTROLS)})
+    return app.template()
+
+
+pn.extension(notifications=False, sizing_mode="stretch_width")
+
+if pn.state.served:
+    serve_app().servable()

@@ -1,0 +1,278 @@
+"""One Viewer per figure group. Each draws from FlangeState and updates its
+ColumnDataSources in place (figures are built once, so the user's zoom stays)."""
+
+from __future__ import annotations
+
+import html
+import math
+
+import numpy as np
+import panel as pn
+import param
+from bokeh.models import (ColumnDataSource, DataRange1d, HoverTool, Label, LabelSet,
+                          Legend, Range1d)
+from bokeh.plotting import figure
+
+from flangedyn.analysis import zone_modes
+from flangedyn.system import ZONE_NAMES
+
+from .state import FlangeState
+
+#: Okabe–Ito, colour-blind safe: zone I, II, III, IV
+ZONE_COLORS = {1: "#0072B2", 2: "#E69F00", 3: "#009E73", 4: "#CC79A7"}
+MAX_PLOT_POINTS = 4000
+_TOOLS = "pan,wheel_zoom,box_zoom,reset,save"
+
+
+def _stride(n: int) -> int:
+    return max(1, math.ceil(n / MAX_PLOT_POINTS))
+
+
+def _fig(name, **kw):
+    kw.setdefault("tools", _TOOLS)
+    kw.setdefault("sizing_mode", "stretch_width")
+    p = figure(name=name, **kw)
+    p.toolbar.logo = None
+    p.title.text_font_size = "12pt"
+    return p
+
+
+class TimeView(pn.viewable.Viewer):
+    """u, θ / u̇, θ̇ / δ1, δ2 on one shared time axis, with the zone band."""
+
+    state = param.ClassSelector(class_=FlangeState)
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.src = ColumnDataSource(name="fd-src-time", data=self._empty())
+        self.zone_src = ColumnDataSource(name="fd-src-zones", data=dict(
+            left=[], right=[], color=[], zone=[]))
+        self.x_range = DataRange1d(range_padding=0)
+        figs = []
+        specs = [
+            ("displacement", ("u", "u [m]", "#000000"), ("Ltheta", "L·θ [m]", "#D55E00"),
+             "u, L·θ [m]"),
+            ("velocity", ("u_dot", "u̇ [m/s]", "#000000"), ("Ltheta_dot", "L·θ̇ [m/s]", "#D55E00"),
+             "u̇, L·θ̇ [m/s]"),
+            ("springs", ("delta1", "δ1 [m]", "#D55E00"), ("delta2", "δ2 [m]", "#0072B2"),
+             "δ1, δ2 [m]"),
+        ]
+        for title, s1, s2, ylabel in specs:
+            p = _fig(f"fd-time-{title}", height=190, x_range=self.x_range,
+                     title=f"{title} (θ drawn as L·θ so both share a scale)"
+                     if title != "springs" else "spring deformations (+ = tension)")
+            p.extra_y_ranges = {"band": Range1d(0, 1)}
+            p.quad(left="left", right="right", bottom=0, top=1, color="color", alpha=0.12,
+                   source=self.zone_src, y_range_name="band")
+            items = []
+            for col, label, color in (s1, s2):
+                r = p.line("t", col, source=self.src, color=color, line_width=1.6)
+                items.append((label, [r]))
+            # the y range follows the curves only, not the zone band behind them
+            p.y_range = DataRange1d(renderers=[rr for _, (rr,) in items])
+            p.add_layout(Legend(items=items, location="top_right", click_policy="hide"))
+            p.yaxis.axis_label = ylabel
+            p.add_tools(HoverTool(tooltips=[("t", "@t{0.0000} s"), (s1[1], f"@{s1[0]}"),
+                                            (s2[1], f"@{s2[0]}"), ("zone", "@zone_name")],
+                                  mode="vline", renderers=p.renderers[1:2]))
+            figs.append(p)
+        band = _fig("fd-time-zones", height=90, x_range=self.x_range, y_range=Range1d(0, 1),
+                    title="zone (colour band; edges are the exact switch instants)",
+                    tools="xpan,xwheel_zoom,reset")
+        band.quad(left="left", right="right", bottom=0, top=1, color="color",
+                  source=self.zone_src, legend_field="zone")
+        band.yaxis.visible = False
+        band.xaxis.axis_label = "t [s]"
+        band.legend.orientation = "horizontal"
+        band.legend.location = "top_left"
+        band.add_tools(HoverTool(tooltips=[("zone", "@zone"), ("from", "@left{0.000000} s"),
+                                           ("to", "@right{0.000000} s")]))
+        for p in figs:
+            p.xaxis.axis_label = "t [s]"
+        self.figures = figs + [band]
+        self._layout = pn.Column(*[pn.pane.Bokeh(f, sizing_mode="stretch_width") for f in self.figures],
+                                 css_classes=["fd-time"], sizing_mode="stretch_width")
+
+    @staticmethod
+    def _empty():
+        return {k: np.zeros(0) for k in ("t", "u", "Ltheta", "u_dot", "Ltheta_dot", "delta1",
+                                         "delta2")} | {"zone_name": []}
+
+    def update(self, res, generation):
+        k = _stride(res.t.size)
+        L = res.system.L
+        names = np.array(["", "I", "II", "III", "IV"])
+        self.src.data = {"t": res.t[::k], "u": res.u[::k], "Ltheta": L * res.theta[::k],
+                         "u_dot": res.u_dot[::k], "Ltheta_dot": L * res.theta_dot[::k],
+                         "delta1": res.delta1[::k], "delta2": res.delta2[::k],
+                         "zone_name": names[res.zone[::k]].tolist()}
+        edges = [0.0] + [sw.t for sw in res.switches] + [float(res.t[-1]) if res.t.size else 0.0]
+        zones = [res.initial_zone] + [sw.to_zone for sw in res.switches]
+        self.zone_src.data = {"left": edges[:-1], "right": edges[1:],
+                              "color": [ZONE_COLORS[z] for z in zones],
+                              "zone": [ZONE_NAMES[z] for z in zones]}
+        self.src.tags = [generation]
+
+    def __panel__(self):
+        return self._layout
+
+
+class UThetaView(pn.viewable.Viewer):
+    """The u–θ plane: zones shaded, boundaries u = ±Lθ, the trajectory and its start."""
+
+    state = param.ClassSelector(class_=FlangeState)
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.traj = ColumnDataSource(name="fd-src-u-theta", data=dict(theta=[], u=[]))
+        self.start = ColumnDataSource(data=dict(theta=[0.0], u=[0.0]))
+        self.wedges = ColumnDataSource(data=dict(xs=[], ys=[], color=[], zone=[]))
+        self.lines = ColumnDataSource(data=dict(xs=[], ys=[], label=[]))
+        self.labels = ColumnDataSource(data=dict(x=[], y=[], text=[]))
+        p = _fig("fd-u-theta-fig", height=380, title="u–θ plane (zones I–IV)",
+                 match_aspect=False)
+        p.patches("xs", "ys", color="color", alpha=0.18, source=self.wedges, line_alpha=0)
+        p.multi_line("xs", "ys", source=self.lines, color="#444444", line_dash="dashed")
+        r = p.line("theta", "u", source=self.traj, color="#000000", line_width=1.4)
+        s = p.scatter("theta", "u", source=self.start, size=9, color="#D55E00",
+                      legend_label="start")
+        p.add_layout(LabelSet(x="x", y="y", text="text", source=self.labels,
+                              text_font_size="16pt", text_font_style="bold",
+                              text_align="center", text_baseline="middle"))
+        p.x_range = DataRange1d(renderers=[r, s], range_padding=0.15)
+        p.y_range = DataRange1d(renderers=[r, s], range_padding=0.15)
+        p.xaxis.axis_label = "θ [rad]"
+        p.yaxis.axis_label = "u [m]"
+        p.legend.location = "bottom_right"
+        p.add_tools(HoverTool(tooltips=[("θ", "@theta rad"), ("u", "@u m")], renderers=[r]))
+        self.fig = p
+        self._layout = pn.Column(pn.pane.Bokeh(p, sizing_mode="stretch_width"),
+                                 css_classes=["fd-u-theta"], sizing_mode="stretch_width")
+
+    def update(self, res, generation):
+        k = _stride(res.t.size)
+        L = res.system.L
+        th, u = res.theta[::k], res.u[::k]
+        self.traj.data = {"theta": th, "u": u}
+        self.start.data = {"theta": [res.initial.theta], "u": [res.initial.u]}
+        amp = max(np.abs(u).max(initial=0.0), L * np.abs(th).max(initial=0.0), 1e-12)
+        big = 1e3 * amp
+        b = big / L
+        self.wedges.data = {
+            "xs": [[0, b, -b], [0, b, b], [0, b, -b], [0, -b, -b]],
+            "ys": [[0, big, big], [0, big, -big], [0, -big, -big], [0, -big, big]],
+            "color": [ZONE_COLORS[z] for z in (1, 2, 3, 4)], "zone": ["I", "II", "III", "IV"]}
+        self.lines.data = {"xs": [[-b, b], [-b, b]], "ys": [[-big, big], [big, -big]],
+                           "label": ["δ2 = 0 (u = Lθ)", "δ1 = 0 (u = −Lθ)"]}
+        # labels inside each wedge, at the scale of the motion
+        tu = max(np.abs(u).max(initial=0.0), 1e-3 * amp)
+        tt = max(np.abs(th).max(initial=0.0), 1e-3 * amp / L)
+        self.labels.data = {"x": [0, 0.8 * tt, 0, -0.8 * tt], "y": [0.8 * tu, 0, -0.8 * tu, 0],
+                            "text": ["I", "II", "III", "IV"]}
+        self.traj.tags = [generation]
+
+    def __panel__(self):
+        return self._layout
+
+
+class DeltaView(pn.viewable.Viewer):
+    """The δ1–δ2 plane: quadrants in the zone colours, the trajectory."""
+
+    state = param.ClassSelector(class_=FlangeState)
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.traj = ColumnDataSource(name="fd-src-delta", data=dict(d1=[], d2=[]))
+        self.quads = ColumnDataSource(data=dict(left=[], right=[], bottom=[], top=[], color=[]))
+        self.labels = ColumnDataSource(data=dict(x=[], y=[], text=[]))
+        p = _fig("fd-delta-fig", height=380, title="δ1–δ2 plane (quadrants = zones)")
+        p.quad(left="left", right="right", bottom="bottom", top="top", color="color",
+               alpha=0.18, line_alpha=0, source=self.quads)
+        r = p.line("d1", "d2", source=self.traj, color="#000000", line_width=1.4)
+        p.add_layout(LabelSet(x="x", y="y", text="text", source=self.labels,
+                              text_font_size="16pt", text_font_style="bold",
+                              text_align="center", text_baseline="middle"))
+        p.x_range = DataRange1d(renderers=[r], range_padding=0.15)
+        p.y_range = DataRange1d(renderers=[r], range_padding=0.15)
+        p.xaxis.axis_label = "δ1 [m] (spring 1, + = tension)"
+        p.yaxis.axis_label = "δ2 [m] (spring 2, + = tension)"
+        p.add_tools(HoverTool(tooltips=[("δ1", "@d1 m"), ("δ2", "@d2 m")], renderers=[r]))
+        self.fig = p
+        self._layout = pn.Column(pn.pane.Bokeh(p, sizing_mode="stretch_width"),
+                                 css_classes=["fd-delta"], sizing_mode="stretch_width")
+
+    def update(self, res, generation):
+        k = _stride(res.t.size)
+        d1, d2 = res.delta1[::k], res.delta2[::k]
+        self.traj.data = {"d1": d1, "d2": d2}
+        amp = max(np.abs(d1).max(initial=0.0), np.abs(d2).max(initial=0.0), 1e-12)
+        big = 1e3 * amp
+        self.quads.data = {"left": [0, 0, -big, -big], "right": [big, big, 0, 0],
+                           "bottom": [0, -big, -big, 0], "top": [big, 0, 0, big],
+                           "color": [ZONE_COLORS[z] for z in (1, 2, 3, 4)]}
+        a = 0.8 * amp
+        self.labels.data = {"x": [a, a, -a, -a], "y": [a, -a, -a, a],
+                            "text": ["I", "II", "III", "IV"]}
+        self.traj.tags = [generation]
+
+    def __panel__(self):
+        return self._layout
+
+
+def _fmt(x, unit="", digits=4):
+    if x is None or (isinstance(x, float) and not math.isfinite(x)):
+        return "—"
+    return f"{x:.{digits}g}{(' ' + unit) if unit else ''}"
+
+
+class SummaryView(pn.viewable.Viewer):
+    """Status, solver, zones, switches, frequencies, modes, energy, amplitudes."""
+
+    state = param.ClassSelector(class_=FlangeState)
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.pane = pn.pane.HTML("", css_classes=["fd-summary"], sizing_mode="stretch_width")
+
+    def update(self, res, generation):
+        info = self.state.info
+        s = res.system
+        sw = info["switches"]
+        sw_text = ", ".join(f"{d['from']}→{d['to']} at {d['t']:.6f} s" for d in sw[:6])
+        if len(sw) > 6:
+            sw_text += f", … ({len(sw)} in all)"
+        fd_ = info["dominant_frequency_hz"]
+        notes = info["dominant_frequency_note"]
+        rows = []
+        for z, mo in zone_modes(s).items():
+            shapes = "; ".join(f"(u, Lθ) = ({mo.shapes[0, j]:+.3f}, {s.L * mo.shapes[1, j]:+.3f})"
+                               for j in range(2))
+            rows.append(f"<tr><td style='color:{ZONE_COLORS[z]};font-weight:bold'>{ZONE_NAMES[z]}"
+                        f"</td><td>{mo.k1:.4g}</td><td>{mo.k2:.4g}</td>"
+                        f"<td>{mo.frequencies_hz[0]:.4g}</td><td>{mo.frequencies_hz[1]:.4g}</td>"
+                        f"<td>{shapes}</td></tr>")
+        lin = " (linearised at δ = 0)" if any(m.linearised for m in zone_modes(s).values()) else ""
+        mx = info["max_abs"]
+        status_color = {"ok": "#1a7f37"}.get(res.status, "#b35900")
+        coupled = "uncoupled (J = mL²)" if info["uncoupled"] else "inertially coupled"
+        self.pane.object = f"""
+<div class="fd-summary-body" data-generation="{generation}" style="font-size:14px">
+<p><b>Status:</b> <span class="fd-status" style="color:{status_color}">{html.escape(res.status)}</span>
+ — {html.escape(res.message)}<br>
+<b>Solver:</b> {html.escape(res.solver)}, solve time {res.solve_seconds * 1e3:.3f} ms;
+ <b>energy drift</b> max|E−E0|/E0 = {info['energy_drift']:.2e} (E0 = {info['energy0_J']:.4g} J)<br>
+<b>mL²/J</b> = {info['coupling_mL2_over_J']:.4g}: {coupled}<br>
+<b>Zones visited:</b> <span class="fd-zones">{' → '.join(info['zones_visited'])}</span>;
+ {len(sw)} switches{': ' + sw_text if sw else ''}<br>
+<b>Dominant frequency:</b> axial u {_fmt(fd_['u'], 'Hz')} {html.escape(notes['u'])},
+ transverse θ {_fmt(fd_['theta'], 'Hz')} {html.escape(notes['theta'])}<br>
+<b>Max amplitudes:</b> |u| {_fmt(mx['u'], 'm')}, |θ| {_fmt(mx['theta'], 'rad')},
+ |δ1| {_fmt(mx['delta1'], 'm')}, |δ2| {_fmt(mx['delta2'], 'm')}</p>
+<table class="fd-modes" style="border-collapse:collapse" border="1" cellpadding="4">
+<tr><th>zone</th><th>k1 [N/m]</th><th>k2 [N/m]</th><th>f1 [Hz]</th><th>f2 [Hz]</th>
+<th>mode shapes{lin}</th></tr>
+{''.join(rows)}
+</table></div>"""
+
+    def __panel__(self):
+        return self.pane

@@ -1,0 +1,111 @@
+"""Browser tests: the dashboard served by `panel serve` on a free port, driven by
+Playwright in Debian's chromium."""
+
+from __future__ import annotations
+
+import pathlib
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+                 "--disable-background-networking", "--disable-component-update",
+                 "--disable-sync"]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_http(url: str, timeout: float = 60.0) -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        try:
+            urllib.request.urlopen(url, timeout=2)
+            return
+        except OSError:
+            time.sleep(0.1)
+    raise RuntimeError(f"{url} did not answer within {timeout} s")
+
+
+def serve_command(port: int, script: str = "app/app.py", origin: str | None = None):
+    """The serve command line, the same one the Docker image runs."""
+    origin = origin or f"127.0.0.1:{port}"
+    return [sys.executable, "-m", "panel", "serve", script, "--port", str(port),
+            "--address", "127.0.0.1", f"--allow-websocket-origin={origin}",
+            "--num-procs", "1"]
+
+
+@pytest.fixture(scope="session")
+def server(tmp_path_factory):
+    port = free_port()
+    log_path = tmp_path_factory.mktemp("server") / "panel.log"
+    log = open(log_path, "w")
+    proc = subprocess.Popen(serve_command(port), cwd=ROOT, stdout=log,
+                            stderr=subprocess.STDOUT, text=True)
+    url = f"http://127.0.0.1:{port}/app"
+    try:
+        wait_http(url)
+        yield {"url": url, "proc": proc, "port": port, "log": log_path}
+    finally:
+        log.close()
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+@pytest.fixture(scope="session")
+def browser_type_launch_args(browser_type_launch_args):
+    exe = shutil.which("chromium")
+    assert exe, "Debian's chromium is not installed (scripts/test.sh installs it)"
+    return {**browser_type_launch_args, "executable_path": exe, "args": CHROMIUM_ARGS}
+
+
+@pytest.fixture
+def console_errors(page):
+    errors = []
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    return errors
+
+
+JS_SOURCE = """(name) => {
+  for (const doc of window.Bokeh.documents) {
+    const m = doc.get_model_by_name(name);
+    if (m) {
+      const out = {};
+      for (const [k, v] of m.data instanceof Map ? m.data : Object.entries(m.data)) out[k] = Array.from(v);
+      return {data: out, tags: Array.from(m.tags)};
+    }
+  }
+  return null;
+}"""
+
+
+def source(page, name):
+    """The data and tags of a named ColumnDataSource as the browser has them."""
+    return page.evaluate(JS_SOURCE, name)
+
+
+def generation(page, name="fd-src-time"):
+    s = source(page, name)
+    return None if s is None or not s["tags"] else s["tags"][0]
+
+
+def open_app(page, url, query=""):
+    page.goto(url + query)
+    page.wait_for_function("() => window.Bokeh && window.Bokeh.documents.length > 0 && "
+                           "window.Bokeh.documents[0].get_model_by_name('fd-src-time') &&"
+                           "window.Bokeh.documents[0].get_model_by_name('fd-src-time').tags.length > 0",
+                           timeout=30000)
+    page.locator(".fd-summary-body").wait_for(timeout=30000)
