@@ -3,6 +3,7 @@ Playwright in Debian's chromium."""
 
 from __future__ import annotations
 
+import os
 import pathlib
 import shutil
 import socket
@@ -36,12 +37,15 @@ def wait_http(url: str, timeout: float = 60.0) -> None:
     raise RuntimeError(f"{url} did not answer within {timeout} s")
 
 
-def serve_command(port: int, script: str = "app/app.py", origin: str | None = None):
-    """The serve command line, the same one the Docker image runs."""
-    origin = origin or f"127.0.0.1:{port}"
-    return [sys.executable, "-m", "panel", "serve", script, "--port", str(port),
-            "--address", "127.0.0.1", f"--allow-websocket-origin={origin}",
-            "--num-procs", "1"]
+def serve_env(port: int, origin: str | None = None) -> dict:
+    """Environment for app/serve.py: the same serve command line the Docker image runs."""
+    return {**os.environ, "FLANGEDYN_PORT": str(port), "FLANGEDYN_ADDRESS": "127.0.0.1",
+            "FLANGEDYN_ALLOWED_ORIGIN": origin or f"127.0.0.1:{port}"}
+
+
+def start_server(port: int, log, origin: str | None = None) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "app/serve.py"], cwd=ROOT, stdout=log,
+                            stderr=subprocess.STDOUT, text=True, env=serve_env(port, origin))
 
 
 @pytest.fixture(scope="session")
@@ -49,8 +53,7 @@ def server(tmp_path_factory):
     port = free_port()
     log_path = tmp_path_factory.mktemp("server") / "panel.log"
     log = open(log_path, "w")
-    proc = subprocess.Popen(serve_command(port), cwd=ROOT, stdout=log,
-                            stderr=subprocess.STDOUT, text=True)
+    proc = start_server(port, log)
     url = f"http://127.0.0.1:{port}/app"
     try:
         wait_http(url)

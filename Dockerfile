@@ -1,0 +1,43 @@
+# flangedyn dashboard. Build: docker build -t flangedyn .   Run: docker run -p 5006:5006 flangedyn
+# On machines without a registry: podman build --build-arg BASE=localhost/debian:bookworm
+# (scripts/container.sh makes that base with debootstrap).
+ARG BASE=python:3.12-slim
+FROM ${BASE}
+
+ENV DEBIAN_FRONTEND=noninteractive \
+    PYTHONDONTWRITEBYTECODE=1 \
+    PYTHONUNBUFFERED=1 \
+    PIP_NO_CACHE_DIR=1 \
+    PIP_DISABLE_PIP_VERSION_CHECK=1
+
+# python3 and venv only where the base lacks them (a bare Debian base does)
+RUN if ! python3 -c "import venv, ensurepip" 2>/dev/null; then \
+        apt-get update && apt-get install -y --no-install-recommends python3 python3-venv \
+        && rm -rf /var/lib/apt/lists/*; \
+    fi \
+    && python3 -m venv /opt/venv
+ENV PATH=/opt/venv/bin:$PATH
+
+WORKDIR /srv/flangedyn
+COPY pyproject.toml README.md ./
+COPY flangedyn ./flangedyn
+# the library and the dashboard's runtime, no test dependencies
+RUN pip install ".[app]"
+COPY app ./app
+COPY assets ./assets
+
+RUN useradd --create-home --uid 10001 flangedyn
+USER flangedyn
+# numba's JIT cache in a writable place, filled at build time so the first
+# session does not compile
+ENV NUMBA_CACHE_DIR=/home/flangedyn/.cache/numba \
+    FLANGEDYN_ALLOWED_ORIGIN=localhost:5006 \
+    FLANGEDYN_ADDRESS=0.0.0.0 \
+    FLANGEDYN_PORT=5006
+RUN python -c "import flangedyn; print('JIT warm-up', round(flangedyn.warmup(), 2), 's')"
+
+EXPOSE 5006
+HEALTHCHECK --interval=30s --timeout=5s --start-period=20s --retries=3 \
+    CMD ["python", "-c", "import os, urllib.request; urllib.request.urlopen('http://127.0.0.1:%s/liveness' % os.environ.get('FLANGEDYN_PORT', '5006'), timeout=4)"]
+# exec form: the server is PID 1 and receives SIGTERM itself
+CMD ["python", "app/serve.py"]

@@ -1,0 +1,24 @@
+#!/usr/bin/env bash
+# Install everything the whole test suite needs on a fresh machine, then run it.
+# README's test command; .ci/run calls exactly this. Extra arguments go to pytest.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+# Debian packages: chromium for the browser tests, podman (+ runc, debootstrap)
+# to build and run the Docker image without a Docker daemon.
+need=()
+command -v chromium >/dev/null || need+=(chromium)
+command -v podman >/dev/null || need+=(podman)
+command -v runc >/dev/null || need+=(runc)
+command -v debootstrap >/dev/null || need+=(debootstrap)
+if [ ${#need[@]} -gt 0 ]; then
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get install -y -qq "${need[@]}" >/dev/null 2>&1 \
+    || { apt-get update -qq && apt-get install -y -qq "${need[@]}"; }
+fi
+
+# the project and its test extras in a virtual environment of its own
+[ -x .venv/bin/python ] || python3 -m venv .venv
+.venv/bin/python -m pip install -q -e ".[test]"
+
+exec .venv/bin/python -m pytest "$@"
