@@ -9,6 +9,7 @@ import io
 import logging
 import pathlib
 import sys
+import time
 
 import panel as pn
 import param
@@ -21,10 +22,12 @@ if not hasattr(sys.modules.get("app"), "__path__"):
     sys.modules.pop("app", None)
 
 from app.state import CUSTOM, FlangeState, coefficient_label  # noqa: E402
-from app.views import DeltaView, SummaryView, TimeView, UThetaView  # noqa: E402
+from app.views import (DeltaView, SummaryView, TimeView, UThetaView,  # noqa: E402
+                       response_source)
 from flangedyn.presets import PRESETS  # noqa: E402
 
 ASSETS = ROOT / "assets"
+MIN_INTERVAL = 0.04  # s: at most ~25 recomputations a second while a slider is dragged
 log = logging.getLogger("flangedyn.app")
 
 MODEL_TEXT = """
@@ -71,10 +74,12 @@ class FlangeApp(pn.viewable.Viewer):
         st = self.state
         self._pending = False
         self._doc = pn.state.curdoc
+        self._last_done = 0.0
         if self._doc is not None and self._doc.session_context is not None:
             st.scheduler = self._schedule
-        self.views = [TimeView(state=st), UThetaView(state=st), DeltaView(state=st),
-                      SummaryView(state=st)]
+        src = response_source()
+        self.views = [TimeView(state=st, source=src), UThetaView(state=st, source=src),
+                      DeltaView(state=st, source=src), SummaryView(state=st)]
         self._build_controls()
         st.param.watch(self._redraw, "generation")
         st.param.watch(self._model_changed, "model")
@@ -180,16 +185,24 @@ class FlangeApp(pn.viewable.Viewer):
 
     # ---- computation and drawing --------------------------------------------
     def _schedule(self):
-        # Coalesce a burst of control changes (a dragged slider) into one
-        # computation on the next tick: no backlog builds up.
+        # A change that arrives when the session is idle is computed at once (a
+        # keyboard step, a typed value). One that arrives within MIN_INTERVAL of
+        # the last computation (a dragged slider) is coalesced: a single deferred
+        # computation picks up the latest values, so no backlog builds up.
         if self._pending:
             return
-        self._pending = True
-        self._doc.add_next_tick_callback(self._run)
+        if time.monotonic() - self._last_done >= MIN_INTERVAL:
+            self._run()
+        else:
+            self._pending = True
+            self._doc.add_timeout_callback(self._run, int(MIN_INTERVAL * 1000))
 
     def _run(self):
         self._pending = False
-        self.state.compute()
+        try:
+            self.state.compute()
+        finally:
+            self._last_done = time.monotonic()
 
     def _redraw(self, *_):
         res = self.state.result

@@ -28,6 +28,27 @@ def _stride(n: int) -> int:
     return max(1, math.ceil(n / MAX_PLOT_POINTS))
 
 
+def response_source() -> ColumnDataSource:
+    """The one data source of the response, shared by the time histories, the
+    u–θ plane and the δ1–δ2 plane: one transfer per update."""
+    cols = ("t", "u", "theta", "Ltheta", "u_dot", "Ltheta_dot", "delta1", "delta2")
+    return ColumnDataSource(name="fd-src-time", data={k: np.zeros(0) for k in cols})
+
+
+def update_response(src: ColumnDataSource, res, generation: int) -> None:
+    # float32 halves the transfer; plots need no more than 7 digits (the CSV and
+    # JSON downloads come from the full-precision result on the server)
+    k = _stride(res.t.size)
+    L = res.system.L
+    f = np.float32
+    src.data = {"t": res.t[::k].astype(f), "u": res.u[::k].astype(f),
+                "theta": res.theta[::k].astype(f), "Ltheta": (L * res.theta[::k]).astype(f),
+                "u_dot": res.u_dot[::k].astype(f),
+                "Ltheta_dot": (L * res.theta_dot[::k]).astype(f),
+                "delta1": res.delta1[::k].astype(f), "delta2": res.delta2[::k].astype(f)}
+    src.tags = [generation]
+
+
 def _fig(name, **kw):
     kw.setdefault("tools", _TOOLS)
     kw.setdefault("sizing_mode", "stretch_width")
@@ -41,10 +62,11 @@ class TimeView(pn.viewable.Viewer):
     """u, θ / u̇, θ̇ / δ1, δ2 on one shared time axis, with the zone band."""
 
     state = param.ClassSelector(class_=FlangeState)
+    source = param.ClassSelector(class_=ColumnDataSource)
 
     def __init__(self, **params):
         super().__init__(**params)
-        self.src = ColumnDataSource(name="fd-src-time", data=self._empty())
+        self.src = self.source
         self.zone_src = ColumnDataSource(name="fd-src-zones", data=dict(
             left=[], right=[], color=[], zone=[]))
         self.x_range = DataRange1d(range_padding=0)
@@ -73,7 +95,7 @@ class TimeView(pn.viewable.Viewer):
             p.add_layout(Legend(items=items, location="top_right", click_policy="hide"))
             p.yaxis.axis_label = ylabel
             p.add_tools(HoverTool(tooltips=[("t", "@t{0.0000} s"), (s1[1], f"@{s1[0]}"),
-                                            (s2[1], f"@{s2[0]}"), ("zone", "@zone_name")],
+                                            (s2[1], f"@{s2[0]}")],
                                   mode="vline", renderers=p.renderers[1:2]))
             figs.append(p)
         band = _fig("fd-time-zones", height=90, x_range=self.x_range, y_range=Range1d(0, 1),
@@ -93,25 +115,14 @@ class TimeView(pn.viewable.Viewer):
         self._layout = pn.Column(*[pn.pane.Bokeh(f, sizing_mode="stretch_width") for f in self.figures],
                                  css_classes=["fd-time"], sizing_mode="stretch_width")
 
-    @staticmethod
-    def _empty():
-        return {k: np.zeros(0) for k in ("t", "u", "Ltheta", "u_dot", "Ltheta_dot", "delta1",
-                                         "delta2")} | {"zone_name": []}
-
     def update(self, res, generation):
-        k = _stride(res.t.size)
-        L = res.system.L
-        names = np.array(["", "I", "II", "III", "IV"])
-        self.src.data = {"t": res.t[::k], "u": res.u[::k], "Ltheta": L * res.theta[::k],
-                         "u_dot": res.u_dot[::k], "Ltheta_dot": L * res.theta_dot[::k],
-                         "delta1": res.delta1[::k], "delta2": res.delta2[::k],
-                         "zone_name": names[res.zone[::k]].tolist()}
+        update_response(self.src, res, generation)
         edges = [0.0] + [sw.t for sw in res.switches] + [float(res.t[-1]) if res.t.size else 0.0]
         zones = [res.initial_zone] + [sw.to_zone for sw in res.switches]
         self.zone_src.data = {"left": edges[:-1], "right": edges[1:],
                               "color": [ZONE_COLORS[z] for z in zones],
                               "zone": [ZONE_NAMES[z] for z in zones]}
-        self.src.tags = [generation]
+        self.zone_src.tags = [generation]
 
     def __panel__(self):
         return self._layout
@@ -122,9 +133,11 @@ class UThetaView(pn.viewable.Viewer):
 
     state = param.ClassSelector(class_=FlangeState)
 
+    source = param.ClassSelector(class_=ColumnDataSource)
+
     def __init__(self, **params):
         super().__init__(**params)
-        self.traj = ColumnDataSource(name="fd-src-u-theta", data=dict(theta=[], u=[]))
+        self.traj = self.source
         self.start = ColumnDataSource(data=dict(theta=[0.0], u=[0.0]))
         self.wedges = ColumnDataSource(data=dict(xs=[], ys=[], color=[], zone=[]))
         self.lines = ColumnDataSource(data=dict(xs=[], ys=[], label=[]))
@@ -150,10 +163,8 @@ class UThetaView(pn.viewable.Viewer):
                                  css_classes=["fd-u-theta"], sizing_mode="stretch_width")
 
     def update(self, res, generation):
-        k = _stride(res.t.size)
         L = res.system.L
-        th, u = res.theta[::k], res.u[::k]
-        self.traj.data = {"theta": th, "u": u}
+        th, u = res.theta, res.u
         self.start.data = {"theta": [res.initial.theta], "u": [res.initial.u]}
         amp = max(np.abs(u).max(initial=0.0), L * np.abs(th).max(initial=0.0), 1e-12)
         big = 1e3 * amp
@@ -169,7 +180,6 @@ class UThetaView(pn.viewable.Viewer):
         tt = max(np.abs(th).max(initial=0.0), 1e-3 * amp / L)
         self.labels.data = {"x": [0, 0.8 * tt, 0, -0.8 * tt], "y": [0.8 * tu, 0, -0.8 * tu, 0],
                             "text": ["I", "II", "III", "IV"]}
-        self.traj.tags = [generation]
 
     def __panel__(self):
         return self._layout
@@ -180,15 +190,17 @@ class DeltaView(pn.viewable.Viewer):
 
     state = param.ClassSelector(class_=FlangeState)
 
+    source = param.ClassSelector(class_=ColumnDataSource)
+
     def __init__(self, **params):
         super().__init__(**params)
-        self.traj = ColumnDataSource(name="fd-src-delta", data=dict(d1=[], d2=[]))
+        self.traj = self.source
         self.quads = ColumnDataSource(data=dict(left=[], right=[], bottom=[], top=[], color=[]))
         self.labels = ColumnDataSource(data=dict(x=[], y=[], text=[]))
         p = _fig("fd-delta-fig", height=380, title="δ1–δ2 plane (quadrants = zones)")
         p.quad(left="left", right="right", bottom="bottom", top="top", color="color",
                alpha=0.18, line_alpha=0, source=self.quads)
-        r = p.line("d1", "d2", source=self.traj, color="#000000", line_width=1.4)
+        r = p.line("delta1", "delta2", source=self.traj, color="#000000", line_width=1.4)
         p.add_layout(LabelSet(x="x", y="y", text="text", source=self.labels,
                               text_font_size="16pt", text_font_style="bold",
                               text_align="center", text_baseline="middle"))
@@ -196,15 +208,14 @@ class DeltaView(pn.viewable.Viewer):
         p.y_range = DataRange1d(renderers=[r], range_padding=0.15)
         p.xaxis.axis_label = "δ1 [m] (spring 1, + = tension)"
         p.yaxis.axis_label = "δ2 [m] (spring 2, + = tension)"
-        p.add_tools(HoverTool(tooltips=[("δ1", "@d1 m"), ("δ2", "@d2 m")], renderers=[r]))
+        p.add_tools(HoverTool(tooltips=[("δ1", "@delta1 m"), ("δ2", "@delta2 m")],
+                              renderers=[r]))
         self.fig = p
         self._layout = pn.Column(pn.pane.Bokeh(p, sizing_mode="stretch_width"),
                                  css_classes=["fd-delta"], sizing_mode="stretch_width")
 
     def update(self, res, generation):
-        k = _stride(res.t.size)
-        d1, d2 = res.delta1[::k], res.delta2[::k]
-        self.traj.data = {"d1": d1, "d2": d2}
+        d1, d2 = res.delta1, res.delta2
         amp = max(np.abs(d1).max(initial=0.0), np.abs(d2).max(initial=0.0), 1e-12)
         big = 1e3 * amp
         self.quads.data = {"left": [0, 0, -big, -big], "right": [big, big, 0, 0],
@@ -213,7 +224,6 @@ class DeltaView(pn.viewable.Viewer):
         a = 0.8 * amp
         self.labels.data = {"x": [a, a, -a, -a], "y": [a, -a, -a, a],
                             "text": ["I", "II", "III", "IV"]}
-        self.traj.tags = [generation]
 
     def __panel__(self):
         return self._layout

@@ -1,0 +1,199 @@
+"""Dashboard latency in Chromium against a minimal Panel app, same server process.
+
+Run: ``python benchmarks/bench_dashboard.py [--steps 25] [--sessions 1] [--duration 0]``
+
+One `panel serve` process serves both the dashboard (app/app.py) and a minimal app
+(benchmarks/minimal_app.py: one slider, one 2000-point curve). In Debian's
+chromium, a keyboard step on the θ̇0 slider is timed in the page, from the keydown
+event to the arrival of the new data in every figure's data source (the one
+response source of the time histories, the u–θ and δ1–δ2 planes; the zone bands;
+the summary), median and p95 over
+the steps. The same is done on the minimal app's slider; the ratio of medians is
+the figure of merit (goal: ≤ 1.5, p95 ≤ 250 ms). The first full render of a fresh
+session is timed from navigation start.
+
+With ``--sessions 20 --duration 60`` it opens that many sessions at once, each
+stepping the slider for the duration, and reports errors, p95 against the
+single-session p95, and the server's memory (RSS) before the sessions opened and
+after they closed and were cleaned up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import pathlib
+import shutil
+import socket
+import statistics
+import subprocess
+import sys
+import time
+import urllib.request
+
+from playwright.async_api import async_playwright
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+# fd-src-time feeds the time histories and both planes; fd-src-zones the zone bands
+DASH_SOURCES = ["fd-src-time", "fd-src-zones", "fd-summary"]
+MIN_SOURCES = ["fd-src-minimal"]
+
+HOOK = """(names) => {
+  const doc = window.Bokeh.documents[0];
+  window.__lat = {key: [], got: {}};
+  document.addEventListener('keydown', () => window.__lat.key.push(performance.now()), true);
+  for (const n of names) {
+    let m = doc.get_model_by_name(n);
+    let prop = 'tags';
+    if (!m) {  // the summary: the HTML model carrying the css class
+      for (const x of doc.all_models) {
+        if (x.css_classes && Array.from(x.css_classes).includes(n) && x.properties.text) { m = x; prop = 'text'; break; }
+      }
+    }
+    window.__lat.got[n] = [];
+    m.connect(m.properties[prop].change, () => window.__lat.got[n].push(performance.now()));
+  }
+  return true;
+}"""
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def rss_mb(pid: int) -> float:
+    for line in pathlib.Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    return float("nan")
+
+
+def pct(xs, q):
+    xs = sorted(xs)
+    return xs[min(len(xs) - 1, int(round(q * (len(xs) - 1))))]
+
+
+async def open_page(browser, url, names):
+    page = await browser.new_page()
+    errors = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    await page.goto(url)
+    first = await page.wait_for_function(
+        "(n) => { const d = window.Bokeh && window.Bokeh.documents[0];"
+        " const m = d && d.get_model_by_name(n); return m && m.tags.length ? performance.now() : false; }",
+        arg=names[0], timeout=60000)
+    first_ms = await first.json_value()
+    await page.wait_for_timeout(300)
+    await page.evaluate(HOOK, names)
+    return page, errors, first_ms
+
+
+async def step(page, names, i, timeout=30000):
+    handle = page.locator(".fd-theta_dot0 .noUi-handle")
+    await handle.press("ArrowRight" if (i // 40) % 2 == 0 else "ArrowLeft")
+    await page.wait_for_function(
+        "([names, i]) => names.every(n => window.__lat.got[n].length > i)",
+        arg=[names, i], timeout=timeout)
+    return await page.evaluate(
+        "([names, i]) => Math.max(...names.map(n => window.__lat.got[n][i])) - window.__lat.key[i]",
+        [names, i])
+
+
+async def run_steps(page, names, steps=None, duration=None, pause=0.1):
+    lat = []
+    t_end = time.monotonic() + duration if duration else None
+    i = 0
+    while (steps is not None and i < steps) or (t_end is not None and time.monotonic() < t_end):
+        lat.append(await step(page, names, i))
+        i += 1
+        await asyncio.sleep(pause)
+    return lat
+
+
+async def main_async(args, base):
+    async with async_playwright() as pw:
+        browser = await pw.chromium.launch(executable_path=shutil.which("chromium"), args=ARGS)
+        results = {}
+        for label, path, names in (("minimal", "/minimal_app", MIN_SOURCES),
+                                   ("dashboard", "/app", DASH_SOURCES)):
+            page, errors, first_ms = await open_page(browser, base + path, names)
+            await run_steps(page, names, steps=3)  # warm-up, not counted
+            await page.evaluate("() => { window.__lat.key = []; for (const k in window.__lat.got) window.__lat.got[k] = []; }")
+            lat = await run_steps(page, names, steps=args.steps)
+            results[label] = dict(median=statistics.median(lat), p95=pct(lat, 0.95),
+                                  first=first_ms, errors=errors)
+            await page.close()
+        m, d = results["minimal"], results["dashboard"]
+        print(f"single session, {args.steps} keyboard steps on the θ̇0 slider "
+              f"(keydown -> new data in every figure):")
+        for k, r in results.items():
+            print(f"  {k:9}: median {r['median']:6.1f} ms, p95 {r['p95']:6.1f} ms, "
+                  f"first full render {r['first']:.0f} ms, console errors {len(r['errors'])}")
+        print(f"  ratio of medians dashboard/minimal: {d['median'] / m['median']:.2f} "
+              f"(goal <= 1.5); dashboard p95 {d['p95']:.0f} ms (goal <= 250); "
+              f"first render {d['first'] / 1000:.2f} s (goal <= 3)")
+        if args.sessions > 1:
+            pages = []
+            for _ in range(args.sessions):
+                pages.append(await open_page(browser, base + "/app", DASH_SOURCES))
+            print(f"{args.sessions} sessions open; server RSS {rss_mb(args.server_pid):.0f} MB")
+            lats = await asyncio.gather(*[run_steps(p, DASH_SOURCES, duration=args.duration)
+                                          for p, _, _ in pages], return_exceptions=True)
+            failures = [x for x in lats if isinstance(x, BaseException)]
+            allv = [v for x in lats if not isinstance(x, BaseException) for v in x]
+            errs = sum(len(e) for _, e, _ in pages)
+            for p, _, _ in pages:
+                await p.close()
+            print(f"  {len(allv)} steps in {args.duration:.0f} s over {args.sessions} sessions: "
+                  f"median {statistics.median(allv):.0f} ms, p95 {pct(allv, 0.95):.0f} ms "
+                  f"= {pct(allv, 0.95) / d['p95']:.2f}x the single-session p95 (goal <= 3); "
+                  f"failed sessions {len(failures)}, console errors {errs}")
+            for f in failures[:3]:
+                print("   failure:", repr(f)[:200])
+            results["sessions"] = dict(p95=pct(allv, 0.95), failures=len(failures), errors=errs)
+        await browser.close()
+        return results
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--steps", type=int, default=25)
+    ap.add_argument("--sessions", type=int, default=1)
+    ap.add_argument("--duration", type=float, default=60.0)
+    args = ap.parse_args()
+    port = free_port()
+    env_origin = f"127.0.0.1:{port}"
+    cmd = [sys.executable, "-m", "panel", "serve", "app/app.py", "benchmarks/minimal_app.py",
+           "--address", "127.0.0.1", "--port", str(port), f"--allow-websocket-origin={env_origin}",
+           "--num-procs", "1", "--check-unused-sessions", "2000",
+           "--unused-session-lifetime", "2000"]
+    server = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    args.server_pid = server.pid
+    base = f"http://{env_origin}"
+    try:
+        for _ in range(600):
+            try:
+                urllib.request.urlopen(base + "/app", timeout=2)
+                break
+            except OSError:
+                time.sleep(0.1)
+        # the minimal app's page is loaded once too, so both are warm
+        rss0 = rss_mb(server.pid)
+        asyncio.run(main_async(args, base))
+        if args.sessions > 1:
+            time.sleep(8)  # unused-session cleanup runs every 2 s
+            rss1 = rss_mb(server.pid)
+            print(f"server RSS: {rss0:.0f} MB before the sessions (after the warm-up pages), "
+                  f"{rss1:.0f} MB after they closed: {100 * (rss1 / rss0 - 1):+.1f} % (goal within 10 %)")
+    finally:
+        server.terminate()
+        server.wait(10)
+
+
+if __name__ == "__main__":
+    main()
