@@ -6,6 +6,7 @@ import argparse
 import json
 import math
 import sys
+import time
 
 from . import analysis
 from .presets import PRESETS, get_preset
@@ -157,6 +158,41 @@ def _cmd_presets(args) -> int:
     return 0
 
 
+class _Progress:
+    """A progress bar on stderr."""
+
+    def __init__(self, stream=sys.stderr, width=40):
+        self.stream, self.width, self.t0 = stream, width, time.perf_counter()
+
+    def __call__(self, done, total):
+        frac = done / total if total else 1.0
+        bar = "#" * int(frac * self.width)
+        rate = done / max(time.perf_counter() - self.t0, 1e-9)
+        self.stream.write(f"\r[{bar:<{self.width}}] {done}/{total} runs, {rate:.0f} runs/s")
+        if done >= total:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def _cmd_sweep(args) -> int:
+    from .sweep import Vary, sweep
+
+    params = resolve_parameters(args)
+    vary = [Vary.parse(v) for v in args.vary]
+    if args.workers is not None and args.workers < 0:
+        raise ValueError(f"--workers must be >= 0, got {args.workers}")
+    build(params)  # the base case itself must be valid
+    table = sweep(params, vary, t_end=params["t_end"], n_points=args.points,
+                  workers=args.workers, client=args.scheduler, progress=_Progress())
+    try:
+        table.to_csv(args.out)
+    except OSError as e:
+        _fail(f"--out: cannot write {args.out}: {e.strerror}")
+    bad = sum(1 for r in table.rows if r["status"] != "ok")
+    sys.stderr.write(f"wrote {args.out}: {len(table.rows)} runs, {bad} not ok\n")
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="flangedyn", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -167,6 +203,15 @@ def make_parser() -> argparse.ArgumentParser:
     sim.add_argument("--out", help="write the response as CSV")
     sim.add_argument("--json", action="store_true", help="print one JSON object")
     sim.set_defaults(func=_cmd_simulate)
+    sw = sub.add_parser("sweep", help="a parameter study: vary one or two parameters")
+    add_model_arguments(sw)
+    sw.add_argument("--vary", action="append", required=True,
+                    help="NAME=START:STOP:COUNT or NAME=v1,v2,... (once or twice)")
+    sw.add_argument("--points", type=int, default=2001)
+    sw.add_argument("--out", required=True, help="CSV file for the table")
+    sw.add_argument("--workers", type=int, help="local processes (default: all cores)")
+    sw.add_argument("--scheduler", help="a dask.distributed scheduler address")
+    sw.set_defaults(func=_cmd_sweep)
     pre = sub.add_parser("presets", help="list the article's parameter sets")
     pre.add_argument("--json", action="store_true")
     pre.set_defaults(func=_cmd_presets)

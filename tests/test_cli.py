@@ -99,3 +99,25 @@ def test_presets_listing():
     assert rows["fig16"]["u_dot0"] == 0.5 and rows["fig16"]["theta_dot0"] == 0.5
     text = run_cli("presets").stdout
     assert all(name in text for name in PRESETS)
+
+
+def test_sweep_command_writes_the_table(tmp_path):
+    out = tmp_path / "s.csv"
+    proc = run_cli("sweep", "--preset", "fig22", "--vary", "L=0.5:2:3", "--vary",
+                   "theta_dot0=1,2", "--t-end", "0.3", "--points", "601", "--out", str(out),
+                   "--workers", "2")
+    assert proc.returncode == 0, proc.stderr
+    assert "6/6 runs" in proc.stderr  # the progress bar
+    lines = out.read_text().splitlines()
+    assert lines[0] == ("L,theta_dot0,f_u_hz,f_theta_hz,zones_visited,axial_ratio,switches,"
+                        "energy_drift,status")
+    assert len(lines) == 7 and all(line.endswith(",ok") for line in lines[1:])
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--vary", "Q=1,2"], "must be one of"), (["--vary", "L=1:2"], "START:STOP:COUNT"),
+    (["--vary", "L=1,2", "--J", "-1"], "J must"),
+])
+def test_sweep_bad_input_exit_2(args, needle, tmp_path):
+    proc = run_cli("sweep", "--preset", "fig22", "--out", str(tmp_path / "x.csv"), *args)
+    assert proc.returncode == 2 and needle in proc.stderr and proc.stderr.count("\n") == 1

@@ -1,0 +1,286 @@
+"""Parameter studies: one or two parameters varied over a base case (issue: sweeps).
+
+``sweep(base, [Vary("L", ...), Vary("theta_dot0", ...)])`` runs every combination
+and returns a `SweepTable`, one row per run, in a fixed order (the first parameter
+varies slowest) whichever way it ran: serially, on local processes (the default,
+all cores, kernels warmed in each worker) or on a Dask cluster (a
+``dask.distributed.Client`` or a scheduler address). A run that fails or escapes
+is a row with its status; it never ends the sweep.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import os
+import threading
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import dataclass
+
+import numpy as np
+
+from .analysis import dominant_frequency
+from .simulate import initial_state, simulate
+from .springs import FORMULATIONS, SPRING_MODELS, make_spring
+from .system import ZONE_NAMES, System
+
+NUMERIC = ("m", "J", "L", "u0", "theta0", "u_dot0", "theta_dot0", "a", "b", "c")
+VARIABLE = NUMERIC + ("formulation", "model")
+METRICS = ("f_u_hz", "f_theta_hz", "zones_visited", "axial_ratio", "switches",
+           "energy_drift", "status")
+UNITS = {"m": "kg", "J": "kg·m²", "L": "m", "u0": "m", "theta0": "rad", "u_dot0": "m/s",
+         "theta_dot0": "rad/s", "a": "SI", "b": "SI", "c": "SI", "f_u_hz": "Hz",
+         "f_theta_hz": "Hz", "axial_ratio": "", "switches": "", "energy_drift": ""}
+
+
+@dataclass(frozen=True)
+class Vary:
+    """A parameter and the values it takes."""
+
+    name: str
+    values: tuple
+
+    def __post_init__(self):
+        if self.name not in VARIABLE:
+            raise ValueError(f"vary: parameter must be one of {', '.join(VARIABLE)}, "
+                             f"got {self.name!r}")
+        if len(self.values) == 0:
+            raise ValueError(f"vary {self.name}: no values")
+        if self.name in NUMERIC:
+            vals = tuple(float(v) for v in self.values)
+            bad = [v for v in vals if not math.isfinite(v)]
+            if bad:
+                raise ValueError(f"vary {self.name}: values must be finite, got {bad[0]!r}")
+        else:
+            allowed = FORMULATIONS if self.name == "formulation" else tuple(SPRING_MODELS)
+            vals = tuple(str(v) for v in self.values)
+            bad = [v for v in vals if v not in allowed]
+            if bad:
+                raise ValueError(f"vary {self.name}: must be among {', '.join(allowed)}, "
+                                 f"got {bad[0]!r}")
+        object.__setattr__(self, "values", vals)
+
+    @classmethod
+    def parse(cls, text: str) -> Vary:
+        """``NAME=START:STOP:COUNT`` (COUNT values, both ends included) or
+        ``NAME=v1,v2,...``."""
+        name, sep, spec = text.partition("=")
+        name = name.strip()
+        if not sep or not spec.strip():
+            raise ValueError(f"--vary must look like NAME=START:STOP:COUNT or NAME=v1,v2; "
+                             f"got {text!r}")
+        if ":" in spec:
+            parts = spec.split(":")
+            if len(parts) != 3:
+                raise ValueError(f"--vary {name}: a range is START:STOP:COUNT, got {spec!r}")
+            try:
+                start, stop = float(parts[0]), float(parts[1])
+                count = int(parts[2])
+            except ValueError:
+                raise ValueError(f"--vary {name}: START:STOP:COUNT must be numbers, "
+                                 f"got {spec!r}") from None
+            if count < 1:
+                raise ValueError(f"--vary {name}: COUNT must be >= 1, got {count}")
+            return cls(name, tuple(np.linspace(start, stop, count)))
+        items = [s.strip() for s in spec.split(",") if s.strip()]
+        if name in NUMERIC:
+            try:
+                values = tuple(float(s) for s in items)
+            except ValueError:
+                raise ValueError(f"--vary {name}: values must be numbers, got {spec!r}") from None
+            return cls(name, values)
+        return cls(name, tuple(items))
+
+
+@dataclass
+class SweepTable:
+    """One row per run: the varied values, then the metrics (`METRICS`)."""
+
+    varied: tuple[str, ...]
+    rows: list[dict]
+
+    @property
+    def columns(self) -> tuple[str, ...]:
+        return (*self.varied, *METRICS)
+
+    def column(self, name: str) -> np.ndarray:
+        return np.array([r[name] for r in self.rows])
+
+    def to_csv(self, path_or_buffer) -> None:
+        close = False
+        if isinstance(path_or_buffer, (str, os.PathLike)):
+            path_or_buffer = open(path_or_buffer, "w", newline="")
+            close = True
+        try:
+            w = csv.writer(path_or_buffer)
+            w.writerow(self.columns)
+            for r in self.rows:
+                w.writerow([_fmt(r[c]) for c in self.columns])
+        finally:
+            if close:
+                path_or_buffer.close()
+
+
+def _fmt(v):
+    if isinstance(v, float):
+        return "" if math.isnan(v) else repr(v)
+    return v
+
+
+def run_case(params: dict, t_end: float, n_points: int) -> dict:
+    """Simulate one parameter set and reduce it to the sweep metrics."""
+    row = dict.fromkeys(METRICS, float("nan"))
+    row.update(zones_visited="", switches=0)
+    try:
+        coeffs = {k: params.get(k) for k in "abc"
+                  if k in SPRING_MODELS[params["model"]].coefficient_info}
+        system = System(params["m"], params["J"], params["L"],
+                        make_spring(params["model"], **coeffs), params["formulation"])
+        state = initial_state(system, u0=params["u0"], theta0=params["theta0"],
+                              u_dot0=params["u_dot0"], theta_dot0=params["theta_dot0"])
+        res = simulate(system, state, t_end=t_end, n_points=n_points)
+    except (ValueError, KeyError) as e:
+        row["status"] = f"invalid: {e}"
+        return row
+    scale = max(np.max(np.abs(res.delta1), initial=0.0), np.max(np.abs(res.delta2), initial=0.0),
+                1e-300)
+    fu = dominant_frequency(res.t, res.u, scale=scale).frequency_hz
+    ft = dominant_frequency(res.t, res.theta, scale=scale / system.L).frequency_hz
+    lt = system.L * np.max(np.abs(res.theta), initial=0.0)
+    mu = np.max(np.abs(res.u), initial=0.0)
+    row.update(
+        f_u_hz=float("nan") if fu is None else fu,
+        f_theta_hz=float("nan") if ft is None else ft,
+        zones_visited="-".join(ZONE_NAMES[z] for z in res.zones_visited),
+        axial_ratio=float(mu / lt) if lt > 0 else (float("inf") if mu > 0 else float("nan")),
+        switches=len(res.switches), energy_drift=res.energy_drift, status=res.status)
+    return row
+
+
+def _run_chunk(cases, t_end, n_points):
+    return [run_case(c, t_end, n_points) for c in cases]
+
+
+def _warm():
+    from .solvers import warmup
+    warmup()
+
+
+def _grid(base: dict, vary: Sequence[Vary]) -> list[dict]:
+    cases = [{}]
+    for v in vary:
+        cases = [{**c, v.name: x} for c in cases for x in v.values]
+    out = []
+    for c in cases:
+        p = {**base, **c}
+        if "model" in c and c["model"] != base.get("model"):
+            # another law: its own (article) coefficients unless varied too
+            defaults = SPRING_MODELS[c["model"]]().coefficients
+            for k in "abc":
+                if k not in c:
+                    p[k] = defaults.get(k)
+        out.append(p)
+    return out
+
+
+def sweep(base: dict, vary: Sequence[Vary], *, t_end: float | None = None,
+          n_points: int = 2001, workers: int | None = None, client=None,
+          chunk_size: int | None = None,
+          progress: Callable[[int, int], None] | None = None,
+          cancel: threading.Event | None = None) -> SweepTable:
+    """Run the grid of ``vary`` over ``base``.
+
+    Parameters
+    ----------
+    base : dict
+        Simulate parameters in snake case: model, a, b, c, m, J, L, u0, theta0,
+        u_dot0, theta_dot0, formulation (and optionally t_end), e.g. from
+        ``Preset.parameters()``.
+    vary : one or two `Vary`
+    workers : int, optional
+        Local processes; default all cores; 0 or 1 runs in this process.
+    client : dask.distributed.Client or str, optional
+        Run on this Dask cluster (a client or a scheduler address) instead.
+    progress : callable(done, total), optional
+    cancel : threading.Event, optional
+        Set it to stop: pending runs are dropped and marked ``cancelled``.
+    """
+    vary = list(vary)
+    if not 1 <= len(vary) <= 2:
+        raise ValueError(f"vary one or two parameters, got {len(vary)}")
+    names = [v.name for v in vary]
+    if len(set(names)) != len(names):
+        raise ValueError(f"vary each parameter once, got {names}")
+    t_end = float(t_end if t_end is not None else base.get("t_end", 1.0))
+    cases = _grid(base, vary)
+    total = len(cases)
+    workers = (os.cpu_count() or 1) if workers is None else workers
+    if chunk_size is None:
+        n_exec = workers if client is None else 8
+        chunk_size = max(1, min(200, total // max(1, 4 * n_exec)))
+    chunks = [list(range(i, min(total, i + chunk_size))) for i in range(0, total, chunk_size)]
+    results: list[dict | None] = [None] * total
+    done = 0
+
+    def record(idx, rows):
+        nonlocal done
+        for i, r in zip(idx, rows):
+            results[i] = r
+        done += len(idx)
+        if progress:
+            progress(done, total)
+
+    if client is not None:
+        _run_dask(client, cases, chunks, t_end, n_points, record, cancel)
+    elif workers <= 1:
+        _warm()
+        for idx in chunks:
+            if cancel is not None and cancel.is_set():
+                break
+            record(idx, _run_chunk([cases[i] for i in idx], t_end, n_points))
+    else:
+        with ProcessPoolExecutor(max_workers=workers, initializer=_warm) as ex:
+            pending = {ex.submit(_run_chunk, [cases[i] for i in idx], t_end, n_points): idx
+                       for idx in chunks}
+            try:
+                while pending:
+                    finished, _ = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
+                    for f in finished:
+                        record(pending.pop(f), f.result())
+                    if cancel is not None and cancel.is_set():
+                        for f in pending:
+                            f.cancel()
+                        break
+            finally:
+                ex.shutdown(wait=True, cancel_futures=True)
+    rows = []
+    for c, r in zip(cases, results):
+        if r is None:
+            r = dict.fromkeys(METRICS, float("nan"))
+            r.update(zones_visited="", switches=0, status="cancelled")
+        rows.append({**{n: c[n] for n in names}, **r})
+    return SweepTable(tuple(names), rows)
+
+
+def _run_dask(client, cases, chunks, t_end, n_points, record, cancel):
+    from dask.distributed import Client, as_completed
+
+    own = False
+    if isinstance(client, str):
+        client = Client(client)
+        own = True
+    try:
+        futures = {}
+        for idx in chunks:
+            f = client.submit(_run_chunk, [cases[i] for i in idx], t_end, n_points, pure=False)
+            futures[f] = idx
+        ac = as_completed(list(futures))
+        for f in ac:
+            record(futures[f], f.result())
+            if cancel is not None and cancel.is_set():
+                client.cancel([g for g in futures if not g.done()])
+                break
+    finally:
+        if own:
+            client.close()
