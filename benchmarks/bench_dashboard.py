@@ -78,7 +78,8 @@ def pct(xs, q):
 
 
 async def open_page(browser, url, names):
-    page = await browser.new_page()
+    ctx = await browser.new_context()  # a separate session, as a separate user has
+    page = await ctx.new_page()
     errors = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
@@ -86,22 +87,34 @@ async def open_page(browser, url, names):
     first = await page.wait_for_function(
         "(n) => { const d = window.Bokeh && window.Bokeh.documents[0];"
         " const m = d && d.get_model_by_name(n); return m && m.tags.length ? performance.now() : false; }",
-        arg=names[0], timeout=60000)
+        arg=names[0], timeout=120000, polling=20)
     first_ms = await first.json_value()
     await page.wait_for_timeout(300)
     await page.evaluate(HOOK, names)
     return page, errors, first_ms
 
 
+STEP_JS = """async ([handle, names, key]) => {
+  // one keyboard step, timed in the page: keydown on the slider handle, then wait
+  // for the next data change of every named source (no driver round trips)
+  const got = window.__lat.got;
+  const before = names.map(n => got[n].length);
+  const t0 = performance.now();
+  handle.dispatchEvent(new KeyboardEvent('keydown', {key, code: key, bubbles: true, composed: true}));
+  handle.dispatchEvent(new KeyboardEvent('keyup', {key, code: key, bubbles: true, composed: true}));
+  const deadline = t0 + 30000;
+  while (!names.every((n, j) => got[n].length > before[j])) {
+    if (performance.now() > deadline) throw new Error('no new data within 30 s');
+    await new Promise(r => setTimeout(r, 2));
+  }
+  return Math.max(...names.map((n, j) => got[n][before[j]])) - t0;
+}"""
+
+
 async def step(page, names, i, timeout=30000):
-    handle = page.locator(".fd-theta_dot0 .noUi-handle")
-    await handle.press("ArrowRight" if (i // 40) % 2 == 0 else "ArrowLeft")
-    await page.wait_for_function(
-        "([names, i]) => names.every(n => window.__lat.got[n].length > i)",
-        arg=[names, i], timeout=timeout)
-    return await page.evaluate(
-        "([names, i]) => Math.max(...names.map(n => window.__lat.got[n][i])) - window.__lat.key[i]",
-        [names, i])
+    handle = await page.locator(".fd-theta_dot0 .noUi-handle").element_handle()
+    key = "ArrowRight" if (i // 40) % 2 == 0 else "ArrowLeft"
+    return await page.evaluate(STEP_JS, [handle, names, key])
 
 
 async def run_steps(page, names, steps=None, duration=None, pause=0.1):
@@ -127,7 +140,7 @@ async def main_async(args, base):
             lat = await run_steps(page, names, steps=args.steps)
             results[label] = dict(median=statistics.median(lat), p95=pct(lat, 0.95),
                                   first=first_ms, errors=errors)
-            await page.close()
+            await page.context.close()
         m, d = results["minimal"], results["dashboard"]
         print(f"single session, {args.steps} keyboard steps on the θ̇0 slider "
               f"(keydown -> new data in every figure):")
@@ -148,7 +161,7 @@ async def main_async(args, base):
             allv = [v for x in lats if not isinstance(x, BaseException) for v in x]
             errs = sum(len(e) for _, e, _ in pages)
             for p, _, _ in pages:
-                await p.close()
+                await p.context.close()
             print(f"  {len(allv)} steps in {args.duration:.0f} s over {args.sessions} sessions: "
                   f"median {statistics.median(allv):.0f} ms, p95 {pct(allv, 0.95):.0f} ms "
                   f"= {pct(allv, 0.95) / d['p95']:.2f}x the single-session p95 (goal <= 3); "
