@@ -13,7 +13,7 @@ ENV DEBIAN_FRONTEND=noninteractive \
 # python3 and venv only where the base lacks them (a bare Debian base does)
 RUN if ! python3 -c "import venv, ensurepip" 2>/dev/null; then \
         apt-get update && apt-get install -y --no-install-recommends python3 python3-venv \
-        && rm -rf /var/lib/apt/lists/*; \
+        && apt-get clean && rm -rf /var/lib/apt/lists/* /var/cache/apt/*; \
     fi \
     && python3 -m venv /opt/venv
 ENV PATH=/opt/venv/bin:$PATH

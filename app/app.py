@@ -5,8 +5,6 @@ Serve with ``panel serve app/app.py`` from the repository root.
 
 from __future__ import annotations
 
-import ctypes
-import gc
 import io
 import logging
 import pathlib
@@ -23,7 +21,7 @@ sys.path[:] = [str(ROOT)] + [p for p in sys.path if p != str(ROOT)]
 if not hasattr(sys.modules.get("app"), "__path__"):
     sys.modules.pop("app", None)
 
-from app.state import CUSTOM, FlangeState, coefficient_label  # noqa: E402
+from app.state import CUSTOM, FlangeState, coefficient_label, free_session_memory  # noqa: E402
 from app.views import (DeltaView, SummaryView, TimeView, UThetaView,  # noqa: E402
                        response_source)
 from flangedyn.presets import PRESETS  # noqa: E402
@@ -244,24 +242,8 @@ class FlangeApp(pn.viewable.Viewer):
         return tpl
 
 
-def _session_destroyed(session_context):
-    # a closed session's figures and results are garbage now: free them at once
-    # rather than at the collector's leisure, and hand the freed pages back to the
-    # OS (glibc keeps them otherwise), so the server's memory comes back
-    gc.collect()
-    if _LIBC is not None:
-        _LIBC.malloc_trim(0)
-
-
-try:
-    _LIBC = ctypes.CDLL("libc.so.6")
-    _LIBC.malloc_trim
-except (OSError, AttributeError):
-    _LIBC = None
-
-
 def serve_app():
-    pn.state.on_session_destroyed(_session_destroyed)
+    pn.state.on_session_destroyed(free_session_memory)
     st = FlangeState()
     app = FlangeApp(state=st)
     if pn.state.location is not None:

@@ -7,6 +7,8 @@ message; the last good result stays.
 
 from __future__ import annotations
 
+import ctypes
+import gc
 import json
 import logging
 import math
@@ -19,6 +21,23 @@ from flangedyn.presets import PRESETS
 from flangedyn.springs import FORMULATION_HELP
 
 log = logging.getLogger("flangedyn.app")
+
+try:
+    _LIBC = ctypes.CDLL("libc.so.6")
+    _LIBC.malloc_trim
+except (OSError, AttributeError):
+    _LIBC = None
+
+
+def free_session_memory(session_context):
+    """On session close: collect the session's figures and results at once and
+    hand the freed pages back to the OS (glibc keeps them otherwise).
+
+    Lives here, not in app.py: Bokeh runs app.py as a throw-away module whose
+    globals are gone by the time a session is destroyed."""
+    gc.collect()
+    if _LIBC is not None:
+        _LIBC.malloc_trim(0)
 
 CUSTOM = "custom"
 _DEFAULT_COEFFS = {name: cls().coefficients for name, cls in fd.SPRING_MODELS.items()}

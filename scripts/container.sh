@@ -46,7 +46,8 @@ base() {
 case "$cmd" in
   build)
     base
-    pm build --network host --build-arg BASE=localhost/debian:bookworm -t "$tag" . ;;
+    # docker format: the OCI format has no HEALTHCHECK
+    pm build --format docker --network host --build-arg BASE=localhost/debian:bookworm -t "$tag" . ;;
   podman)
     shift; pm "$@" ;;
   *) echo "usage: $0 build [TAG] | podman ARGS..." >&2; exit 2 ;;
