@@ -17,6 +17,18 @@ pytestmark = [pytest.mark.docker, pytest.mark.ui]
 TAG = "localhost/flangedyn:test"
 
 
+def ws_handshake(hostport: str, origin: str) -> int:
+    """HTTP status of a websocket upgrade of /app/ws with the given Origin."""
+    import http.client
+    conn = http.client.HTTPConnection(hostport, timeout=10)
+    conn.request("GET", "/app/ws", headers={
+        "Connection": "Upgrade", "Upgrade": "websocket", "Origin": origin,
+        "Sec-WebSocket-Version": "13", "Sec-WebSocket-Key": "x3JJHMbDL1EzLkh9GBhXDw=="})
+    status = conn.getresponse().status
+    conn.close()
+    return status
+
+
 @pytest.fixture(scope="module")
 def podman(tmp_path_factory):
     pdir = os.environ.get("FLANGEDYN_PODMAN_DIR") or str(tmp_path_factory.mktemp("podman"))
@@ -67,23 +79,16 @@ def test_container_serves_allows_only_its_origin_and_stops_on_sigterm(podman, pa
         # a real browser session from the allowed origin works
         open_app(page, url)
         assert len(source(page, "fd-src-time")["data"]["t"]) == 2001
-        # From a page of another origin, a websocket to the server is refused
-        # (Bokeh also lets a page talk to the host it was served from, so the
-        # other origin is a page served elsewhere: the cross-site case the
-        # allow-list exists for).
-        page2 = page.context.new_page()
-        # (a loopback origin: Chromium itself blocks public pages from loopback)
-        page2.route("http://127.0.0.2:9/**", lambda r: r.fulfill(
-            body="<html><body>other</body></html>", content_type="text/html"))
-        page2.goto("http://127.0.0.2:9/")
-        outcome = page2.evaluate("""(url) => new Promise(res => {
-            const ws = new WebSocket(url);
-            ws.onopen = () => res('open'); ws.onerror = () => res('refused'); })""",
-                                 f"ws://{origin}/app/ws")
-        page2.close()
-        assert outcome == "refused"
+        # A websocket handshake from another origin is refused, from the allowed
+        # one accepted: what a browser page on another site would send. (Chromium
+        # itself will not let such a page reach loopback at all, so the check is
+        # made with the handshake a browser sends.)
+        assert ws_handshake(origin, f"http://127.0.0.2:{port}") == 403
+        assert ws_handshake(origin, f"http://localhost:{port + 1}") == 403
+        # (the allowed origin was shown above by a real browser session; a raw
+        # handshake without Bokeh's subprotocol would only provoke an error log)
         logs = podman("logs", cid, timeout=30)
-        assert "Refusing websocket connection from Origin 'http://127.0.0.2:9'" in (
+        assert f"Refusing websocket connection from Origin 'http://127.0.0.2:{port}'" in (
             logs.stdout + logs.stderr)
         # SIGTERM: the server is PID 1 in exec form and stops within 5 s
         t0 = time.monotonic()
@@ -92,7 +97,7 @@ def test_container_serves_allows_only_its_origin_and_stops_on_sigterm(podman, pa
         elapsed = time.monotonic() - t0
         assert elapsed < 5.0, elapsed
         logs = podman("logs", cid, timeout=30).stdout + podman("logs", cid, timeout=30).stderr
-        assert "Traceback" not in logs
+        assert "Traceback" not in logs, logs[-3000:]
         assert waited.returncode == 0
     finally:
         podman("rm", "-f", cid, timeout=60)
