@@ -65,6 +65,25 @@ def _finite(name: str, value, unit: str) -> float:
     return v
 
 
+def _nonzero_roots(p1: float, p2: float, p3: float) -> list[float]:
+    """Finite real roots of p1 + p2 δ + p3 δ² (the non-zero roots of the force),
+    by the cancellation-free quadratic formula; robust to a vanishing p3."""
+    if p3 == 0.0:
+        return [] if p2 == 0.0 else [-p1 / p2]
+    with np.errstate(all="ignore"):
+        disc = p2 * p2 - 4.0 * p3 * p1
+        if not math.isfinite(disc):  # scale to avoid overflow
+            sc = max(abs(p1), abs(p2), abs(p3))
+            return _nonzero_roots(p1 / sc, p2 / sc, p3 / sc)
+        if disc < 0:
+            return []
+        q = -0.5 * (p2 + math.copysign(math.sqrt(disc), p2))
+        roots = [p1 / q] if q != 0 else []
+        if q != 0:
+            roots.append(q / p3)
+    return sorted(r for r in roots if math.isfinite(r) and r != 0.0)
+
+
 @dataclass(frozen=True)
 class SpringLaw:
     """Base class; see the module docstring for the contract."""
@@ -158,9 +177,7 @@ class PolynomialSpring(SpringLaw):
         # negative out to infinity on it; past its outermost root the force pushes
         # outward and grows, so three times that root is beyond any return.
         p1, p2, p3 = self.force_poly(formulation)
-        roots = np.roots([p3, p2, p1]) if p3 != 0 else (
-            np.array([-p1 / p2]) if p2 != 0 else np.array([]))
-        real = [r.real for r in np.atleast_1d(roots) if abs(r.imag) <= 1e-12 * abs(r)]
+        real = _nonzero_roots(p1, p2, p3)
         lo, hi = -math.inf, math.inf
         far_neg = p3 < 0 or (p3 == 0 and p2 > 0)   # f/δ -> -inf as δ -> -inf
         far_pos = p3 < 0 or (p3 == 0 and p2 < 0)
@@ -174,11 +191,7 @@ class PolynomialSpring(SpringLaw):
 
     def barriers(self, formulation: str = "paper") -> list[float]:
         """Real non-zero roots of the force: the tops of the potential barriers [m]."""
-        p1, p2, p3 = self.force_poly(formulation)
-        roots = np.roots([p3, p2, p1]) if p3 != 0 else (
-            np.array([-p1 / p2]) if p2 != 0 else np.array([]))
-        return sorted(float(r.real) for r in np.atleast_1d(roots)
-                      if abs(r.imag) <= 1e-12 * abs(r))
+        return _nonzero_roots(*self.force_poly(formulation))
 
 
 @dataclass(frozen=True)

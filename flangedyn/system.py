@@ -128,9 +128,10 @@ class System:
 
     def energy(self, delta1, delta2, delta_dot1, delta_dot2):
         """Total energy ``T + V(δ1) + V(δ2)`` [J] from spring coordinates."""
-        s, d = self.mass_matrix_delta[0]
-        d1, d2 = np.asarray(delta_dot1, float), np.asarray(delta_dot2, float)
-        kinetic = 0.5 * (s * d1 * d1 + 2 * d * d1 * d2 + s * d2 * d2)
+        # T in (u̇, θ̇), not as ½ δ̇ᵀ M_δ δ̇: when m and J/L² differ by orders of
+        # magnitude M_δ's entries nearly cancel and that form loses digits
+        ud, thd = self.from_delta(np.asarray(delta_dot1, float), np.asarray(delta_dot2, float))
+        kinetic = 0.5 * (self.m * ud * ud + self.J * thd * thd)
         return kinetic + self.potential(delta1) + self.potential(delta2)
 
     # ---- coordinates ---------------------------------------------------------

@@ -27,7 +27,10 @@ def systems(draw):
     return s
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+# derandomize: the same 200 examples on every CI run (no flaky CI); change the
+# seed or run with --hypothesis-seed to explore further
+@settings(max_examples=200, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
 @given(s=systems(), v=st.floats(-10, 10), w=st.floats(-10, 10),
        periods=st.floats(0.5, 20))
 def test_random_runs_are_finite_with_energy_bound_or_clear_status(s, v, w, periods):
