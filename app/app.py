@@ -158,10 +158,9 @@ class FlangeApp(pn.viewable.Viewer):
                         self.w_formulation, self.formulation_help, *rows, self.w_uncouple,
                         self.coupling, self.init_card, self.dl_csv, self.dl_json]
 
-    def _coupling_html(self, m, J, L):
-        try:
-            ratio = m * L * L / J
-        except (ZeroDivisionError, TypeError):
+    def _coupling_html(self, *_):  # bound to m, J, L so it redraws with them
+        ratio = self.state.coupling
+        if ratio is None:
             return "<span>mL²/J undefined</span>"
         unc = abs(ratio - 1) <= 1e-12
         color = "#1a7f37" if unc else "#8250df"

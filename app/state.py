@@ -103,10 +103,12 @@ class FlangeState(param.Parameterized):
     # ---- derived --------------------------------------------------------
     @property
     def coupling(self) -> float | None:
+        """mL²/J, or None while the typed values make it meaningless."""
         try:
-            return self.m * self.L**2 / self.J
-        except ZeroDivisionError:
+            r = self.m * self.L**2 / self.J
+        except (ZeroDivisionError, TypeError):
             return None
+        return r if math.isfinite(r) else None
 
     @property
     def formulation_help(self) -> str:

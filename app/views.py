@@ -9,7 +9,7 @@ import math
 import numpy as np
 import panel as pn
 import param
-from bokeh.models import (ColumnDataSource, DataRange1d, HoverTool, Label, LabelSet,
+from bokeh.models import (ColumnDataSource, DataRange1d, HoverTool, LabelSet,
                           Legend, Range1d)
 from bokeh.plotting import figure
 
@@ -254,14 +254,15 @@ class SummaryView(pn.viewable.Viewer):
         fd_ = info["dominant_frequency_hz"]
         notes = info["dominant_frequency_note"]
         rows = []
-        for z, mo in zone_modes(s).items():
+        modes = zone_modes(s)
+        for z, mo in modes.items():
             shapes = "; ".join(f"(u, Lθ) = ({mo.shapes[0, j]:+.3f}, {s.L * mo.shapes[1, j]:+.3f})"
                                for j in range(2))
             rows.append(f"<tr><td style='color:{ZONE_COLORS[z]};font-weight:bold'>{ZONE_NAMES[z]}"
                         f"</td><td>{mo.k1:.4g}</td><td>{mo.k2:.4g}</td>"
                         f"<td>{mo.frequencies_hz[0]:.4g}</td><td>{mo.frequencies_hz[1]:.4g}</td>"
                         f"<td>{shapes}</td></tr>")
-        lin = " (linearised at δ = 0)" if any(m.linearised for m in zone_modes(s).values()) else ""
+        lin = " (linearised at δ = 0)" if any(m.linearised for m in modes.values()) else ""
         mx = info["max_abs"]
         status_color = {"ok": "#1a7f37"}.get(res.status, "#b35900")
         coupled = "uncoupled (J = mL²)" if info["uncoupled"] else "inertially coupled"

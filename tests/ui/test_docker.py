@@ -11,7 +11,7 @@ import urllib.request
 
 import pytest
 
-from conftest import ROOT, free_port, generation, open_app, source, wait_http
+from conftest import ROOT, free_port, open_app, source, wait_http
 
 pytestmark = [pytest.mark.docker, pytest.mark.ui]
 TAG = "localhost/flangedyn:test"
