@@ -16,7 +16,7 @@ import math
 import param
 
 import flangedyn as fd
-from flangedyn.analysis import summary
+from flangedyn.analysis import json_safe, summary
 from flangedyn.presets import PRESETS
 from flangedyn.springs import FORMULATION_HELP
 
@@ -163,15 +163,7 @@ class FlangeState(param.Parameterized):
         return {k: getattr(self, k) for k in ("preset", *self.CONTROLS)}
 
     def summary_json(self) -> str:
-        def clean(x):
-            if isinstance(x, float) and not math.isfinite(x):
-                return None
-            if isinstance(x, dict):
-                return {k: clean(v) for k, v in x.items()}
-            if isinstance(x, (list, tuple)):
-                return [clean(v) for v in x]
-            return x
-        return json.dumps(clean(self.info), indent=1)
+        return json.dumps(json_safe(self.info), indent=1)
 
     @staticmethod
     def preset_values(name: str) -> dict:

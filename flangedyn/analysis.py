@@ -107,6 +107,17 @@ def dominant_frequency(t: np.ndarray, x: np.ndarray, *, min_cycles: float = 2.0,
     return Peak(float(f), "")
 
 
+def json_safe(x):
+    """A copy of nested dicts/lists with non-finite floats as None (strict JSON)."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: json_safe(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [json_safe(v) for v in x]
+    return x
+
+
 def summary(result: Result) -> dict:
     """Everything the CLI's ``--json`` and the dashboard's summary report."""
     s = result.system

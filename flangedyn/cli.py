@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import sys
 import time
 
@@ -30,17 +29,6 @@ class _Parser(argparse.ArgumentParser):
 def _fail(message: str) -> None:
     sys.stderr.write(f"flangedyn: error: {message}\n")
     raise SystemExit(2)
-
-
-def _clean(x):
-    """JSON-safe: NaN/inf -> null."""
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _clean(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_clean(v) for v in x]
-    return x
 
 
 def add_model_arguments(p: argparse.ArgumentParser) -> None:
@@ -117,7 +105,7 @@ def _cmd_simulate(args) -> int:
     info = analysis.summary(result)
     info["parameters"] = params
     if args.json:
-        print(json.dumps(_clean(info)))
+        print(json.dumps(analysis.json_safe(info)))
     else:
         _print_human(info, args.out)
     return 0  # an escaped motion is a result, not an error: see "status"
@@ -148,7 +136,7 @@ def _cmd_presets(args) -> int:
     rows = {name: {"title": p.title, **p.parameters(), "notes": p.notes}
             for name, p in PRESETS.items()}
     if args.json:
-        print(json.dumps(_clean(rows)))
+        print(json.dumps(analysis.json_safe(rows)))
         return 0
     for name, r in rows.items():
         coeffs = ", ".join(f"{k}={r[k]:.6g}" for k in "abc" if r[k] is not None)

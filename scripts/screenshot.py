@@ -37,7 +37,7 @@ def serve(port: int) -> subprocess.Popen:
     url = f"http://127.0.0.1:{port}/app"
     for _ in range(300):
         try:
-            urllib.request.urlopen(url, timeout=1)
+            urllib.request.urlopen(url, timeout=15)
             return proc
         except OSError:
             time.sleep(0.1)

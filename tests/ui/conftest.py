@@ -30,7 +30,7 @@ def wait_http(url: str, timeout: float = 60.0) -> None:
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         try:
-            urllib.request.urlopen(url, timeout=2)
+            urllib.request.urlopen(url, timeout=15)
             return
         except OSError:
             time.sleep(0.1)
