@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import os
 import pathlib
 import shutil
 import socket
@@ -70,6 +71,11 @@ def rss_mb(pid: int) -> float:
         if line.startswith("VmRSS:"):
             return int(line.split()[1]) / 1024
     return float("nan")
+
+
+def cpu_seconds(pid: int) -> float:
+    fields = pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def pct(xs, q):
@@ -155,8 +161,12 @@ async def main_async(args, base):
             for _ in range(args.sessions):
                 pages.append(await open_page(browser, base + "/app", DASH_SOURCES))
             print(f"{args.sessions} sessions open; server RSS {rss_mb(args.server_pid):.0f} MB")
+            cpu0, wall0 = cpu_seconds(args.server_pid), time.monotonic()
             lats = await asyncio.gather(*[run_steps(p, DASH_SOURCES, duration=args.duration)
                                           for p, _, _ in pages], return_exceptions=True)
+            cpu1, wall1 = cpu_seconds(args.server_pid), time.monotonic()
+            print(f"  server CPU while stepping: {cpu1 - cpu0:.1f} s in {wall1 - wall0:.1f} s "
+                  f"({100 * (cpu1 - cpu0) / (wall1 - wall0):.0f} % of one core)")
             failures = [x for x in lats if isinstance(x, BaseException)]
             allv = [v for x in lats if not isinstance(x, BaseException) for v in x]
             errs = sum(len(e) for _, e, _ in pages)
