@@ -22,6 +22,7 @@ if not hasattr(sys.modules.get("app"), "__path__"):
     sys.modules.pop("app", None)
 
 from app.state import CUSTOM, FlangeState, coefficient_label, free_session_memory  # noqa: E402
+from app.studies import StudiesView  # noqa: E402
 from app.views import (DeltaView, SummaryView, TimeView, UThetaView,  # noqa: E402
                        response_source)
 from flangedyn.presets import PRESETS  # noqa: E402
@@ -225,12 +226,15 @@ class FlangeApp(pn.viewable.Viewer):
                        pn.pane.SVG(str(ASSETS / "schematic.svg"), width=380,
                                    css_classes=["fd-schematic"]),
                        sizing_mode="stretch_width")
-        return pn.Column(self.message, summ,
-                         pn.Row(uth, dl, sizing_mode="stretch_width"),
-                         time_v,
-                         pn.Card(about, title="About the model", collapsed=True,
-                                 sizing_mode="stretch_width"),
-                         sizing_mode="stretch_width")
+        response = pn.Column(self.message, summ,
+                             pn.Row(uth, dl, sizing_mode="stretch_width"),
+                             time_v,
+                             pn.Card(about, title="About the model", collapsed=True,
+                                     sizing_mode="stretch_width"),
+                             sizing_mode="stretch_width")
+        # dynamic: the Studies tab is only rendered when it is opened
+        return pn.Tabs(("Response", response), ("Studies", StudiesView(state=self.state)),
+                       dynamic=True, css_classes=["fd-tabs"], sizing_mode="stretch_width")
 
     def template(self):
         # Bootstrap's template pulls nothing from a CDN: the page works offline

@@ -76,3 +76,28 @@ def test_summary_json_is_strict_json():
     st = FlangeState(preset="fig12")
     d = json.loads(st.summary_json())
     assert d["dominant_frequency_hz"]["u"] is None and d["parameters"]["model"] == "linear"
+
+
+def test_study_view_runs_a_sweep_of_the_current_case_and_loads_a_point():
+    from app.studies import StudiesView, proportional_fit
+    st = FlangeState()
+    view = StudiesView(state=st)
+    view.study.param.update(p1="L", start1=0.5, stop1=2.0, count1=4, workers=1)
+    view._start()
+    import time
+    for _ in range(300):
+        if view.study.table is not None and not view.run_btn.disabled:
+            break
+        time.sleep(0.05)
+    table = view.study.table
+    assert [r["status"] for r in table.rows] == ["ok"] * 4
+    np.testing.assert_array_equal(view.src.data["x"], [0.5, 1.0, 1.5, 2.0])
+    s, r2 = proportional_fit(np.asarray(view.src.data["x"]), np.asarray(view.src.data["ft"]))
+    assert r2 > 0.99 and "R²" in view.info.object
+    view._load_point("indices", [], [2])
+    assert st.L == 1.5 and st.result.system.L == 1.5
+    # two parameters: a map
+    view.study.param.update(p2="theta_dot0", start2=0.5, stop2=2.0, count2=3)
+    view.study.run({**st.parameters(), **st.coefficients()}, t_end=0.3, n_points=301)
+    view._show(view.study.table)
+    assert len(view.map_src.data["v"]) == 12 and view.heat.visible

@@ -158,3 +158,19 @@ def test_downloaded_csv_equals_the_library_result(page, server, tmp_path):
     import json
     summary = json.loads(jpath.read_text())
     assert summary["parameters"]["theta_dot0"] == 2.5 and summary["status"] == "ok"
+
+
+def test_studies_tab_runs_a_study_and_a_click_loads_the_case(page, server, console_errors):
+    open_app(page, server["url"])
+    page.get_by_text("Studies", exact=True).click()
+    count = page.locator(".fd-study-count1 input")
+    count.fill("5")
+    count.press("Enter")
+    page.locator(".fd-study-run button").click()
+    page.wait_for_function(
+        "() => { const d = window.Bokeh.documents[0].get_model_by_name('fd-src-study');"
+        " return d && d.data.x && d.data.x.length === 5; }", timeout=60000)
+    expect(page.locator(".fd-study-info")).to_contain_text("R²")
+    xs = source(page, "fd-src-study")["data"]["x"]
+    assert xs[0] == pytest.approx(0.4) and xs[-1] == pytest.approx(4.0)
+    assert console_errors == []
