@@ -128,9 +128,9 @@ class FlangeState(param.Parameterized):
         else:
             state = fd.initial_state(system, u0=self.u0, theta0=self.theta0,
                                      u_dot0=self.u_dot0, theta_dot0=self.theta_dot0)
-        for name, v, hi, unit in (("t_end", self.t_end, self.MAX_T_END, "s"),):
-            if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= hi):
-                raise ValueError(f"{name} must be > 0 and <= {hi:g} {unit}, got {v!r}")
+        v = self.t_end
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= self.MAX_T_END):
+            raise ValueError(f"t_end must be > 0 and <= {self.MAX_T_END:g} s, got {v!r}")
         if not (2 <= int(self.n_points) <= self.MAX_POINTS):
             raise ValueError(f"n_points must be from 2 to {self.MAX_POINTS}, got {self.n_points}")
         return system, state

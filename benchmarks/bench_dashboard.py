@@ -25,18 +25,16 @@ import asyncio
 import os
 import pathlib
 import shutil
-import socket
 import statistics
 import subprocess
 import sys
 import time
-import urllib.request
 
 from playwright.async_api import async_playwright
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync"]
+sys.path.insert(0, str(ROOT / "scripts"))
+from browser import CHROMIUM_ARGS as ARGS, free_port, wait_http  # noqa: E402
 # fd-src-time feeds the time histories and both planes; fd-src-zones the zone bands
 DASH_SOURCES = ["fd-src-time", "fd-src-zones", "fd-summary"]
 MIN_SOURCES = ["fd-src-minimal"]
@@ -58,12 +56,6 @@ HOOK = """(names) => {
   }
   return true;
 }"""
-
-
-def free_port():
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def rss_mb(pid: int) -> float:
@@ -199,12 +191,7 @@ def main():
     args.server_pid = server.pid
     base = f"http://{env_origin}"
     try:
-        for _ in range(600):
-            try:
-                urllib.request.urlopen(base + "/app", timeout=2)
-                break
-            except OSError:
-                time.sleep(0.1)
+        wait_http(base + "/app")
         # the minimal app's page is loaded once too, so both are warm
         rss0 = rss_mb(server.pid)
         asyncio.run(main_async(args, base))

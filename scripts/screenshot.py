@@ -9,24 +9,13 @@ from __future__ import annotations
 import argparse
 import pathlib
 import shutil
-import socket
 import subprocess
 import sys
-import time
-import urllib.request
 
+from browser import CHROMIUM_ARGS, free_port, wait_http
 from playwright.sync_api import sync_playwright
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-                 "--disable-background-networking", "--disable-component-update",
-                 "--disable-sync"]
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def serve(port: int) -> subprocess.Popen:
@@ -34,15 +23,12 @@ def serve(port: int) -> subprocess.Popen:
         [sys.executable, "-m", "panel", "serve", "app/app.py", "--port", str(port),
          "--address", "127.0.0.1", f"--allow-websocket-origin=127.0.0.1:{port}"],
         cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    url = f"http://127.0.0.1:{port}/app"
-    for _ in range(300):
-        try:
-            urllib.request.urlopen(url, timeout=15)
-            return proc
-        except OSError:
-            time.sleep(0.1)
-    proc.kill()
-    raise RuntimeError("the dashboard did not start")
+    try:
+        wait_http(f"http://127.0.0.1:{port}/app")
+    except RuntimeError:
+        proc.kill()
+        raise
+    return proc
 
 
 def main():
