@@ -71,6 +71,12 @@ class System:
 
     Validated at construction: a ``ValueError`` names the parameter, its unit and
     the value given.
+
+    Conditioning: the solvers work in spring coordinates (δ1, δ2), whose mass
+    matrix becomes ill-conditioned as mL²/J moves far from 1; round-off in u and
+    in the energy grows like eps·max(mL²/J, J/(mL²)) (energy drift ~1e-9 at
+    mL²/J ~ 1e-6). Within 1e-3 … 1e3 (the article uses 0.4 and 1) it stays at
+    round-off.
     """
 
     m: float
