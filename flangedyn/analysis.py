@@ -10,7 +10,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import eigh
 
 from .result import Result
 from .springs import Bilinear
@@ -47,7 +46,7 @@ def zone_modes(system: System) -> dict[int, ZoneModes]:
     for z, (t1, t2) in ZONE_SPRINGS.items():
         k1 = kt if t1 else kc
         k2 = kt if t2 else kc
-        w2, vec = eigh(system.stiffness_matrix(k1, k2), system.mass_matrix)
+        w2, vec = system.modes(k1, k2)
         scale = np.maximum(np.abs(vec[0]), np.abs(vec[1]) * system.L)
         vec = vec / scale
         # a deterministic sign: the larger component positive
@@ -138,6 +137,7 @@ def summary(result: Result) -> dict:
         "t_stop": result.t_stop,
         "energy_drift": result.energy_drift,
         "energy0_J": result.energy0,
+        "energy_scale_J": result.energy_scale,
         "zones_visited": [ZONE_NAMES[z] for z in result.zones_visited],
         "switches": [sw.as_dict() for sw in result.switches],
         "dominant_frequency_hz": {"u": fu.frequency_hz, "theta": fth.frequency_hz},

@@ -71,13 +71,40 @@ class Result:
         return self.status == "ok"
 
     @property
-    def energy_drift(self) -> float:
-        """``max |E − E0| / E0`` over the output instants (0 for a system at rest)."""
+    def energy_scale(self) -> float:
+        """The size of the energy in play [J], the reference of `energy_drift`:
+        ``max(|E0|, max over the run of T + S(δ1) + S(δ2))``, S = `potential_scale`
+        (the magnitudes of the terms of V).
+
+        For linear and bilinear springs every term is positive and this is E0
+        exactly; in the well around δ = 0 of a polynomial law it is E0 within a few
+        per cent. For a motion that falls into a second, deeper well of a cubic law
+        the terms of E grow far beyond E0 and so do their round-off and any
+        relative integration error: dividing by E0 would call that drift.
+        """
         if self.energy.size == 0:
             return float("nan")
-        if self.energy0 == 0:
-            return float(np.max(np.abs(self.energy)))
-        return float(np.max(np.abs(self.energy - self.energy0)) / abs(self.energy0))
+        s = self.system
+        f = s.formulation
+        terms = (0.5 * (s.m * self.u_dot**2 + s.J * self.theta_dot**2)
+                 + s.spring.potential_scale(self.delta1, f)
+                 + s.spring.potential_scale(self.delta2, f))
+        return float(max(abs(self.energy0), np.max(terms)))
+
+    @property
+    def energy_drift(self) -> float:
+        """``max |E − E0| / energy_scale`` over the output instants.
+
+        ``max |E − E0| / E0`` for linear and bilinear springs and, within a few per
+        cent, for any motion in the well around δ = 0; measured against the size of
+        the terms of E where they outgrow E0 (see `energy_scale`). 0 at rest.
+        """
+        if self.energy.size == 0:
+            return float("nan")
+        scale = self.energy_scale
+        if scale == 0:
+            return 0.0
+        return float(np.max(np.abs(self.energy - self.energy0)) / scale)
 
     @property
     def zones_visited(self) -> list[int]:

@@ -127,6 +127,12 @@ class SpringLaw:
     def potential(self, delta, formulation: str = "paper"):
         raise NotImplementedError
 
+    def potential_scale(self, delta, formulation: str = "paper"):
+        """Size of the numbers whose sum is V(δ) [J] (the sum of the magnitudes of
+        its terms, ≥ |V|). Round-off in V, and the energy error of an integrator
+        with a relative error control, grow with it rather than with V itself."""
+        return np.abs(self.potential(delta, formulation))
+
     def escape_limits(self, formulation: str = "paper") -> tuple[float, float]:
         """Deformations (lo < 0 < hi) beyond which the motion cannot come back.
 
@@ -171,6 +177,11 @@ class PolynomialSpring(SpringLaw):
         p1, p2, p3 = self.force_poly(formulation)
         d = np.asarray(delta, dtype=float)
         return d * d * (p1 / 2 + d * (p2 / 3 + d * p3 / 4))
+
+    def potential_scale(self, delta, formulation: str = "paper"):
+        p1, p2, p3 = self.force_poly(formulation)
+        d = np.abs(np.asarray(delta, dtype=float))
+        return d * d * (abs(p1) / 2 + d * (abs(p2) / 3 + d * abs(p3) / 4))
 
     def escape_limits(self, formulation: str = "paper") -> tuple[float, float]:
         # f/δ = p1 + p2 δ + p3 δ² is > 0 near 0. A side escapes when f/δ stays

@@ -125,6 +125,34 @@ class System:
         L = self.L
         return np.array([[k1 + k2, L * (k1 - k2)], [L * (k1 - k2), L * L * (k1 + k2)]])
 
+    def modes(self, k1: float, k2: float) -> tuple[np.ndarray, np.ndarray]:
+        """Normal modes of ``K_z φ = ω² M φ`` in (u, θ): (ω² ascending, Φ) with
+        ``Φᵀ M Φ = I``.
+
+        Solved in closed form for the symmetric 2×2 ``M^-½ K M^-½``, with the
+        smaller eigenvalue from the determinant (``λ_min = det / λ_max``) so it
+        keeps full relative accuracy however far apart the two frequencies are
+        (m vs J/L² over many decades); a general eigensolver loses it.
+        """
+        m, J, L = self.m, self.J, self.L
+        p = (k1 + k2) / m
+        q = L * L * (k1 + k2) / J
+        r = L * (k1 - k2) / math.sqrt(m * J)
+        lam_big = 0.5 * (p + q) + math.hypot(0.5 * (p - q), r)
+        lam_small = (4.0 * k1 * k2 * L * L / (m * J)) / lam_big
+        # unit eigenvector (c, s) of λ_max, each form free of cancellation; an
+        # exactly diagonal matrix keeps exactly axis-aligned shapes
+        if r == 0.0:
+            c, s = (1.0, 0.0) if p >= q else (0.0, 1.0)
+        else:
+            c, s = (lam_big - q, r) if p >= q else (r, lam_big - p)
+            norm = math.hypot(c, s)
+            c, s = c / norm, s / norm
+        # columns: the small eigenvalue's vector (−s, c), then the big one's (c, s)
+        shapes = np.array([[-s / math.sqrt(m), c / math.sqrt(m)],
+                           [c / math.sqrt(J), s / math.sqrt(J)]])
+        return np.array([lam_small, lam_big]), shapes
+
     # ---- forces and energy -------------------------------------------------
     def force(self, delta):
         return self.spring.force(delta, self.formulation)

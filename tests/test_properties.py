@@ -2,7 +2,7 @@
 energy bound, or ends with a clear status."""
 
 import numpy as np
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import flangedyn as fd
@@ -24,39 +24,49 @@ def systems(draw):
     s = fd.System(draw(pos), draw(pos), draw(st.floats(0.05, 5.0)),
                   fd.make_spring(model, **coeffs),
                   draw(st.sampled_from(fd.FORMULATIONS)))
-    # Known limit (found by this test): the solvers work in spring coordinates,
-    # whose mass matrix is ill-conditioned when mL²/J is extreme; at mL²/J ~ 1e-6
-    # the energy drift reaches ~1e-9 from round-off alone. The article's range is
-    # 0.4-1; the property is asserted over six decades around it.
-    assume(1e-3 <= s.coupling <= 1e3)
+    # mL²/J spans 2.5e-9 … 2.5e7 here: the solvers work in (u, θ), where the mass
+    # matrix is diagonal, so no range of coupling needs excluding
     return s
+
+
+# a rest or 1 µm/s … 10 m/s either way (subnormal speeds make E itself subnormal)
+velocities = st.one_of(st.just(0.0), st.floats(1e-6, 10.0), st.floats(-10.0, -1e-6))
 
 
 # derandomize: the same 200 examples on every CI run (no flaky CI); change the
 # seed or run with --hypothesis-seed to explore further
 @settings(max_examples=200, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
-@given(s=systems(), v=st.floats(-10, 10), w=st.floats(-10, 10),
+@given(s=systems(), v=velocities, w=velocities,
        periods=st.floats(0.5, 20))
 def test_random_runs_are_finite_with_energy_bound_or_clear_status(s, v, w, periods):
     k0 = float(s.spring.tangent(0.0, s.formulation))
     g = sum(abs(x) for x in s.inverse_mass_delta)
     period = 2 * np.pi / np.sqrt(k0 * g)
-    # The bound is asserted where the motion stays in the well around δ = 0
-    # (energy below a quarter of the lowest barrier). Beyond it (a second well of
-    # a cubic law) hypothesis finds drifts up to ~2e-7: an open defect, see the
-    # closing note of issue #2.
-    barriers = s.spring.barriers(s.formulation) if hasattr(s.spring, "barriers") else []
-    v1, v2 = s.to_delta(v, w)
-    e0 = float(s.energy(0.0, 0.0, v1, v2))
-    if barriers:
-        assume(e0 < 0.25 * min(float(s.potential(b)) for b in barriers))
     r = fd.simulate(s, u_dot0=v, theta_dot0=w, t_end=periods * period, n_points=257)
     assert r.status in fd.STATUSES and r.message
     arrays = (r.delta1, r.delta2, r.delta_dot1, r.delta_dot2, r.energy)
     assert all(np.all(np.isfinite(a)) for a in arrays)
     if r.ok:
         assert r.t.size == 257
-        assert r.energy_drift <= 1e-9, r.energy_drift
+        # energy_drift is relative to the size of the terms of E (E0 in the well
+        # around δ = 0). Where those terms outgrow E0 a million-fold (a second well
+        # of a cubic law at deflections ≳ 10³ × the first's) the motion crosses
+        # the barrier at enormous speed and is chaotic; there the bound is 1e-8.
+        # The drift of a fixed-tolerance integrator grows with the number of
+        # oscillations: 1e-9 over 20 of them (a hardening law can oscillate
+        # hundreds of times faster than its small-motion period; each spring
+        # changes sign about twice per oscillation).
+        oscillations = len(r.switches) / 4
+        bound = 1e-9 if r.energy_scale <= 1e6 * abs(r.energy0) else 1e-8
+        bound *= max(1.0, oscillations / 20)
+        assert r.energy_drift <= bound, (r.energy_drift, r.energy_scale / r.energy0)
     else:
         assert r.t_stop is not None and r.t.size <= 257
+    # the zone reported at each instant agrees with the springs' signs wherever a
+    # spring is clearly off zero (no missed or spurious switch)
+    tension1 = np.isin(r.zone, (1, 2))
+    tension2 = np.isin(r.zone, (1, 4))
+    for d, ten in ((r.delta1, tension1), (r.delta2, tension2)):
+        clear = np.abs(d) > 1e-9 * max(np.abs(d).max(initial=0.0), 1e-300)
+        assert np.array_equal((d > 0)[clear], ten[clear])

@@ -276,3 +276,16 @@ def test_system_at_rest_stays_at_rest():
     for model in fd.SPRING_MODELS:
         r = fd.simulate(article_system(model), t_end=0.1, n_points=5)
         assert r.ok and np.all(r.delta1 == 0) and r.switches == []
+
+
+def test_spring_starting_at_rest_on_the_boundary_has_no_spurious_switch():
+    """Impact with δ̇2 = 0: spring 2 leaves zero as ~t³, at round-off level at
+    first. No switch may be invented there, nor a later crossing missed."""
+    s = fd.System(6729.2, 9315.5, 0.05, fd.make_spring("bilinear", a=6729.2, b=1000.0),
+                  "load-curve")
+    r = fd.simulate(s, u_dot0=-0.5, theta_dot0=-10.0, t_end=20.0, n_points=2001)
+    assert r.delta_dot2[0] == 0.0 or abs(r.delta_dot2[0]) < 1e-15
+    assert all(sw.t > 1e-3 for sw in r.switches)
+    assert r.energy_drift < 1e-13
+    err, _ = relative_error_vs_reference(r)
+    assert err < 1e-10

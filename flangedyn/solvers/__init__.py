@@ -144,8 +144,16 @@ def solve_dop853(p: Problem) -> Result:
     p1, p2, p3 = s.spring.force_poly(s.formulation)
     g11, g12 = s.inverse_mass_delta
     lo, hi = s.spring.escape_limits(s.formulation)
-    y0 = np.array([*p.delta0, *p.delta_dot0], dtype=float)
-    atol = p.rtol * np.array([p.delta_scale] * 2 + [p.velocity_scale] * 2)
+    y0 = np.array([p.initial.u, p.initial.theta, p.initial.u_dot, p.initial.theta_dot],
+                  dtype=float)
+    L = s.L
+    # each coordinate at the amplitude its share of the energy allows (small-motion
+    # stiffness k0: V = k0 u² for u alone, k0 L² θ² for θ alone), or its start
+    e0 = abs(float(s.energy(*p.delta0, *p.delta_dot0)))
+    k0 = float(s.spring.tangent(0.0, s.formulation))
+    reach = np.array([math.sqrt(e0 / k0), math.sqrt(e0 / k0) / L,
+                      math.sqrt(2 * e0 / s.m), math.sqrt(2 * e0 / s.J)])
+    atol = p.rtol * np.maximum(np.maximum(reach, np.abs(y0)), 1e-300)
     w_max = math.sqrt(abs(p1) * (abs(g11) + abs(g12)))
     fixed = p.fixed_step is not None
     h0 = p.fixed_step if fixed else 2 * math.pi / w_max / 100
@@ -157,13 +165,13 @@ def solve_dop853(p: Problem) -> Result:
     while True:
         sw_t, sw_f, sw_to = np.empty(cap), np.empty(cap, np.int8), np.empty(cap, np.int8)
         status, k, nsw, t_stop, nsteps, nrej = dop853.integrate(
-            y0, p.t, p.t_end, g11, g12, p1, p2, p3, p.rtol, atol, h0, fixed,
-            lo, hi, tension0, sw_t, sw_f, sw_to, 20_000_000, out)
+            y0, p.t, p.t_end, L, 1.0 / s.m, L / s.J, p1, p2, p3, p.rtol, atol, h0,
+            fixed, lo, hi, tension0, sw_t, sw_f, sw_to, 20_000_000, out)
         if status != dop853.SWITCH_CAPACITY:
             break
         cap *= 4
     seconds = time.perf_counter() - t0
-    outs = (out[:, 0], out[:, 1], out[:, 2], out[:, 3])
+    outs = (*s.to_delta(out[:, 0], out[:, 1]), *s.to_delta(out[:, 2], out[:, 3]))
     d1, d2, v1, v2 = (o[:k] for o in outs)
     zone = s.zone(d1, d2, v1, v2).astype(np.int8) if k else np.empty(0, np.int8)
     switches = _switches(sw_t, sw_f, sw_to, nsw)

@@ -3,7 +3,11 @@
 The method is exactly scipy's ``DOP853`` (same Butcher tableau, taken from
 ``scipy.integrate._ivp.dop853_coefficients``, same 5th/3rd-order error estimate,
 same step-size controller and 7th-order dense output), compiled for the 4-state
-system ``δ̈ = −G f(δ)`` with ``f(δ) = p1 δ + p2 δ² + p3 δ³``. Compiling the whole
+system ``m ü = −(f(δ1) + f(δ2))``, ``J θ̈ = −L (f(δ1) − f(δ2))``, ``δ1,2 = u ± Lθ``,
+``f(δ) = p1 δ + p2 δ² + p3 δ³``. The state is (u, θ, u̇, θ̇): there the mass matrix
+is diagonal, so the error control sees the axial and the rotational motion each
+at its own scale however far apart m and J/L² are (in spring coordinates one of
+them is a small difference of two large numbers). Compiling the whole
 loop removes the per-step Python overhead that dominates ``solve_ivp`` on a small
 system.
 
@@ -40,15 +44,15 @@ _ERR_EXP = -1.0 / 8.0
 
 
 @njit(cache=True, inline="always")
-def _rhs(y, out, g11, g12, p1, p2, p3):
-    d1 = y[0]
-    d2 = y[1]
+def _rhs(y, out, L, inv_m, l_over_j, p1, p2, p3):
+    d1 = y[0] + L * y[1]
+    d2 = y[0] - L * y[1]
     f1 = d1 * (p1 + d1 * (p2 + d1 * p3))
     f2 = d2 * (p1 + d2 * (p2 + d2 * p3))
     out[0] = y[2]
     out[1] = y[3]
-    out[2] = -(g11 * f1 + g12 * f2)
-    out[3] = -(g12 * f1 + g11 * f2)
+    out[2] = -(f1 + f2) * inv_m
+    out[3] = -(f1 - f2) * l_over_j
 
 
 @njit(cache=True)
@@ -65,9 +69,9 @@ def _dense(F, y_old, x, i):
 
 
 @njit(cache=True)
-def integrate(y0, t_out, t_end, g11, g12, p1, p2, p3, rtol, atol, h0, fixed,
+def integrate(y0, t_out, t_end, L, inv_m, l_over_j, p1, p2, p3, rtol, atol, h0, fixed,
               esc_lo, esc_hi, tension0, sw_t, sw_from, sw_to, max_steps, out):
-    """Integrate from ``y0 = (δ1, δ2, δ̇1, δ̇2)`` to ``t_end``.
+    """Integrate from ``y0 = (u, θ, u̇, θ̇)`` to ``t_end``.
 
     Writes the state at ``t_out`` into ``out`` (n, 4) and zone switches into the
     ``sw_*`` arrays. With ``fixed`` true every step has length ``h0`` (for
@@ -81,7 +85,7 @@ def integrate(y0, t_out, t_end, g11, g12, p1, p2, p3, rtol, atol, h0, fixed,
     y_new = np.empty(4)
     tmp = np.empty(4)
     f = np.empty(4)
-    _rhs(y, f, g11, g12, p1, p2, p3)
+    _rhs(y, f, L, inv_m, l_over_j, p1, p2, p3)
     t = 0.0
     k = 0
     while k < n and t_out[k] <= 0.0:
@@ -119,13 +123,13 @@ def integrate(y0, t_out, t_end, g11, g12, p1, p2, p3, rtol, atol, h0, fixed,
                     for j in range(s):
                         acc += _A[s, j] * K[j, c]
                     tmp[c] = y[c] + h * acc
-                _rhs(tmp, K[s], g11, g12, p1, p2, p3)
+                _rhs(tmp, K[s], L, inv_m, l_over_j, p1, p2, p3)
             for c in range(4):
                 acc = 0.0
                 for j in range(_NS):
                     acc += _B[j] * K[j, c]
                 y_new[c] = y[c] + h * acc
-            _rhs(y_new, K[_NS], g11, g12, p1, p2, p3)
+            _rhs(y_new, K[_NS], L, inv_m, l_over_j, p1, p2, p3)
             # error estimate (scipy's _estimate_error_norm)
             e5 = 0.0
             e3 = 0.0
@@ -168,8 +172,12 @@ def integrate(y0, t_out, t_end, g11, g12, p1, p2, p3, rtol, atol, h0, fixed,
         if not finite:
             return NON_FINITE, k, nsw, t, nsteps, nrej
         # does this step need the interpolant?
-        new_t1 = y_new[0] > 0.0 or (y_new[0] == 0.0 and y_new[2] >= 0.0)
-        new_t2 = y_new[1] > 0.0 or (y_new[1] == 0.0 and y_new[3] >= 0.0)
+        n1 = y_new[0] + L * y_new[1]
+        n2 = y_new[0] - L * y_new[1]
+        nv1 = y_new[2] + L * y_new[3]
+        nv2 = y_new[2] - L * y_new[3]
+        new_t1 = n1 > 0.0 or (n1 == 0.0 and nv1 >= 0.0)
+        new_t2 = n2 > 0.0 or (n2 == 0.0 and nv2 >= 0.0)
         crossing = (new_t1 != tension[0]) or (new_t2 != tension[1])
         if crossing or (k < n and t_out[k] <= t_new):
             for s in range(_NS + 1, 16):
@@ -178,7 +186,7 @@ def integrate(y0, t_out, t_end, g11, g12, p1, p2, p3, rtol, atol, h0, fixed,
                     for j in range(s):
                         acc += _A[s, j] * K[j, c]
                     tmp[c] = y[c] + h * acc
-                _rhs(tmp, K[s], g11, g12, p1, p2, p3)
+                _rhs(tmp, K[s], L, inv_m, l_over_j, p1, p2, p3)
             for c in range(4):
                 dy = y_new[c] - y[c]
                 F[0, c] = dy
@@ -202,7 +210,10 @@ def integrate(y0, t_out, t_end, g11, g12, p1, p2, p3, rtol, atol, h0, fixed,
                         mid = 0.5 * (lo + hi)
                         if mid <= lo or mid >= hi:
                             break
-                        if (_dense(F, y, mid, i) >= 0.0) == side:
+                        um = _dense(F, y, mid, 0)
+                        lth = L * _dense(F, y, mid, 1)
+                        dm = um + lth if i == 0 else um - lth
+                        if (dm >= 0.0) == side:
                             lo = mid
                         else:
                             hi = mid
@@ -230,6 +241,8 @@ def integrate(y0, t_out, t_end, g11, g12, p1, p2, p3, rtol, atol, h0, fixed,
         for c in range(4):
             y[c] = y_new[c]
             f[c] = K[_NS, c]
-        if y[0] < esc_lo or y[1] < esc_lo or y[0] > esc_hi or y[1] > esc_hi:
+        d1 = y[0] + L * y[1]
+        d2 = y[0] - L * y[1]
+        if d1 < esc_lo or d2 < esc_lo or d1 > esc_hi or d2 > esc_hi:
             return ESCAPED, k, nsw, t, nsteps, nrej
     return OK, k, nsw, t, nsteps, nrej

@@ -23,7 +23,6 @@ import math
 
 import numpy as np
 from numba import njit
-from scipy.linalg import eigh
 
 # kernel status codes
 OK, SWITCH_CAPACITY, SWITCH_LIMIT = 0, 1, 2
@@ -31,23 +30,35 @@ _SAMPLES_PER_PERIOD = 32.0
 
 
 def zone_modes_delta(system, k_tension: float, k_compression: float):
-    """Per-zone ω [rad/s] (2,), mode shapes Φ (2, 2) in (δ1, δ2) with ΦᵀM_δΦ = I,
-    and the projection P = ΦᵀM_δ. Zones are indexed 0-3 for I-IV."""
-    M = system.mass_matrix_delta
+    """Per-zone ω [rad/s] (2,), mode shapes Φ_δ (2, 2) in (δ1, δ2), and the
+    projection P with ``q = P · (s, d)``, ``s = (δ1 + δ2)/2 = u``,
+    ``d = (δ1 − δ2)/2 = Lθ``. Zones are indexed 0-3 for I-IV.
+
+    The modes are solved in (u, θ), where M = diag(m, J) is perfectly conditioned
+    (`System.modes`), and only then mapped to spring coordinates: building M_δ
+    first would lose m against J/L² (or the reverse) when they differ by decades.
+    """
+    L = system.L
     omega = np.empty((4, 2))
     phi = np.empty((4, 2, 2))
     proj = np.empty((4, 2, 2))
     for z, (t1, t2) in enumerate(((True, True), (True, False), (False, False), (False, True))):
-        k = np.array([k_tension if t1 else k_compression, k_tension if t2 else k_compression])
-        if M[0, 1] == 0.0:
-            # Uncoupled: keep the modes exactly diagonal so an idle spring stays at 0.
-            w2 = k / np.diag(M)
-            vec = np.diag(1.0 / np.sqrt(np.diag(M)))
-        else:
-            w2, vec = eigh(np.diag(k), M)
+        k1 = k_tension if t1 else k_compression
+        k2 = k_tension if t2 else k_compression
+        if system.mass_matrix_delta[0, 1] == 0.0:
+            # uncoupled (mL² = J exactly): each spring is its own mode; keep the
+            # shapes exactly diagonal so an idle spring stays exactly at 0
+            md = system.mass_matrix_delta[0, 0]
+            omega[z] = np.sqrt(np.array([k1, k2]) / md)
+            phi[z] = np.diag([1.0, 1.0]) / math.sqrt(md)
+            proj[z] = math.sqrt(md) * np.array([[1.0, 1.0], [1.0, -1.0]])
+            continue
+        w2, vec = system.modes(k1, k2)
         omega[z] = np.sqrt(w2)
-        phi[z] = vec
-        proj[z] = vec.T @ M
+        phi[z, 0] = vec[0] + L * vec[1]      # δ1 = u + Lθ
+        phi[z, 1] = vec[0] - L * vec[1]      # δ2 = u − Lθ
+        proj[z, :, 0] = system.m * vec[0]    # q = Φᵀ M (u, θ)
+        proj[z, :, 1] = system.J * vec[1] / L
     return omega, phi, proj
 
 
@@ -102,6 +113,8 @@ def _first_exit(phi, om, q, qd, i, sgn, tau_max, scale):
         amp += abs(phi[i, j]) * math.hypot(q[j], qd[j] / om[j])
     if amp <= 1e-15 * scale:
         return math.inf  # this spring does not move in this zone
+    # round-off level of δ_i: a sign change of g within it is not a crossing
+    noise = 8.0 * 2.220446049250313e-16 * amp
     h = 2.0 * math.pi / max(om[0], om[1]) / _SAMPLES_PER_PERIOD
     ta = 0.0
     d, v, a = _eval(phi, om, q, qd, i, 0.0)
@@ -110,12 +123,18 @@ def _first_exit(phi, om, q, qd, i, sgn, tau_max, scale):
         tb = min(ta + h, tau_max)
         d, v, a = _eval(phi, om, q, qd, i, tb)
         gb, gdb = sgn * d, sgn * v
-        if gb <= 0.0:
+        if gb <= 0.0 and (ga > 0.0 or gb < -noise):
             if ga > 0.0:
                 return _polish(phi, om, q, qd, i, sgn, ta, tb, False)
             # started on the boundary: the motion first rises into the zone and
             # comes back inside this interval; bracket from a point where g > 0
             lo = ta
+            if gda > 0.0 and gdb <= 0.0:
+                # it rose into the zone: the root follows the first maximum
+                tm = _polish(phi, om, q, qd, i, -sgn, ta, tb, True)
+                dm, vm, am = _eval(phi, om, q, qd, i, tm)
+                if sgn * dm > 0.0:
+                    return _polish(phi, om, q, qd, i, sgn, tm, tb, False)
             for k in range(1, 65):
                 x = ta + (tb - ta) * k / 65.0
                 dx, vx, ax = _eval(phi, om, q, qd, i, x)
@@ -123,13 +142,16 @@ def _first_exit(phi, om, q, qd, i, sgn, tau_max, scale):
                     lo = x
                     break
             if lo == ta:
-                return tb
+                # g <= 0 throughout: the spring sat on the boundary with a state at
+                # round-off level (e.g. δ ~ t³ after a switch) and leaves the zone
+                # at once. Switch back now, not at the end of the interval.
+                return ta + (tb - ta) * 2.0 ** -40
             return _polish(phi, om, q, qd, i, sgn, lo, tb, False)
         if gda < 0.0 and gdb > 0.0:
             # a local minimum inside: does it dip below zero (a graze)?
             tm = _polish(phi, om, q, qd, i, sgn, ta, tb, True)
             dm, vm, am = _eval(phi, om, q, qd, i, tm)
-            if sgn * dm <= 0.0:
+            if sgn * dm < -noise:
                 if ga > 0.0:
                     return _polish(phi, om, q, qd, i, sgn, ta, tm, False)
                 return tm
@@ -166,9 +188,13 @@ def propagate(omega, phi, proj, y0, v0, zone0, t_out, t_end, scale,
         P = proj[z]
         F = phi[z]
         om = omega[z]
+        su = 0.5 * (y[0] + y[1])
+        sd = 0.5 * (y[0] - y[1])
+        vu = 0.5 * (v[0] + v[1])
+        vd = 0.5 * (v[0] - v[1])
         for j in range(2):
-            q[j] = P[j, 0] * y[0] + P[j, 1] * y[1]
-            qd[j] = P[j, 0] * v[0] + P[j, 1] * v[1]
+            q[j] = P[j, 0] * su + P[j, 1] * sd
+            qd[j] = P[j, 0] * vu + P[j, 1] * vd
         tau_max = t_end - t0
         tau1 = _first_exit(F, om, q, qd, 0, 1.0 if tension[0] else -1.0, tau_max, scale)
         tau2 = _first_exit(F, om, q, qd, 1, 1.0 if tension[1] else -1.0, tau_max, scale)
