@@ -149,6 +149,10 @@ async def main_async(args, base):
               f"(goal <= 1.5); dashboard p95 {d['p95']:.0f} ms (goal <= 250); "
               f"first render {d['first'] / 1000:.2f} s (goal <= 3)")
         if args.sessions > 1:
+            # the baseline: the server warm (both apps served, kernels loaded), the
+            # single-session pages closed and cleaned up, before the sessions open
+            await asyncio.sleep(8)
+            args.rss0 = rss_mb(args.server_pid)
             pages = []
             for _ in range(args.sessions):
                 pages.append(await open_page(browser, base + "/app", DASH_SOURCES))
@@ -192,14 +196,14 @@ def main():
     base = f"http://{env_origin}"
     try:
         wait_http(base + "/app")
-        # the minimal app's page is loaded once too, so both are warm
-        rss0 = rss_mb(server.pid)
         asyncio.run(main_async(args, base))
         if args.sessions > 1:
             time.sleep(8)  # unused-session cleanup runs every 2 s
             rss1 = rss_mb(server.pid)
-            print(f"server RSS: {rss0:.0f} MB before the sessions (after the warm-up pages), "
-                  f"{rss1:.0f} MB after they closed: {100 * (rss1 / rss0 - 1):+.1f} % (goal within 10 %)")
+            rss0 = args.rss0
+            print(f"server RSS: {rss0:.0f} MB before the sessions opened (server warm, "
+                  f"single-session pages closed), {rss1:.0f} MB after they closed: "
+                  f"{100 * (rss1 / rss0 - 1):+.1f} % (goal within 10 %)")
     finally:
         server.terminate()
         server.wait(10)
