@@ -21,6 +21,7 @@ sys.path[:] = [str(ROOT)] + [p for p in sys.path if p != str(ROOT)]
 if not hasattr(sys.modules.get("app"), "__path__"):
     sys.modules.pop("app", None)
 
+from app.compare import CompareView  # noqa: E402
 from app.state import CUSTOM, FlangeState, coefficient_label, free_session_memory  # noqa: E402
 from app.studies import StudiesView  # noqa: E402
 from app.views import (DeltaView, SummaryView, TimeView, UThetaView,  # noqa: E402
@@ -232,9 +233,14 @@ class FlangeApp(pn.viewable.Viewer):
                              pn.Card(about, title="About the model", collapsed=True,
                                      sizing_mode="stretch_width"),
                              sizing_mode="stretch_width")
-        # dynamic: the Studies tab is only rendered when it is opened
-        return pn.Tabs(("Response", response), ("Studies", StudiesView(state=self.state)),
-                       dynamic=True, css_classes=["fd-tabs"], sizing_mode="stretch_width")
+        # dynamic: a tab is only rendered when it is opened; Compare computes only
+        # while it is shown
+        compare = CompareView(state=self.state)
+        tabs = pn.Tabs(("Response", response), ("Studies", StudiesView(state=self.state)),
+                       ("Compare", compare), dynamic=True, css_classes=["fd-tabs"],
+                       sizing_mode="stretch_width")
+        tabs.param.watch(lambda e: setattr(compare, "active", e.new == 2), "active")
+        return tabs
 
     def template(self):
         # Bootstrap's template pulls nothing from a CDN: the page works offline

@@ -9,11 +9,14 @@ from __future__ import annotations
 
 import io
 import threading
+import time
 
 import numpy as np
 import panel as pn
 import param
-from bokeh.models import ColorBar, ColumnDataSource, LinearColorMapper
+from bokeh.models import (CategoricalColorMapper, ColorBar, ColumnDataSource, FactorRange,
+                          Legend,
+                          LegendItem, LinearColorMapper)
 from bokeh.palettes import Viridis256
 from bokeh.plotting import figure
 
@@ -22,6 +25,18 @@ from flangedyn.sweep import NUMERIC, UNITS, Vary, sweep
 from .state import FlangeState
 
 NONE = "(none)"
+#: what a curve or a map can show: metric -> (label with unit, numeric?)
+SHOWN = {
+    "f_theta_hz": ("transverse dominant frequency f_θ [Hz]", True),
+    "f_u_hz": ("axial dominant frequency f_u [Hz]", True),
+    "axial_ratio": ("axial-to-transverse ratio max|u| / max|Lθ| [-]", True),
+    "switches": ("number of zone switches [-]", True),
+    "energy_drift": ("energy drift [-]", True),
+    "zones_visited": ("zones visited, in order", False),
+}
+#: colours of the categorical zones map (Okabe–Ito, then greys)
+CATEGORY_COLORS = ["#0072B2", "#E69F00", "#009E73", "#CC79A7", "#56B4E9", "#D55E00",
+                   "#F0E442", "#000000", "#999999", "#666666", "#BBBBBB", "#333333"]
 
 
 class StudyState(param.Parameterized):
@@ -36,6 +51,8 @@ class StudyState(param.Parameterized):
     stop2 = param.Number(default=5.0)
     count2 = param.Integer(default=10, bounds=(1, 200))
     workers = param.Integer(default=2, bounds=(1, 64))
+    metric = param.Selector(default="f_theta_hz", objects=list(SHOWN),
+                            doc="what the second curve and the map show")
     table = param.Parameter(default=None, precedence=-1)
     message = param.String(default="", precedence=-1)
 
@@ -49,7 +66,7 @@ class StudyState(param.Parameterized):
 
     def run(self, base: dict, *, t_end: float, n_points: int, progress=None, cancel=None):
         table = sweep(base, self.vary(), t_end=t_end, n_points=n_points, workers=self.workers,
-                      progress=progress, cancel=cancel)
+                      progress=progress, cancel=cancel, nice=10)
         self.table = table
         return table
 
@@ -74,11 +91,13 @@ class StudiesView(pn.viewable.Viewer):
         self.study = StudyState()
         self._doc = pn.state.curdoc
         self._cancel = threading.Event()
-        w = {k: (pn.widgets.Select if k.startswith("p") else
+        w = {k: (pn.widgets.Select if k.startswith(("p", "metric")) else
                  pn.widgets.IntInput if k.startswith(("count", "workers")) else
                  pn.widgets.FloatInput).from_param(self.study.param[k], css_classes=[f"fd-study-{k}"])
              for k in ("p1", "start1", "stop1", "count1", "p2", "start2", "stop2", "count2",
-                       "workers")}
+                       "workers", "metric")}
+        w["metric"].name = "Show (second curve, map)"
+        w["metric"].options = {label: k for k, (label, _) in SHOWN.items()}
         self.run_btn = pn.widgets.Button(name="Run study", button_type="primary",
                                          css_classes=["fd-study-run"])
         self.cancel_btn = pn.widgets.Button(name="Cancel", disabled=True,
@@ -101,25 +120,56 @@ class StudiesView(pn.viewable.Viewer):
         self.curves.line("x", "y", source=self.fit_src, color="#D55E00", line_dash="dashed",
                          legend_label="fit f_θ = s·L")
         self.curves.yaxis.axis_label = "frequency [Hz]"
+        # the chosen metric against the varied parameter (zones: one row per set)
+        self.metric_src = ColumnDataSource(name="fd-src-study-metric", data=dict(x=[], v=[]))
+        self.metric_fig = figure(height=260, sizing_mode="stretch_width",
+                                 tools="pan,wheel_zoom,box_zoom,reset,save,tap", title="")
+        self.metric_fig.scatter("x", "v", source=self.metric_src, size=7, color="#0072B2")
+        self.zone_seq_src = ColumnDataSource(name="fd-src-study-zone-seq", data=dict(x=[], v=[]))
+        self.zone_seq_fig = figure(height=260, sizing_mode="stretch_width",
+                                   tools="pan,wheel_zoom,box_zoom,reset,save,tap",
+                                   title="zones visited, in order (click a point to load that case)",
+                                   y_range=FactorRange(factors=["-"]))
+        self.zone_seq_fig.scatter("x", "v", source=self.zone_seq_src, size=8, color="#CC79A7")
+        self.zone_seq_fig.yaxis.axis_label = "zones visited"
+        self.metric_fig.visible = self.zone_seq_fig.visible = False
         self.mapper = LinearColorMapper(palette=Viridis256)
         self.map_src = ColumnDataSource(name="fd-src-study-map",
                                         data=dict(x=[], y=[], v=[], w=[], h=[]))
         self.heat = figure(height=380, sizing_mode="stretch_width",
-                           tools="pan,wheel_zoom,box_zoom,reset,save,tap",
-                           title="transverse dominant frequency f_θ [Hz] (click to load)")
+                           tools="pan,wheel_zoom,box_zoom,reset,save,tap,hover",
+                           tooltips=[("value", "@v")], title="(click to load)")
         self.heat.rect("x", "y", "w", "h", source=self.map_src,
                        fill_color={"field": "v", "transform": self.mapper}, line_color=None)
-        self.heat.add_layout(ColorBar(color_mapper=self.mapper, title="f_θ [Hz]"), "right")
-        for s in (self.src, self.map_src):
+        self.colorbar = ColorBar(color_mapper=self.mapper, title="")
+        self.heat.add_layout(self.colorbar, "right")
+        # zones visited: a categorical map with a legend of the zone sequences
+        self.cat_src = ColumnDataSource(name="fd-src-study-zones",
+                                        data=dict(x=[], y=[], v=[], w=[], h=[]))
+        self.cat_mapper = CategoricalColorMapper(factors=["-"], palette=CATEGORY_COLORS[:1])
+        self.zones_map = figure(height=380, sizing_mode="stretch_width",
+                                tools="pan,wheel_zoom,box_zoom,reset,save,tap,hover",
+                                tooltips=[("zones visited", "@v")],
+                                title="zones visited, in order (click to load)")
+        self.cat_renderer = self.zones_map.rect(
+            "x", "y", "w", "h", source=self.cat_src, line_color=None,
+            fill_color={"field": "v", "transform": self.cat_mapper})
+        self.zones_legend = Legend(items=[], title="zones visited")
+        self.zones_map.add_layout(self.zones_legend, "right")
+        for s in (self.src, self.map_src, self.cat_src, self.metric_src, self.zone_seq_src):
             s.selected.on_change("indices", self._load_point)
-        self.heat.visible = False
+        self.heat.visible = self.zones_map.visible = False
+        self.study.param.watch(lambda e: self._show(self.study.table)
+                               if self.study.table is not None else None, "metric")
         self._controls = pn.Column(
             pn.pane.Markdown("**Vary** (values from start to stop inclusive)"),
             pn.Row(w["p1"], w["start1"], w["stop1"], w["count1"]),
             pn.Row(w["p2"], w["start2"], w["stop2"], w["count2"]),
-            pn.Row(w["workers"], self.run_btn, self.cancel_btn, self.download),
+            pn.Row(w["workers"], w["metric"], self.run_btn, self.cancel_btn, self.download),
             self.progress, self.info, sizing_mode="stretch_width")
-        self._layout = pn.Column(self._controls, self.curves, self.heat,
+        self._layout = pn.Column(self._controls, self.curves, self.metric_fig,
+                                 self.zone_seq_fig, self.heat,
+                                 self.zones_map,
                                  css_classes=["fd-studies"], sizing_mode="stretch_width")
         self._rows_x = []
 
@@ -141,8 +191,14 @@ class StudiesView(pn.viewable.Viewer):
         self.info.object = f"running {n} simulations…"
         t_end, n_points = st.t_end, int(st.n_points)
 
+        shown = [-1, 0.0]  # last percentage sent, when
+
         def progress(done, total):
-            self._later(lambda: setattr(self.progress, "value", int(100 * done / total)))
+            # at most ~4 updates a second, and only when the percentage moves
+            pct_done, now = int(100 * done / total), time.monotonic()
+            if pct_done != shown[0] and (now - shown[1] >= 0.25 or done == total):
+                shown[:] = [pct_done, now]
+                self._later(lambda: setattr(self.progress, "value", pct_done))
 
         def work():
             try:
@@ -169,33 +225,70 @@ class StudiesView(pn.viewable.Viewer):
 
     def _show(self, table):
         names = table.varied
+        metric = self.study.metric
+        label, numeric = SHOWN[metric]
         x = table.column(names[0]).astype(float)
         fu, ft = table.column("f_u_hz"), table.column("f_theta_hz")
-        bad = sum(r["status"] != "ok" for r in table.rows)
+        values = table.column(metric)
+        values = values.astype(float) if numeric else [str(v) or "(none)" for v in values]
+        cancelled = sum(r["status"] == "cancelled" for r in table.rows)
+        bad = sum(r["status"] not in ("ok", "cancelled") for r in table.rows)
         unit = UNITS.get(names[0], "")
+        xlabel = f"{names[0]} [{unit}]"
+        text = f"{len(table.rows) - cancelled} runs, {bad} not ok."
+        if cancelled:
+            text = f"cancelled: {cancelled} of {len(table.rows)} runs not done. " + text
         if len(names) == 1:
-            self.curves.visible, self.heat.visible = True, False
+            self.curves.visible, self.heat.visible, self.zones_map.visible = True, False, False
             self.src.data = dict(x=x, y=ft, fu=fu, ft=ft)
-            self.curves.xaxis.axis_label = f"{names[0]} [{unit}]"
-            text = f"{len(table.rows)} runs, {bad} not ok."
+            self.curves.xaxis.axis_label = xlabel
             if names[0] == "L":
                 s, r2 = proportional_fit(x, ft)
                 self.fit_src.data = dict(x=[0, float(np.nanmax(x))], y=[0, s * float(np.nanmax(x))])
                 text += f" Fit f_θ = s·L: s = {s:.4g} Hz/m, R² = {r2:.5f} (the article's Fig. 25 claim)."
             else:
                 self.fit_src.data = dict(x=[], y=[])
-            self.info.object = text
+            show_metric = metric not in ("f_u_hz", "f_theta_hz")
+            self.metric_fig.visible = show_metric and numeric
+            self.zone_seq_fig.visible = not numeric
+            if not numeric:  # a categorical axis of the zone sequences met
+                self.zone_seq_fig.y_range.factors = sorted(set(values), key=lambda v: (len(v), v))
+                self.zone_seq_src.data = dict(x=x, v=values)
+                self.zone_seq_fig.xaxis.axis_label = xlabel
+            elif show_metric:
+                self.metric_src.data = dict(x=x, v=values)
+                self.metric_fig.title.text = f"{label} (click a point to load that case)"
+                self.metric_fig.xaxis.axis_label = xlabel
+                self.metric_fig.yaxis.axis_label = label
         else:
             y = table.column(names[1]).astype(float)
             ux, uy = np.unique(x), np.unique(y)
             wx = float(np.diff(ux).min()) if ux.size > 1 else 1.0
             wy = float(np.diff(uy).min()) if uy.size > 1 else 1.0
-            self.curves.visible, self.heat.visible = False, True
-            self.mapper.low, self.mapper.high = float(np.nanmin(ft)), float(np.nanmax(ft))
-            self.map_src.data = dict(x=x, y=y, v=ft, w=[wx] * x.size, h=[wy] * x.size)
-            self.heat.xaxis.axis_label = f"{names[0]} [{unit}]"
-            self.heat.yaxis.axis_label = f"{names[1]} [{UNITS.get(names[1], '')}]"
-            self.info.object = f"{len(table.rows)} runs, {bad} not ok."
+            cells = dict(x=x, y=y, v=values, w=[wx] * x.size, h=[wy] * x.size)
+            ylabel = f"{names[1]} [{UNITS.get(names[1], '')}]"
+            self.curves.visible = self.metric_fig.visible = self.zone_seq_fig.visible = False
+            self.heat.visible, self.zones_map.visible = numeric, not numeric
+            fig = self.heat if numeric else self.zones_map
+            if numeric:
+                finite = np.isfinite(values)
+                lo = float(np.min(values[finite])) if finite.any() else 0.0
+                hi = float(np.max(values[finite])) if finite.any() else 1.0
+                self.mapper.low, self.mapper.high = lo, hi if hi > lo else lo + 1.0
+                self.colorbar.title = label
+                self.heat.title.text = f"{label} (click a cell to load that case)"
+                self.map_src.data = cells
+            else:
+                factors = sorted(set(values), key=lambda v: (len(v), v))
+                palette = [CATEGORY_COLORS[i % len(CATEGORY_COLORS)] for i in range(len(factors))]
+                self.cat_mapper.factors, self.cat_mapper.palette = factors, palette
+                self.cat_src.data = cells
+                self.zones_legend.items = [
+                    LegendItem(label=f, renderers=[self.cat_renderer], index=values.index(f))
+                    for f in factors]
+            fig.xaxis.axis_label = xlabel
+            fig.yaxis.axis_label = ylabel
+        self.info.object = text
 
     def _load_point(self, attr, old, new):
         table = self.study.table

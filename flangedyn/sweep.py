@@ -162,7 +162,9 @@ def _run_chunk(cases, t_end, n_points):
     return [run_case(c, t_end, n_points) for c in cases]
 
 
-def _warm():
+def _warm(nice: int = 0):
+    if nice:
+        os.nice(nice)  # background work: interactive processes on the machine come first
     from .solvers import warmup
     warmup()
 
@@ -188,7 +190,7 @@ def sweep(base: dict, vary: Sequence[Vary], *, t_end: float | None = None,
           n_points: int = 2001, workers: int | None = None, client=None,
           chunk_size: int | None = None,
           progress: Callable[[int, int], None] | None = None,
-          cancel: threading.Event | None = None) -> SweepTable:
+          cancel: threading.Event | None = None, nice: int = 0) -> SweepTable:
     """Run the grid of ``vary`` over ``base``.
 
     Parameters
@@ -205,6 +207,9 @@ def sweep(base: dict, vary: Sequence[Vary], *, t_end: float | None = None,
     progress : callable(done, total), optional
     cancel : threading.Event, optional
         Set it to stop: pending runs are dropped and marked ``cancelled``.
+    nice : int
+        Lower the local worker processes' priority by this much (the dashboard
+        does, so a study never starves the sessions it is served beside).
     """
     vary = list(vary)
     if not 1 <= len(vary) <= 2:
@@ -240,7 +245,8 @@ def sweep(base: dict, vary: Sequence[Vary], *, t_end: float | None = None,
                 break
             record(idx, _run_chunk([cases[i] for i in idx], t_end, n_points))
     else:
-        with ProcessPoolExecutor(max_workers=workers, initializer=_warm) as ex:
+        with ProcessPoolExecutor(max_workers=workers, initializer=_warm,
+                                 initargs=(nice,)) as ex:
             pending = {ex.submit(_run_chunk, [cases[i] for i in idx], t_end, n_points): idx
                        for idx in chunks}
             try:

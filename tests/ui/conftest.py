@@ -58,6 +58,8 @@ def console_errors(page):
     errors = []
     page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: errors.append(str(e)))
+    # a failed load names its address (the console message alone does not)
+    page.on("requestfailed", lambda r: errors.append(f"request failed: {r.url} {r.failure}"))
     return errors
 
 

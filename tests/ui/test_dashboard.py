@@ -9,6 +9,7 @@ import pytest
 from playwright.sync_api import expect
 
 import flangedyn as fd
+from flangedyn.presets import PRESETS
 from conftest import generation, open_app, source
 
 pytestmark = pytest.mark.ui
@@ -174,3 +175,91 @@ def test_studies_tab_runs_a_study_and_a_click_loads_the_case(page, server, conso
     xs = source(page, "fd-src-study")["data"]["x"]
     assert xs[0] == pytest.approx(0.4) and xs[-1] == pytest.approx(4.0)
     assert console_errors == []
+
+
+def _studies(page, server, **fields):
+    open_app(page, server["url"], "?preset=fig22")
+    page.get_by_text("Studies", exact=True).click()
+    for k, v in fields.items():
+        if k in ("p1", "p2", "metric"):
+            page.locator(f".fd-study-{k} select").select_option(label=v) if k == "metric" \
+                else page.locator(f".fd-study-{k} select").select_option(v)
+        else:
+            box = page.locator(f".fd-study-{k} input")
+            box.fill(str(v))
+            box.press("Enter")
+    page.wait_for_timeout(300)
+    page.locator(".fd-study-run button").click()
+
+
+def test_studies_two_parameter_zones_map_is_categorical(page, server, console_errors):
+    _studies(page, server, count1=3, p2="theta_dot0", start2=0.5, stop2=5, count2=3,
+             metric="zones visited, in order")
+    page.wait_for_function(
+        "() => { const d = window.Bokeh.documents[0].get_model_by_name('fd-src-study-zones');"
+        " return d && d.data.v && d.data.v.length === 9; }", timeout=60000)
+    cells = source(page, "fd-src-study-zones")["data"]
+    # the same cases through the library: the map holds their zone sequences
+    s = PRESETS["fig22"].system()
+    for L, w, v in zip(cells["x"], cells["y"], cells["v"]):
+        r = fd.simulate(fd.System(s.m, s.J, L, s.spring, s.formulation), theta_dot0=w,
+                        t_end=1.0, n_points=2001)
+        assert v == "-".join(fd.ZONE_NAMES[z] for z in r.zones_visited)
+    expect(page.locator(".fd-study-info")).to_contain_text("9 runs")
+    assert console_errors == []
+
+
+def test_a_running_study_can_be_cancelled_and_the_main_view_stays_live(page, server):
+    # 40 000 runs: minutes of work unless cancelled
+    _studies(page, server, count1=200, p2="theta_dot0", start2=0.5, stop2=5, count2=200)
+    expect(page.locator(".fd-study-progress").first).to_be_visible(timeout=10000)
+    # the main view still answers while the study runs (tabs render on demand:
+    # go to Response, step the impact, come back)
+    page.get_by_text("Response", exact=True).click()
+    page.wait_for_function("() => { const m = window.Bokeh.documents[0]"
+                           ".get_model_by_name('fd-src-time'); return m && m.tags.length; }",
+                           timeout=10000)
+    g = generation(page)
+    handle = page.locator(".fd-theta_dot0 .noUi-handle")
+    handle.focus()
+    handle.press("ArrowRight")
+    wait_generation_above(page, g, timeout=5000)
+    page.get_by_text("Studies", exact=True).click()
+    expect(page.locator(".fd-study-progress").first).to_be_visible()
+    page.locator(".fd-study-cancel button").click()
+    expect(page.locator(".fd-study-info")).to_contain_text("cancelled", timeout=20000)
+    expect(page.locator(".fd-study-run button")).to_be_enabled()
+    expect(page.locator(".fd-study-progress").first).to_be_hidden()
+
+
+def test_compare_view_overlays_every_law_and_follows_the_controls(page, server, console_errors):
+    open_app(page, server["url"], "?preset=fig22")
+    page.get_by_text("Compare", exact=True).click()
+    page.wait_for_function(
+        "() => { const d = window.Bokeh.documents[0].get_model_by_name('fd-src-compare');"
+        " return d && d.data.t && d.data.t.length > 0; }", timeout=30000)
+    data = source(page, "fd-src-compare")["data"]
+    # six cases: linear, bilinear, quadratic and cubic in both formulations
+    assert sum(k.startswith("u") for k in data) == 6
+    # the difference from linear is zero for linear itself, not for the others
+    assert max(abs(x) for x in data["dLth0"]) == 0.0
+    assert max(abs(x) for x in data["dLth1"]) > 0.0
+    # the bilinear case equals the library's run of the same case
+    s = PRESETS["fig22"].system()
+    r = fd.simulate(s, theta_dot0=1.0, t_end=1.0, n_points=len(data["t"]))
+    assert np.allclose(data["Lth1"], s.L * r.theta, rtol=1e-5, atol=1e-7)
+    before = max(abs(x) for x in data["Lth0"])
+    handle = page.locator(".fd-theta_dot0 .noUi-handle")
+    handle.focus()
+    handle.press("ArrowRight")
+    page.wait_for_function(
+        "(b) => { const d = window.Bokeh.documents[0].get_model_by_name('fd-src-compare');"
+        " return Math.max(...d.data.Lth0.map(Math.abs)) > b * 1.05; }", arg=before,
+        timeout=15000)
+    expect(page.locator(".fd-compare-info")).to_contain_text("cubic (load-curve)")
+    # Known Panel 1.9.4 wart, left alone: a control changed while a dynamic tab
+    # other than the first is shown makes the page ask the CDN for Panel's
+    # loading-spinner stylesheet (harmless offline: the spinner has inline CSS too)
+    known = [e for e in console_errors if "loading.css" in e]
+    assert [e for e in console_errors if "loading.css" not in e and not (
+        known and e == "Failed to load resource: net::ERR_NAME_NOT_RESOLVED")] == []

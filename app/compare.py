@@ -1,0 +1,138 @@
+"""The "Compare" view: every spring law and both formulations on the current m, J,
+L and impact, overlaid, with the difference from the linear case.
+
+The current model keeps the coefficients set in the sidebar; the other laws use
+the article's values. Recomputed when the tab is shown and, while it is shown,
+whenever a control changes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import panel as pn
+import param
+from bokeh.models import ColumnDataSource, DataRange1d, Legend
+
+from flangedyn.compare import compare_laws, difference_from_linear
+
+from .state import FlangeState
+from .views import _fig
+
+#: label -> (colour, dash): one hue per law (Okabe–Ito), dashed for load-curve
+STYLE = {
+    "linear": ("#000000", "solid"),
+    "bilinear": ("#0072B2", "solid"),
+    "quadratic (paper)": ("#E69F00", "solid"),
+    "quadratic (load-curve)": ("#E69F00", "dashed"),
+    "cubic (paper)": ("#009E73", "solid"),
+    "cubic (load-curve)": ("#009E73", "dashed"),
+}
+MAX_POINTS = 4001  # per case: six cases share one transfer
+
+
+class CompareView(pn.viewable.Viewer):
+    state = param.ClassSelector(class_=FlangeState)
+    active = param.Boolean(default=False, doc="the tab is shown: keep it up to date")
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.keys = list(STYLE)
+        cols = {"t": np.zeros(0)}
+        for i in range(len(self.keys)):
+            for c in ("u", "Lth", "du", "dLth"):
+                cols[f"{c}{i}"] = np.zeros(0)
+        self.src = ColumnDataSource(name="fd-src-compare", data=cols)
+        x = DataRange1d(range_padding=0)
+        self.f_u = _fig("fd-compare-u", height=220, x_range=x, title="axial displacement u(t)")
+        self.f_th = _fig("fd-compare-theta", height=220, x_range=x,
+                         title="rotation, drawn as L·θ(t)")
+        self.f_du = _fig("fd-compare-du", height=220, x_range=x,
+                         title="difference from the linear case: u − u_linear, L·(θ − θ_linear)")
+        self.f_plane = _fig("fd-compare-plane", height=440, title="u–θ plane (drawn as u vs L·θ)")
+        legends = {f: [] for f in (self.f_u, self.f_th, self.f_du, self.f_plane)}
+        for i, key in enumerate(self.keys):
+            color, dash = STYLE[key]
+            kw = dict(source=self.src, color=color, line_dash=dash, line_width=1.5)
+            legends[self.f_u].append((key, [self.f_u.line("t", f"u{i}", **kw)]))
+            legends[self.f_th].append((key, [self.f_th.line("t", f"Lth{i}", **kw)]))
+            legends[self.f_plane].append((key, [self.f_plane.line(f"Lth{i}", f"u{i}", **kw)]))
+            if key != "linear":
+                r1 = self.f_du.line("t", f"du{i}", **kw)
+                r2 = self.f_du.line("t", f"dLth{i}", **{**kw, "line_width": 0.8, "alpha": 0.6})
+                legends[self.f_du].append((key, [r1, r2]))
+        for f, items in legends.items():
+            f.add_layout(Legend(items=items, click_policy="hide", label_text_font_size="9pt"),
+                         "right")
+        for f in (self.f_u, self.f_th, self.f_du):
+            f.xaxis.axis_label = "t [s]"
+        self.f_u.yaxis.axis_label = "u [m]"
+        self.f_th.yaxis.axis_label = "L·θ [m]"
+        self.f_du.yaxis.axis_label = "difference [m] (thick: u, thin: L·θ)"
+        self.f_plane.xaxis.axis_label = "L·θ [m]"
+        self.f_plane.yaxis.axis_label = "u [m]"
+        self.info = pn.pane.HTML("", css_classes=["fd-compare-info"], sizing_mode="stretch_width")
+        self._layout = pn.Column(
+            pn.pane.Markdown(
+                "Every spring law on the current m, J, L and impact. The selected model "
+                "keeps the sidebar's coefficients, the others use the article's values. "
+                "Solid: paper formulation; dashed: load-curve (linear and bilinear "
+                "springs are the same in both)."),
+            self.info,
+            *[pn.pane.Bokeh(f, sizing_mode="stretch_width")
+              for f in (self.f_u, self.f_th, self.f_du)],
+            pn.pane.Bokeh(self.f_plane, sizing_mode="stretch_width"),
+            css_classes=["fd-compare"], sizing_mode="stretch_width")
+        self.state.param.watch(self._changed, "generation")
+        self.param.watch(self._changed, "active")
+
+    def _changed(self, *_):
+        if self.active:
+            self.refresh()
+
+    def refresh(self):
+        st = self.state
+        try:
+            system, initial = st.build()
+            cases = compare_laws(system.m, system.J, system.L, initial, t_end=st.t_end,
+                                 n_points=min(int(st.n_points), MAX_POINTS),
+                                 coefficients={st.model: st.coefficients()})
+        except ValueError as e:
+            self.info.object = f"<b>cannot compare:</b> {e}"
+            return
+        diffs = difference_from_linear(cases)
+        by_label = {c.label: c for c in cases}
+        t = by_label["linear"].result.t
+        n = t.size
+        f = np.float32
+        data = {"t": t.astype(f)}
+        notes = []
+        for i, key in enumerate(self.keys):
+            c = by_label[key]
+            r, d = c.result, diffs[key]
+            L = r.system.L
+
+            def pad(a):
+                out = np.full(n, np.nan, dtype=f)
+                out[:a.size] = a
+                return out
+            data[f"u{i}"] = pad(r.u)
+            data[f"Lth{i}"] = pad(L * r.theta)
+            data[f"du{i}"] = pad(d["u"])
+            data[f"dLth{i}"] = pad(L * d["theta"])
+            if not r.ok:
+                notes.append(f"{key}: {r.status} at t = {r.t_stop:.4g} s")
+        self.src.data = data
+        rows = "".join(
+            f"<tr><td>{c.label}</td><td>{np.max(np.abs(c.result.u), initial=0):.3e}</td>"
+            f"<td>{np.max(np.abs(c.result.theta), initial=0):.3e}</td>"
+            f"<td>{np.max(np.abs(diffs[c.label]['u']), initial=0):.3e}</td>"
+            f"<td>{np.max(np.abs(diffs[c.label]['theta']), initial=0):.3e}</td>"
+            f"<td>{c.result.status}</td></tr>" for c in cases)
+        self.info.object = (
+            "<table class='fd-compare-table'><tr><th>law</th><th>max|u| [m]</th>"
+            "<th>max|θ| [rad]</th><th>max|u − u_lin| [m]</th><th>max|θ − θ_lin| [rad]</th>"
+            f"<th>status</th></tr>{rows}</table>"
+            + (f"<p>{'; '.join(notes)}</p>" if notes else ""))
+
+    def __panel__(self):
+        return self._layout
