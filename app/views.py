@@ -271,7 +271,7 @@ class SummaryView(pn.viewable.Viewer):
 <p><b>Status:</b> <span class="fd-status" style="color:{status_color}">{html.escape(res.status)}</span>
  — {html.escape(res.message)}<br>
 <b>Solver:</b> {html.escape(res.solver)}, solve time {res.solve_seconds * 1e3:.3f} ms;
- <b>energy drift</b> max|E−E0| / max(E0, max T) = {info['energy_drift']:.2e} (E0 = {info['energy0_J']:.4g} J)<br>
+ <b>energy drift</b> max|E−E0| / E_scale = {info['energy_drift']:.2e} (E0 = {info['energy0_J']:.4g} J, E_scale = {info['energy_scale_J']:.4g} J: the size of the energy in play)<br>
 <b>mL²/J</b> = {info['coupling_mL2_over_J']:.4g}: {coupled}<br>
 <b>Zones visited:</b> <span class="fd-zones">{' → '.join(info['zones_visited'])}</span>;
  {len(sw)} switches{': ' + sw_text if sw else ''}<br>

@@ -181,6 +181,45 @@ def _cmd_sweep(args) -> int:
     return 0
 
 
+def _cmd_fit(args) -> int:
+    from .fit import fit_spring, read_curve_csv
+
+    d, f = read_curve_csv(args.file)
+    fit = fit_spring(d, f, args.model)
+    if args.json:
+        print(json.dumps(analysis.json_safe(fit.as_dict())))
+        return 0
+    coeffs = ", ".join(f"{k} = {v:.6g}" for k, v in fit.coefficients.items())
+    print(f"{fit.model} fit of {d.size} points: {coeffs} (SI)")
+    print(f"R² = {fit.r2:.6f}, max residual {fit.max_residual_N:.4g} N")
+    for w in fit.warnings:
+        print(f"warning: {w}")
+    return 0
+
+
+def _cmd_flange(args) -> int:
+    from .flange import PARAMETERS, RECONSTRUCTION_NOTE, Flange
+
+    fl = Flange(**{k: getattr(args, k) for k in PARAMETERS if getattr(args, k) is not None})
+    if args.points < 4:
+        raise ValueError(f"--points must be >= 4, got {args.points}")
+    curve = fl.load_curve(F_max=args.f_max, n=args.points)
+    try:
+        with open(args.out, "w", newline="") as fh:
+            fh.write("displacement_m,load_N\n")
+            for x, y in zip(curve["displacement_m"], curve["load_N"]):
+                fh.write(f"{x:.17g},{y:.17g}\n")
+    except OSError as e:
+        _fail(f"--out: cannot write {args.out}: {e.strerror}")
+    kt, kc = fl.stiffness(args.f_max)
+    small, _ = fl.stiffness(1e-3 * args.f_max)
+    sys.stderr.write(f"{RECONSTRUCTION_NOTE}\n")
+    print(f"wrote {args.out}: {args.points} points, load −{args.f_max:g} … {args.f_max:g} N")
+    print(f"tension stiffness F/δ0: {small:.4g} N/m at small load, {kt:.4g} N/m at "
+          f"{args.f_max:g} N; compression stiffness {kc:.4g} N/m")
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="flangedyn", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -200,6 +239,22 @@ def make_parser() -> argparse.ArgumentParser:
     sw.add_argument("--workers", type=int, help="local processes (default: all cores)")
     sw.add_argument("--scheduler", help="a dask.distributed scheduler address")
     sw.set_defaults(func=_cmd_sweep)
+    fit = sub.add_parser("fit", help="fit a spring law to a load–displacement CSV")
+    fit.add_argument("file", help="CSV with the header displacement_m,load_N")
+    fit.add_argument("--model", choices=list(SPRING_MODELS), required=True)
+    fit.add_argument("--json", action="store_true", help="print one JSON object")
+    fit.set_defaults(func=_cmd_fit)
+    from .flange import PARAMETERS, Flange
+    fl = sub.add_parser("flange", help="the (reconstructed) static flange model's "
+                        "load–displacement curve")
+    for k, (unit, meaning) in PARAMETERS.items():
+        fl.add_argument(f"--{k}", type=float, help=f"{meaning} [{unit}] (default "
+                        f"{getattr(Flange(), k):g})")
+    fl.add_argument("--f-max", dest="f_max", type=float, default=20e3,
+                    help="largest load magnitude [N] (default 20000)")
+    fl.add_argument("--points", type=int, default=201)
+    fl.add_argument("--out", required=True, help="CSV file: displacement_m,load_N")
+    fl.set_defaults(func=_cmd_flange)
     pre = sub.add_parser("presets", help="list the article's parameter sets")
     pre.add_argument("--json", action="store_true")
     pre.set_defaults(func=_cmd_presets)
