@@ -28,8 +28,8 @@ def reference_solution(system: System, initial: State, t_eval: np.ndarray, *,
 
     def rhs(t, y):
         u, th, ud, thd = y
-        f1 = s.force(u + L * th)
-        f2 = s.force(u - L * th)
+        f1 = s.force(u + L * th) + s.damping * (ud + L * thd)
+        f2 = s.force(u - L * th) + s.damping * (ud - L * thd)
         return [ud, thd, -(f1 + f2) / m, -L * (f1 - f2) / J]
 
     y0 = np.array([initial.u, initial.theta, initial.u_dot, initial.theta_dot], float)

@@ -92,15 +92,38 @@ class Result:
         return float(max(abs(self.energy0), np.max(terms)))
 
     @property
+    def damper_work(self) -> np.ndarray:
+        """Energy the dampers have dissipated by each output instant [J]:
+        ``∫ c (δ̇1² + δ̇2²) dt`` by cumulative Simpson quadrature of the output (zero
+        without damping). Its accuracy is that of the quadrature on the output grid."""
+        c = self.system.damping
+        if c == 0 or self.t.size < 2:
+            return np.zeros(self.t.size)
+        from scipy.integrate import cumulative_simpson
+        power = c * (self.delta_dot1**2 + self.delta_dot2**2)
+        return cumulative_simpson(power, x=self.t, initial=0.0)
+
+    @property
+    def energy_balance_error(self) -> float:
+        """``max |E + W − E0| / energy_scale`` with W the `damper_work`: for a damped
+        run, the check that the lost energy is the dampers' work (quadrature-limited)."""
+        if self.energy.size == 0:
+            return float("nan")
+        scale = self.energy_scale
+        bal = self.energy + self.damper_work - self.energy0
+        return float(np.max(np.abs(bal)) / scale) if scale else 0.0
+
+    @property
     def energy_drift(self) -> float:
-        """``max |E − E0| / energy_scale`` over the output instants.
+        """``max |E − E0| / energy_scale`` over the output instants (NaN for a damped
+        system, whose energy decays: see `energy_balance_error`).
 
         ``max |E − E0| / E0`` for linear and bilinear springs and, within a few per
         cent, for any motion in the well around δ = 0; measured against the size of
         the terms of E where they outgrow E0 (see `energy_scale`). 0 at rest.
         """
-        if self.energy.size == 0:
-            return float("nan")
+        if self.energy.size == 0 or self.system.damping > 0:
+            return float("nan")  # damped: see energy_balance_error
         scale = self.energy_scale
         if scale == 0:
             return 0.0

@@ -72,11 +72,14 @@ class System:
     Validated at construction: a ``ValueError`` names the parameter, its unit and
     the value given.
 
-    Conditioning: the solvers work in spring coordinates (δ1, δ2), whose mass
-    matrix becomes ill-conditioned as mL²/J moves far from 1; round-off in u and
-    in the energy grows like eps·max(mL²/J, J/(mL²)) (energy drift ~1e-9 at
-    mL²/J ~ 1e-6). Within 1e-3 … 1e3 (the article uses 0.4 and 1) it stays at
-    round-off.
+    ``damping`` [N·s/m]: a viscous damper of that coefficient in parallel with each
+    spring (default 0: the article's undamped model). The damper forces are
+    ``−c δ̇i`` on each spring, so ``m ü = −(f1 + f2) − 2c u̇`` and
+    ``J θ̈ = −L (f1 − f2) − 2cL² θ̇``.
+
+    Conditioning: the integrator works in (u, θ), where the mass matrix is
+    diagonal, and the zone modes are solved there in closed form, so no value of
+    mL²/J degrades the accuracy.
     """
 
     m: float
@@ -84,8 +87,16 @@ class System:
     L: float
     spring: SpringLaw = field(default_factory=lambda: make_spring("linear"))
     formulation: str = "paper"
+    damping: float = 0.0
 
     def __post_init__(self):
+        try:
+            c = float(self.damping)
+        except (TypeError, ValueError):
+            raise ValueError(f"damping must be a number in N·s/m, got {self.damping!r}") from None
+        if not (math.isfinite(c) and c >= 0):
+            raise ValueError(f"damping must be finite and >= 0 N·s/m, got {self.damping!r}")
+        object.__setattr__(self, "damping", c)
         object.__setattr__(self, "m", _positive("m", self.m, "kg"))
         object.__setattr__(self, "J", _positive("J", self.J, "kg·m²"))
         object.__setattr__(self, "L", _positive("L", self.L, "m"))
@@ -124,6 +135,15 @@ class System:
         """``K_z`` in (u, θ) for spring stiffnesses k1, k2 (model.md §4)."""
         L = self.L
         return np.array([[k1 + k2, L * (k1 - k2)], [L * (k1 - k2), L * L * (k1 + k2)]])
+
+    def damping_for_ratio(self, zeta: float, k: float | None = None) -> float:
+        """The damper coefficient c [N·s/m] that gives the linear system of stiffness
+        k (default: the tangent stiffness at δ = 0) the damping ratio ``zeta`` in its
+        transverse (θ) mode: ``J θ̈ + 2cL² θ̇ + 2kL² θ = 0`` → ``c = ζ √(2kJ) / L``."""
+        if not (math.isfinite(zeta) and zeta >= 0):
+            raise ValueError(f"damping ratio must be finite and >= 0, got {zeta!r}")
+        k = float(self.spring.tangent(0.0, self.formulation)) if k is None else k
+        return zeta * math.sqrt(2 * k * self.J) / self.L
 
     def modes(self, k1: float, k2: float) -> tuple[np.ndarray, np.ndarray]:
         """Normal modes of ``K_z φ = ω² M φ`` in (u, θ): (ω² ascending, Φ) with

@@ -27,7 +27,7 @@ import numpy as np
 from ..result import Result, Switch
 from ..springs import Bilinear, Linear, PolynomialSpring
 from ..system import State, System
-from . import dop853, modal
+from . import damped, dop853, modal
 
 DEFAULT_RTOL = 1e-12
 
@@ -55,8 +55,46 @@ def _switch_capacity(p: Problem, omega_max: float) -> int:
     return int(8 * p.t_end * omega_max / (2 * math.pi)) + 64
 
 
+def _damped_run(p: Problem, k_tension: float, k_compression: float):
+    s = p.system
+    lam, V, W = damped.zone_exponentials(s, k_tension, k_compression)
+    n = p.t.size
+    outs = [np.empty(n) for _ in range(4)]
+    zone = np.empty(n, dtype=np.int8)
+    y0 = np.array([p.initial.u, p.initial.theta, p.initial.u_dot, p.initial.theta_dot])
+    cap = _switch_capacity(p, float(np.abs(lam).max()))
+    while True:
+        sw_t, sw_f, sw_to = np.empty(cap), np.empty(cap, np.int8), np.empty(cap, np.int8)
+        status, nsw, nseg = damped.propagate(
+            lam, V, W, s.L, y0, p.zone0 - 1, p.t, p.t_end, p.delta_scale, sw_t, sw_f,
+            sw_to, cap, *outs, zone)
+        if status != damped.SWITCH_CAPACITY:
+            break
+        cap *= 4
+    status = {damped.OK: modal.OK, damped.SWITCH_LIMIT: modal.SWITCH_LIMIT}[status]
+    return status, outs, zone, _switches(sw_t, sw_f, sw_to, nsw), nseg
+
+
+def _damped_oscillator(x0, v0, w, sigma, t):
+    """x'' + 2σ x' + w² x = 0 from (x0, v0): exact (under-, critically, over-damped)."""
+    e = np.exp(-sigma * t)
+    if sigma < w:
+        wd = math.sqrt(w * w - sigma * sigma)
+        c, sn = np.cos(wd * t), np.sin(wd * t)
+        return (e * (x0 * c + (v0 + sigma * x0) / wd * sn),
+                e * (v0 * c - (w * w * x0 + sigma * v0) / wd * sn))
+    if sigma == w:
+        return e * (x0 + (v0 + sigma * x0) * t), e * (v0 - sigma * (v0 + sigma * x0) * t)
+    wh = math.sqrt(sigma * sigma - w * w)
+    ch, sh = np.cosh(wh * t), np.sinh(wh * t)
+    return (e * (x0 * ch + (v0 + sigma * x0) / wh * sh),
+            e * (v0 * ch - (w * w * x0 + sigma * v0) / wh * sh))
+
+
 def _modal_run(p: Problem, k_tension: float, k_compression: float):
     s = p.system
+    if s.damping > 0:
+        return _damped_run(p, k_tension, k_compression)
     omega, phi, proj = modal.zone_modes_delta(s, k_tension, k_compression)
     n = p.t.size
     outs = [np.empty(n) for _ in range(4)]
@@ -91,23 +129,28 @@ def solve_closed_form(p: Problem) -> Result:
     t0 = time.perf_counter()
     w1 = math.sqrt(2 * a / s.m)
     w2 = math.sqrt(2 * a * s.L**2 / s.J)
-    u0, th0 = s.from_delta(*p.delta0)
-    ud0, thd0 = s.from_delta(*p.delta_dot0)
+    i = p.initial
+    u0, th0, ud0, thd0 = i.u, i.theta, i.u_dot, i.theta_dot
     t = p.t
-    c1, s1 = np.cos(w1 * t), np.sin(w1 * t)
-    c2, s2 = np.cos(w2 * t), np.sin(w2 * t)
-    u = u0 * c1 + ud0 / w1 * s1
-    ud = -u0 * w1 * s1 + ud0 * c1
-    th = th0 * c2 + thd0 / w2 * s2
-    thd = -th0 * w2 * s2 + thd0 * c2
+    if s.damping > 0:  # m ü + 2c u̇ + 2a u = 0,  J θ̈ + 2cL² θ̇ + 2aL² θ = 0
+        u, ud = _damped_oscillator(u0, ud0, w1, s.damping / s.m, t)
+        th, thd = _damped_oscillator(th0, thd0, w2, s.damping * s.L**2 / s.J, t)
+    else:
+        c1, s1 = np.cos(w1 * t), np.sin(w1 * t)
+        c2, s2 = np.cos(w2 * t), np.sin(w2 * t)
+        u = u0 * c1 + ud0 / w1 * s1
+        ud = -u0 * w1 * s1 + ud0 * c1
+        th = th0 * c2 + thd0 / w2 * s2
+        thd = -th0 * w2 * s2 + thd0 * c2
     d1, d2 = s.to_delta(u, th)
     v1, v2 = s.to_delta(ud, thd)
     # The switch instants are the sign changes of δi(t) = u(t) ± Lθ(t): the same
     # root finder as the bilinear solver, with k+ = k−.
     status, _, zone, switches, _ = _modal_run(p, a, a)
     seconds = time.perf_counter() - t0
+    what = "with viscous damping" if s.damping > 0 else "(Eqs. 26-29)"
     return _result(p, "closed-form", (d1, d2, v1, v2), zone, switches, "ok",
-                   "closed-form solution (Eqs. 26-29)", seconds)
+                   f"closed-form solution {what}", seconds)
 
 
 def solve_exact_modal(p: Problem) -> Result:
@@ -125,8 +168,10 @@ def solve_exact_modal(p: Problem) -> Result:
         return _result(p, "exact-modal", outs, zone, switches, "failed",
                        f"stopped after {len(switches)} zone switches", seconds, n=n,
                        t_stop=switches[-1].t if switches else 0.0, segments=nseg)
+    how = "exact damped solution (matrix exponential)" if p.system.damping > 0 else \
+        "exact modal solution"
     return _result(p, "exact-modal", outs, zone, switches, "ok",
-                   f"exact modal solution, {nseg} zone segments", seconds, segments=nseg)
+                   f"{how}, {nseg} zone segments", seconds, segments=nseg)
 
 
 _DOP_MESSAGES = {
@@ -165,7 +210,7 @@ def solve_dop853(p: Problem) -> Result:
     while True:
         sw_t, sw_f, sw_to = np.empty(cap), np.empty(cap, np.int8), np.empty(cap, np.int8)
         status, k, nsw, t_stop, nsteps, nrej = dop853.integrate(
-            y0, p.t, p.t_end, L, 1.0 / s.m, L / s.J, p1, p2, p3, p.rtol, atol, h0,
+            y0, p.t, p.t_end, L, 1.0 / s.m, L / s.J, p1, p2, p3, s.damping, p.rtol, atol, h0,
             fixed, lo, hi, tension0, sw_t, sw_f, sw_to, 20_000_000, out)
         if status != dop853.SWITCH_CAPACITY:
             break
@@ -214,8 +259,8 @@ def warmup() -> float:
     if _compile_seconds is None:
         from ..springs import make_spring
         t0 = time.perf_counter()
-        for model in ("bilinear", "cubic"):
-            sys_ = System(1.0, 1.0, 1.0, make_spring(model))
+        for model, c in (("bilinear", 0.0), ("cubic", 0.0), ("bilinear", 0.1)):
+            sys_ = System(1.0, 1.0, 1.0, make_spring(model), damping=c)
             _solve(sys_, State(theta_dot=1e-3), 0.01, 3, DEFAULT_RTOL, None, None)
         _compile_seconds = time.perf_counter() - t0
     return _compile_seconds

@@ -44,11 +44,12 @@ _ERR_EXP = -1.0 / 8.0
 
 
 @njit(cache=True, inline="always")
-def _rhs(y, out, L, inv_m, l_over_j, p1, p2, p3):
+def _rhs(y, out, L, inv_m, l_over_j, p1, p2, p3, damp):
     d1 = y[0] + L * y[1]
     d2 = y[0] - L * y[1]
-    f1 = d1 * (p1 + d1 * (p2 + d1 * p3))
-    f2 = d2 * (p1 + d2 * (p2 + d2 * p3))
+    # spring force plus the damper in parallel, c·δ̇i
+    f1 = d1 * (p1 + d1 * (p2 + d1 * p3)) + damp * (y[2] + L * y[3])
+    f2 = d2 * (p1 + d2 * (p2 + d2 * p3)) + damp * (y[2] - L * y[3])
     out[0] = y[2]
     out[1] = y[3]
     out[2] = -(f1 + f2) * inv_m
@@ -69,7 +70,7 @@ def _dense(F, y_old, x, i):
 
 
 @njit(cache=True)
-def integrate(y0, t_out, t_end, L, inv_m, l_over_j, p1, p2, p3, rtol, atol, h0, fixed,
+def integrate(y0, t_out, t_end, L, inv_m, l_over_j, p1, p2, p3, damp, rtol, atol, h0, fixed,
               esc_lo, esc_hi, tension0, sw_t, sw_from, sw_to, max_steps, out):
     """Integrate from ``y0 = (u, θ, u̇, θ̇)`` to ``t_end``.
 
@@ -85,7 +86,7 @@ def integrate(y0, t_out, t_end, L, inv_m, l_over_j, p1, p2, p3, rtol, atol, h0, 
     y_new = np.empty(4)
     tmp = np.empty(4)
     f = np.empty(4)
-    _rhs(y, f, L, inv_m, l_over_j, p1, p2, p3)
+    _rhs(y, f, L, inv_m, l_over_j, p1, p2, p3, damp)
     t = 0.0
     k = 0
     while k < n and t_out[k] <= 0.0:
@@ -123,13 +124,13 @@ def integrate(y0, t_out, t_end, L, inv_m, l_over_j, p1, p2, p3, rtol, atol, h0, 
                     for j in range(s):
                         acc += _A[s, j] * K[j, c]
                     tmp[c] = y[c] + h * acc
-                _rhs(tmp, K[s], L, inv_m, l_over_j, p1, p2, p3)
+                _rhs(tmp, K[s], L, inv_m, l_over_j, p1, p2, p3, damp)
             for c in range(4):
                 acc = 0.0
                 for j in range(_NS):
                     acc += _B[j] * K[j, c]
                 y_new[c] = y[c] + h * acc
-            _rhs(y_new, K[_NS], L, inv_m, l_over_j, p1, p2, p3)
+            _rhs(y_new, K[_NS], L, inv_m, l_over_j, p1, p2, p3, damp)
             # error estimate (scipy's _estimate_error_norm)
             e5 = 0.0
             e3 = 0.0
@@ -186,7 +187,7 @@ def integrate(y0, t_out, t_end, L, inv_m, l_over_j, p1, p2, p3, rtol, atol, h0, 
                     for j in range(s):
                         acc += _A[s, j] * K[j, c]
                     tmp[c] = y[c] + h * acc
-                _rhs(tmp, K[s], L, inv_m, l_over_j, p1, p2, p3)
+                _rhs(tmp, K[s], L, inv_m, l_over_j, p1, p2, p3, damp)
             for c in range(4):
                 dy = y_new[c] - y[c]
                 F[0, c] = dy

@@ -1,0 +1,80 @@
+"""Measured time histories: read them, and estimate a damping ratio from their decay.
+
+The CSV has a header ``t`` and one of ``u`` [m], ``theta`` [rad], ``u_ddot``
+[m/s²] or ``theta_ddot`` [rad/s²] (an accelerometer), SI units, ≤ 100 000 rows,
+times strictly increasing.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+
+import numpy as np
+
+QUANTITIES = {"u": "m", "theta": "rad", "u_ddot": "m/s²", "theta_ddot": "rad/s²"}
+MAX_ROWS = 100_000
+
+
+def parse_measured_csv(text: str | bytes) -> tuple[str, np.ndarray, np.ndarray]:
+    """(quantity, t, values) from the CSV text; ValueError naming the line."""
+    if isinstance(text, bytes):
+        text = text.decode("utf-8-sig", errors="replace")
+    rows = [r for r in csv.reader(io.StringIO(text)) if any(c.strip() for c in r)]
+    if not rows:
+        raise ValueError("empty file: expected a header t,<quantity>")
+    head = [c.strip() for c in rows[0]]
+    if len(head) != 2 or head[0] != "t" or head[1] not in QUANTITIES:
+        raise ValueError(f"header must be t and one of {', '.join(QUANTITIES)}, "
+                         f"got {','.join(head)}")
+    body = rows[1:]
+    if len(body) < 8:
+        raise ValueError(f"at least 8 data rows needed, got {len(body)}")
+    if len(body) > MAX_ROWS:
+        raise ValueError(f"at most {MAX_ROWS} data rows, got {len(body)}")
+    t = np.empty(len(body))
+    x = np.empty(len(body))
+    for i, r in enumerate(body, start=2):
+        try:
+            t[i - 2], x[i - 2] = float(r[0]), float(r[1])
+        except (ValueError, IndexError):
+            raise ValueError(f"line {i}: expected two numbers, got {','.join(r)!r}") from None
+        if not (math.isfinite(t[i - 2]) and math.isfinite(x[i - 2])):
+            raise ValueError(f"line {i}: not a finite number: {','.join(r)!r}")
+    if np.any(np.diff(t) <= 0):
+        i = int(np.argmax(np.diff(t) <= 0)) + 3
+        raise ValueError(f"line {i}: times must increase strictly")
+    return head[1], t, x
+
+
+def estimate_damping_ratio(t, x) -> dict:
+    """Damping ratio ζ from the decay of the peaks of an oscillation.
+
+    The positive peaks ``A_k`` at ``t_k`` decay like ``exp(−σ t)``; a straight-line
+    fit of ``ln A_k`` gives σ, the peak spacing the damped frequency ω_d, and
+    ``ζ = σ / √(σ² + ω_d²)`` (the logarithmic decrement, over all the peaks).
+    Returns ζ, σ [1/s], f_d [Hz], the number of peaks, or ζ None with a reason.
+    """
+    t = np.asarray(t, float)
+    x = np.asarray(x, float)
+    i = np.flatnonzero((x[1:-1] > x[:-2]) & (x[1:-1] >= x[2:]) & (x[1:-1] > 0)) + 1
+    if i.size < 3:
+        return {"zeta": None, "sigma": None, "f_d_hz": None, "peaks": int(i.size),
+                "reason": "fewer than 3 positive peaks: no decay to measure"}
+    tp, ap = t[i], x[i]
+    # refine each peak by a parabola through its three samples
+    for j, k in enumerate(i):
+        y0, y1, y2 = x[k - 1], x[k], x[k + 1]
+        den = y0 - 2 * y1 + y2
+        if den < 0:
+            p = 0.5 * (y0 - y2) / den
+            h = 0.5 * (t[k + 1] - t[k - 1])
+            tp[j] = t[k] + p * h
+            ap[j] = y1 - 0.25 * (y0 - y2) * p
+    slope, _ = np.polyfit(tp, np.log(ap), 1)
+    sigma = -slope
+    wd = 2 * math.pi / float(np.mean(np.diff(tp)))
+    zeta = sigma / math.hypot(sigma, wd)
+    return {"zeta": float(zeta), "sigma": float(sigma), "f_d_hz": wd / (2 * math.pi),
+            "peaks": int(i.size), "reason": ""}

@@ -1,0 +1,209 @@
+"""Exact zone-by-zone propagation for piecewise-linear springs with viscous dampers.
+
+Inside a zone the motion is linear, ``y' = A_z y`` with y = (u, θ, u̇, θ̇) and
+
+    A_z = [[0, I], [−M⁻¹K_z, −M⁻¹C]],   C = diag(2c, 2cL²)
+
+so ``y(τ) = V e^{Λτ} V⁻¹ y0`` from the eigen-decomposition of A_z (the matrix
+exponential, evaluated exactly at any τ). Each spring's deformation is then a
+sum of (damped) complex exponentials, ``δi(τ) = Re Σ_k g_ik e^{λ_k τ}``; its
+sign changes are isolated and polished exactly as in the undamped solver
+(sampling at 1/32 of the fastest time scale |λ|, extremum checks for grazes,
+safeguarded bisection to a few ulps), the stiffness is switched and the next
+segment starts there. No time stepping.
+
+A (numerically) defective A_z — exactly critical damping of a mode — makes V
+ill-conditioned; `zone_exponentials` refuses it with a message rather than
+return a wrong answer.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+OK, SWITCH_CAPACITY, SWITCH_LIMIT = 0, 1, 2
+_SAMPLES = 32.0
+_EPS = 2.220446049250313e-16
+
+
+def zone_exponentials(system, k_tension: float, k_compression: float):
+    """Per zone (0-3 for I-IV): eigenvalues λ (4,), V (4, 4), V⁻¹ (4, 4), complex."""
+    m, J, L, c = system.m, system.J, system.L, system.damping
+    lam = np.empty((4, 4), complex)
+    V = np.empty((4, 4, 4), complex)
+    W = np.empty((4, 4, 4), complex)
+    for z, (t1, t2) in enumerate(((True, True), (True, False), (False, False), (False, True))):
+        k1 = k_tension if t1 else k_compression
+        k2 = k_tension if t2 else k_compression
+        K = system.stiffness_matrix(k1, k2)
+        A = np.zeros((4, 4))
+        A[0, 2] = A[1, 3] = 1.0
+        A[2, :2] = -K[0] / m
+        A[3, :2] = -K[1] / J
+        A[2, 2] = -2 * c / m
+        A[3, 3] = -2 * c * L * L / J
+        w, v = np.linalg.eig(A)
+        if np.linalg.cond(v) > 1e10:
+            raise ValueError("the damping makes a mode exactly critical (a defective "
+                             "system matrix); change the damping slightly")
+        lam[z], V[z], W[z] = w, v, np.linalg.inv(v)
+    return lam, V, W
+
+
+@njit(cache=True)
+def _eval(g, lam, tau):
+    """Re Σ g e^{λτ} and its first two derivatives."""
+    d = 0.0
+    v = 0.0
+    a = 0.0
+    for k in range(4):
+        e = g[k] * np.exp(lam[k] * tau)
+        d += e.real
+        v += (lam[k] * e).real
+        a += (lam[k] * lam[k] * e).real
+    return d, v, a
+
+
+@njit(cache=True)
+def _bisect(g, lam, sgn, lo, hi, on_derivative):
+    """Root of h in [lo, hi] with h(lo) > 0 >= h(hi): h = sgn·δ, or h = −sgn·δ̇
+    (a minimum of sgn·δ). Returns hi once the bracket is a few ulps wide."""
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mid <= lo or mid >= hi:
+            break
+        d, v, a = _eval(g, lam, mid)
+        h = -sgn * v if on_derivative else sgn * d
+        if h > 0.0:
+            lo = mid
+        else:
+            hi = mid
+    return hi
+
+
+@njit(cache=True)
+def _first_exit(g, lam, sgn, tau_max, scale, h):
+    """First τ in (0, tau_max] where sgn·δ becomes < 0 beyond round-off, or inf."""
+    amp = 0.0
+    for k in range(4):
+        amp += abs(g[k])
+    if amp <= 1e-15 * scale:
+        return math.inf
+    noise = 8.0 * _EPS * amp
+    ta = 0.0
+    d, v, a = _eval(g, lam, 0.0)
+    ga, gda = sgn * d, sgn * v
+    while ta < tau_max:
+        tb = min(ta + h, tau_max)
+        d, v, a = _eval(g, lam, tb)
+        gb, gdb = sgn * d, sgn * v
+        # the envelope has decayed below round-off: no further crossing can be told
+        env = 0.0
+        for k in range(4):
+            env += abs(g[k]) * math.exp(lam[k].real * tb)
+        if gb <= 0.0 and (ga > 0.0 or gb < -noise):
+            if ga > 0.0:
+                return _bisect(g, lam, sgn, ta, tb, False)
+            if gda > 0.0 and gdb <= 0.0:
+                tm = _bisect(g, lam, -sgn, ta, tb, True)
+                dm, vm, am = _eval(g, lam, tm)
+                if sgn * dm > 0.0:
+                    return _bisect(g, lam, sgn, tm, tb, False)
+            for j in range(1, 65):
+                x = ta + (tb - ta) * j / 65.0
+                dx, vx, ax = _eval(g, lam, x)
+                if sgn * dx > 0.0:
+                    return _bisect(g, lam, sgn, x, tb, False)
+            return ta + (tb - ta) * 2.0 ** -40
+        if gda < 0.0 and gdb > 0.0:
+            tm = _bisect(g, lam, sgn, ta, tb, True)
+            dm, vm, am = _eval(g, lam, tm)
+            if sgn * dm < -noise:
+                if ga > 0.0:
+                    return _bisect(g, lam, sgn, ta, tm, False)
+                return tm
+        if env < noise * 1e-3:
+            return math.inf
+        ta, ga, gda = tb, gb, gdb
+    return math.inf
+
+
+@njit(cache=True)
+def propagate(lam, V, W, L, y0, zone0, t_out, t_end, scale, sw_t, sw_from, sw_to,
+              max_switches, out_d1, out_d2, out_v1, out_v2, out_zone):
+    """Propagate y0 = (u, θ, u̇, θ̇) from zone ``zone0`` (0-3) to ``t_end``; fills the
+    outputs (spring deformations and velocities) and the switch arrays.
+    Returns (status, switches, segments)."""
+    n = t_out.shape[0]
+    y = y0.copy()
+    z = zone0
+    t0 = 0.0
+    k = 0
+    nsw = 0
+    nseg = 0
+    tension = np.empty(2, dtype=np.bool_)
+    tension[0] = z == 0 or z == 1
+    tension[1] = z == 0 or z == 3
+    g = np.empty((2, 4), dtype=np.complex128)
+    same_scale = 0.0
+    for zz in range(4):
+        for j in range(4):
+            same_scale = max(same_scale, abs(lam[zz, j]))
+    same = 1e-12 * 2.0 * math.pi / same_scale
+    h = 2.0 * math.pi / same_scale / _SAMPLES
+    while True:
+        nseg += 1
+        q = W[z] @ (y + 0j)
+        for i in range(2):
+            s = 1.0 if i == 0 else -1.0
+            for j in range(4):
+                g[i, j] = (V[z, 0, j] + s * L * V[z, 1, j]) * q[j]
+        lz = lam[z]
+        tau_max = t_end - t0
+        tau1 = _first_exit(g[0], lz, 1.0 if tension[0] else -1.0, tau_max, scale, h)
+        tau2 = _first_exit(g[1], lz, 1.0 if tension[1] else -1.0, tau_max, scale, h)
+        tau = min(tau1, tau2)
+        t_next = t0 + tau
+        while k < n and t_out[k] < t_next:
+            tk = t_out[k] - t0
+            d1, w1, a1 = _eval(g[0], lz, tk)
+            d2, w2, a2 = _eval(g[1], lz, tk)
+            out_d1[k] = d1
+            out_d2[k] = d2
+            out_v1[k] = w1
+            out_v2[k] = w2
+            out_zone[k] = z + 1
+            k += 1
+        if tau == math.inf:
+            return OK, nsw, nseg
+        if nsw >= max_switches:
+            return SWITCH_CAPACITY, nsw, nseg
+        if nsw >= 10_000_000:
+            return SWITCH_LIMIT, nsw, nseg
+        flip1 = tau1 - tau <= same
+        flip2 = tau2 - tau <= same
+        d1, w1, a1 = _eval(g[0], lz, tau)
+        d2, w2, a2 = _eval(g[1], lz, tau)
+        if flip1:
+            d1 = 0.0
+            tension[0] = not tension[0]
+        if flip2:
+            d2 = 0.0
+            tension[1] = not tension[1]
+        y[0] = 0.5 * (d1 + d2)
+        y[1] = 0.5 * (d1 - d2) / L
+        y[2] = 0.5 * (w1 + w2)
+        y[3] = 0.5 * (w1 - w2) / L
+        if tension[0]:
+            znew = 0 if tension[1] else 1
+        else:
+            znew = 3 if tension[1] else 2
+        sw_t[nsw] = t_next
+        sw_from[nsw] = z + 1
+        sw_to[nsw] = znew + 1
+        nsw += 1
+        z = znew
+        t0 = t_next
