@@ -22,6 +22,7 @@ if not hasattr(sys.modules.get("app"), "__path__"):
     sys.modules.pop("app", None)
 
 from app.compare import CompareView  # noqa: E402
+from app.flange_view import FlangeView  # noqa: E402
 from app.state import CUSTOM, FlangeState, coefficient_label, free_session_memory  # noqa: E402
 from app.studies import StudiesView  # noqa: E402
 from app.views import (DeltaView, SummaryView, TimeView, UThetaView,  # noqa: E402
@@ -139,13 +140,17 @@ class FlangeApp(pn.viewable.Viewer):
         self.w_dd1 = pn.widgets.FloatInput.from_param(
             st.param.delta_dot1_0, name="δ̇1(0) [m/s]", css_classes=_css("delta_dot1_0"),
             sizing_mode="stretch_width")
+        self.w_damping = pn.widgets.FloatInput.from_param(
+            st.param.damping, name="Damping c per spring [N·s/m] (0 = the article's model)",
+            css_classes=_css("damping"), sizing_mode="stretch_width", start=None, end=None)
         self.w_t_end = pn.widgets.FloatInput.from_param(
             st.param.t_end, name="Duration [s]", css_classes=_css("t_end"),
             sizing_mode="stretch_width", start=None, end=None)
         self.w_n = pn.widgets.IntInput.from_param(
             st.param.n_points, name="Output points", css_classes=_css("n_points"),
             sizing_mode="stretch_width")
-        self.init_card = pn.Card(*init, self.w_spring1, self.w_dd1, self.w_t_end, self.w_n,
+        self.init_card = pn.Card(*init, self.w_spring1, self.w_dd1, self.w_damping,
+                                 self.w_t_end, self.w_n,
                                  title="Initial state and duration", collapsed=False,
                                  css_classes=["fd-initial"], sizing_mode="stretch_width")
         self.dl_csv = pn.widgets.FileDownload(
@@ -236,9 +241,11 @@ class FlangeApp(pn.viewable.Viewer):
         # dynamic: a tab is only rendered when it is opened; Compare computes only
         # while it is shown
         compare = CompareView(state=self.state)
+        flange = FlangeView(state=self.state)
         tabs = pn.Tabs(("Response", response), ("Studies", StudiesView(state=self.state)),
-                       ("Compare", compare), dynamic=True, css_classes=["fd-tabs"],
-                       sizing_mode="stretch_width")
+                       ("Compare", compare), ("Flange", flange), dynamic=True,
+                       css_classes=["fd-tabs"], sizing_mode="stretch_width")
+        flange.on_use = lambda: setattr(tabs, "active", 0)
         tabs.param.watch(lambda e: setattr(compare, "active", e.new == 2), "active")
         return tabs
 

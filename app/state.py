@@ -71,6 +71,7 @@ class FlangeState(param.Parameterized):
     spring1_only = param.Boolean(default=False,
                                  doc="Start with only spring 1 moving: δ̇1(0) given, δ̇2(0) = 0.")
     delta_dot1_0 = param.Number(default=1.0, doc="δ̇1(0) [m/s] when only spring 1 moves.")
+    damping = param.Number(default=0.0, doc="Viscous damper in parallel with each spring [N·s/m].")
     t_end = param.Number(default=1.0, softbounds=(0.05, 10.0), doc="Duration [s].")
     n_points = param.Integer(default=2001, doc="Output points.")
 
@@ -83,7 +84,8 @@ class FlangeState(param.Parameterized):
     generation = param.Integer(default=0, precedence=-1)
 
     CONTROLS = ("model", "a", "b", "c", "formulation", "m", "J", "L", "theta_dot0", "u0",
-                "theta0", "u_dot0", "spring1_only", "delta_dot1_0", "t_end", "n_points")
+                "theta0", "u_dot0", "spring1_only", "delta_dot1_0", "damping", "t_end",
+                "n_points")
     MAX_POINTS = 200_001
     MAX_T_END = 120.0
 
@@ -121,7 +123,8 @@ class FlangeState(param.Parameterized):
     def build(self):
         """System and initial state from the controls; ValueError on bad input."""
         spring = fd.make_spring(self.model, **self.coefficients())
-        system = fd.System(self.m, self.J, self.L, spring, self.formulation)
+        system = fd.System(self.m, self.J, self.L, spring, self.formulation,
+                           damping=self.damping)
         if self.spring1_only:
             state = fd.initial_state(system, u0=self.u0, theta0=self.theta0,
                                      delta_dot0=(self.delta_dot1_0, 0.0))
@@ -170,7 +173,7 @@ class FlangeState(param.Parameterized):
         """The control values a preset stands for."""
         p = PRESETS[name]
         values = dict(model=p.model, formulation=p.formulation, m=p.m, J=p.J, L=p.L,
-                      u0=p.u0, theta0=p.theta0, t_end=p.t_end,
+                      u0=p.u0, theta0=p.theta0, t_end=p.t_end, damping=0.0,
                       **{**_DEFAULT_COEFFS[p.model], **p.coefficients})
         if p.delta_dot0 is not None and p.delta_dot0[1] == 0:
             values.update(spring1_only=True, delta_dot1_0=p.delta_dot0[0], u_dot0=0.0,

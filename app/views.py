@@ -9,11 +9,13 @@ import math
 import numpy as np
 import panel as pn
 import param
+from bokeh.core.properties import value
 from bokeh.models import (ColumnDataSource, DataRange1d, HoverTool, LabelSet,
-                          Legend, Range1d)
+                          Legend, LegendItem, Range1d)
 from bokeh.plotting import figure
 
 from flangedyn.analysis import zone_modes
+from flangedyn.measured import estimate_damping_ratio, parse_measured_csv
 from flangedyn.system import ZONE_NAMES
 
 from .state import FlangeState
@@ -111,12 +113,88 @@ class TimeView(pn.viewable.Viewer):
                                            ("to", "@right{0.000000} s")]))
         for p in figs:
             p.xaxis.axis_label = "t [s]"
+        # a measured record overlaid: displacement (u, or θ drawn as L·θ) on the first
+        # plot; an acceleration on a plot of its own beside the model's
+        self.measured = None  # (quantity, t, values)
+        self.meas_src = ColumnDataSource(name="fd-src-measured", data=dict(t=[], y=[]))
+        r = figs[0].line("t", "y", source=self.meas_src, color="#56B4E9", line_width=1.4,
+                         line_dash="dashed")
+        figs[0].legend[0].items.append(LegendItem(label=value("measured"), renderers=[r]))
+        self.acc_src = ColumnDataSource(name="fd-src-accel", data=dict(t=[], sim=[], meas=[]))
+        self.acc_fig = _fig("fd-time-accel", height=190, x_range=self.x_range,
+                            title="acceleration: measured vs model")
+        ra = self.acc_fig.line("t", "sim", source=self.acc_src, color="#000000")
+        rb = self.acc_fig.line("t", "meas", source=self.acc_src, color="#56B4E9",
+                               line_dash="dashed")
+        self.acc_fig.add_layout(Legend(items=[("model", [ra]), ("measured", [rb])],
+                                       click_policy="hide"))
+        self.acc_fig.xaxis.axis_label = "t [s]"
+        self.acc_fig.visible = False
+        self.upload = pn.widgets.FileInput(accept=".csv", css_classes=["fd-measured-upload"])
+        self.upload.param.watch(self._uploaded, "value")
+        self.meas_info = pn.pane.HTML(
+            "Overlay a measured response: a CSV with the header <code>t</code> and one of "
+            "<code>u</code> [m], <code>theta</code> [rad], <code>u_ddot</code> [m/s²], "
+            "<code>theta_ddot</code> [rad/s²].", css_classes=["fd-measured-info"],
+            sizing_mode="stretch_width")
         self.figures = figs + [band]
         self._layout = pn.Column(*[pn.pane.Bokeh(f, sizing_mode="stretch_width") for f in self.figures],
+                                 pn.pane.Bokeh(self.acc_fig, sizing_mode="stretch_width"),
+                                 pn.Row(self.upload, self.meas_info, sizing_mode="stretch_width"),
                                  css_classes=["fd-time"], sizing_mode="stretch_width")
+        self._last = None
+
+    def _uploaded(self, event):
+        if not event.new:
+            return
+        try:
+            self.measured = parse_measured_csv(event.new)
+        except ValueError as e:
+            self.meas_info.object = f"<b class='fd-measured-error'>upload: {html.escape(str(e))}</b>"
+            return
+        if self._last is not None:
+            self._overlay(self._last)
+
+    def _overlay(self, res):
+        if self.measured is None:
+            return
+        q, t, x = self.measured
+        s = res.system
+        est = estimate_damping_ratio(t, x)
+        if q in ("u", "theta"):
+            self.meas_src.data = {"t": t, "y": x if q == "u" else s.L * x}
+            self.acc_fig.visible = False
+        else:
+            f1 = s.force(res.delta1) + s.damping * res.delta_dot1
+            f2 = s.force(res.delta2) + s.damping * res.delta_dot2
+            sim = -(f1 + f2) / s.m if q == "u_ddot" else -s.L * (f1 - f2) / s.J
+            n = res.t.size
+            self.acc_src.data = {"t": np.concatenate([res.t, t]),
+                                 "sim": np.concatenate([sim, np.full(t.size, np.nan)]),
+                                 "meas": np.concatenate([np.full(n, np.nan), x])}
+            self.acc_fig.title.text = (f"acceleration {'ü [m/s²]' if q == 'u_ddot' else 'θ̈ [rad/s²]'}"
+                                       ": measured vs model")
+            self.acc_fig.yaxis.axis_label = "ü [m/s²]" if q == "u_ddot" else "θ̈ [rad/s²]"
+            self.acc_fig.visible = True
+        if est["zeta"] is None:
+            zeta = f"no damping estimate: {html.escape(est['reason'])}"
+        else:
+            try:
+                c = s.damping_for_ratio(max(est["zeta"], 0.0))
+                ctext = f" (for these springs: c ≈ {c:.4g} N·s/m)"
+            except ValueError:
+                ctext = ""
+            zeta = (f"damping ratio from the decay of {est['peaks']} peaks: "
+                    f"<b class='fd-measured-zeta'>ζ ≈ {est['zeta']:.4g}</b>, at "
+                    f"{est['f_d_hz']:.4g} Hz{ctext}")
+        self.meas_info.object = (f"measured <b>{q}</b>, {t.size} points, "
+                                 f"{t[0]:.4g} … {t[-1]:.4g} s; {zeta}")
 
     def update(self, res, generation):
+        self._last = res
         update_response(self.src, res, generation)
+        if self.measured is not None:
+            self._overlay(res)
         edges = [0.0] + [sw.t for sw in res.switches] + [float(res.t[-1]) if res.t.size else 0.0]
         zones = [res.initial_zone] + [sw.to_zone for sw in res.switches]
         self.zone_src.data = {"left": edges[:-1], "right": edges[1:],

@@ -17,7 +17,7 @@ from .system import System
 #: defaults when no preset is given: the article's standard case
 DEFAULTS = {"model": "bilinear", "m": 1000.0, "J": 2500.0, "L": 1.0, "u0": 0.0,
             "theta0": 0.0, "u_dot0": 0.0, "theta_dot0": 1.0, "formulation": "paper",
-            "t_end": 1.0}
+            "t_end": 1.0, "damping": 0.0}
 
 
 class _Parser(argparse.ArgumentParser):
@@ -49,6 +49,11 @@ def add_model_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--formulation", choices=list(FORMULATIONS),
                    help="spring force: paper (article's U = ½kδ²) or load-curve (f = F(δ))")
     p.add_argument("--t-end", dest="t_end", type=float, help="simulated time [s] (default 1)")
+    p.add_argument("--damping", type=float,
+                   help="viscous damper in parallel with each spring [N·s/m] (default 0)")
+    p.add_argument("--damping-ratio", dest="damping_ratio", type=float,
+                   help="instead of --damping: the damping ratio of the transverse mode of "
+                        "the springs linearised at δ = 0")
 
 
 def resolve_parameters(args) -> dict:
@@ -73,17 +78,27 @@ def resolve_parameters(args) -> dict:
                                  f"(it takes {', '.join(cls.coefficient_info)})")
             continue
         params[name] = given if given is not None else coeffs.get(name, getattr(defaults, name))
-    for name in ("m", "J", "L", "u0", "theta0", "u_dot0", "theta_dot0", "formulation", "t_end"):
+    for name in ("m", "J", "L", "u0", "theta0", "u_dot0", "theta_dot0", "formulation", "t_end",
+                 "damping"):
         v = getattr(args, name, None)
         if v is not None:
             params[name] = v
+    zeta = getattr(args, "damping_ratio", None)
+    if zeta is not None:
+        if getattr(args, "damping", None) is not None:
+            raise ValueError("give --damping or --damping-ratio, not both")
+        coeffs = {k: params[k] for k in "abc" if k in params}
+        s = System(params["m"], params["J"], params["L"],
+                   make_spring(params["model"], **coeffs), params["formulation"])
+        params["damping"] = s.damping_for_ratio(zeta)
     return params
 
 
 def build(params: dict):
     coeffs = {k: params[k] for k in "abc" if k in params}
     system = System(params["m"], params["J"], params["L"],
-                    make_spring(params["model"], **coeffs), params["formulation"])
+                    make_spring(params["model"], **coeffs), params["formulation"],
+                    damping=params.get("damping", 0.0))
     state = initial_state(system, u0=params["u0"], theta0=params["theta0"],
                           u_dot0=params["u_dot0"], theta_dot0=params["theta_dot0"])
     return system, state

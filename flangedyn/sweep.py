@@ -25,12 +25,12 @@ from .simulate import initial_state, simulate
 from .springs import FORMULATIONS, SPRING_MODELS, make_spring
 from .system import ZONE_NAMES, System
 
-NUMERIC = ("m", "J", "L", "u0", "theta0", "u_dot0", "theta_dot0", "a", "b", "c")
+NUMERIC = ("m", "J", "L", "u0", "theta0", "u_dot0", "theta_dot0", "a", "b", "c", "damping")
 VARIABLE = NUMERIC + ("formulation", "model")
 METRICS = ("f_u_hz", "f_theta_hz", "zones_visited", "axial_ratio", "switches",
            "energy_drift", "status")
 UNITS = {"m": "kg", "J": "kg·m²", "L": "m", "u0": "m", "theta0": "rad", "u_dot0": "m/s",
-         "theta_dot0": "rad/s", "a": "SI", "b": "SI", "c": "SI", "f_u_hz": "Hz",
+         "theta_dot0": "rad/s", "damping": "N·s/m", "a": "SI", "b": "SI", "c": "SI", "f_u_hz": "Hz",
          "f_theta_hz": "Hz", "axial_ratio": "", "switches": "", "energy_drift": ""}
 
 
@@ -136,7 +136,8 @@ def run_case(params: dict, t_end: float, n_points: int) -> dict:
         coeffs = {k: params.get(k) for k in "abc"
                   if k in SPRING_MODELS[params["model"]].coefficient_info}
         system = System(params["m"], params["J"], params["L"],
-                        make_spring(params["model"], **coeffs), params["formulation"])
+                        make_spring(params["model"], **coeffs), params["formulation"],
+                        damping=params.get("damping", 0.0) or 0.0)
         state = initial_state(system, u0=params["u0"], theta0=params["theta0"],
                               u_dot0=params["u_dot0"], theta_dot0=params["theta_dot0"])
         res = simulate(system, state, t_end=t_end, n_points=n_points)

@@ -106,3 +106,17 @@ def test_bad_damping_is_refused(bad):
 def test_bad_measured_csv_gets_its_message(text, msg):
     with pytest.raises(ValueError, match=msg):
         parse_measured_csv(text)
+
+
+def test_cli_damping_ratio_sets_the_damper(capsys):
+    import json
+
+    from flangedyn import cli
+    assert cli.main(["simulate", "--preset", "fig22", "--damping-ratio", "0.02", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    s = PRESETS["fig22"].system()
+    assert info["damping_Ns_per_m"] == pytest.approx(s.damping_for_ratio(0.02), rel=1e-15)
+    assert "damped" in info["message"] and info["energy_drift"] is None
+    assert info["energy_balance_error"] < 1e-4
+    with pytest.raises(SystemExit):
+        cli.main(["simulate", "--damping", "1", "--damping-ratio", "0.1"])

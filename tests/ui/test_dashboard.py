@@ -21,6 +21,15 @@ def wait_generation_above(page, g, timeout=15000):
         " return m.tags.length && m.tags[0] > g; }", arg=g, timeout=timeout)
 
 
+def real_errors(console_errors):
+    """Console errors but one known Panel 1.9.4 wart, left alone: a control changed
+    while a dynamic tab other than the first is shown makes the page ask the CDN
+    for Panel's loading-spinner stylesheet (harmless offline)."""
+    known = any("loading.css" in e for e in console_errors)
+    return [e for e in console_errors if "loading.css" not in e and not (
+        known and e == "Failed to load resource: net::ERR_NAME_NOT_RESOLVED")]
+
+
 def set_entry(page, css, value):
     box = page.locator(f"{css} input")
     box.fill(str(value))
@@ -257,9 +266,60 @@ def test_compare_view_overlays_every_law_and_follows_the_controls(page, server, 
         " return Math.max(...d.data.Lth0.map(Math.abs)) > b * 1.05; }", arg=before,
         timeout=15000)
     expect(page.locator(".fd-compare-info")).to_contain_text("cubic (load-curve)")
-    # Known Panel 1.9.4 wart, left alone: a control changed while a dynamic tab
-    # other than the first is shown makes the page ask the CDN for Panel's
-    # loading-spinner stylesheet (harmless offline: the spinner has inline CSS too)
-    known = [e for e in console_errors if "loading.css" in e]
-    assert [e for e in console_errors if "loading.css" not in e and not (
-        known and e == "Failed to load resource: net::ERR_NAME_NOT_RESOLVED")] == []
+    assert real_errors(console_errors) == []
+
+
+def test_flange_view_upload_fit_and_simulate(page, server, tmp_path, console_errors):
+    from flangedyn.fit import fit_spring
+    # a measured curve: a bilinear joint, 3 % noise
+    rng = np.random.default_rng(3)
+    d = np.linspace(-2e-5, 2e-5, 81)
+    d = d[d != 0]
+    f = np.where(d >= 0, 3.0e8 * d, 9.0e8 * d)
+    f = f + 0.03 * np.abs(f).max() * rng.standard_normal(d.size)
+    csv = tmp_path / "joint.csv"
+    csv.write_text("displacement_m,load_N\n" + "".join(f"{x:.17g},{y:.17g}\n" for x, y in zip(d, f)))
+    expected = fit_spring(d, f, "bilinear").coefficients
+    open_app(page, server["url"], "?preset=fig13")
+    g = generation(page)
+    page.get_by_text("Flange", exact=True).click()
+    expect(page.locator(".fd-flange-info")).to_contain_text("static model", timeout=20000)
+    page.locator(".fd-flange-upload input[type=file]").set_input_files(str(csv))
+    expect(page.locator(".fd-flange-info")).to_contain_text("uploaded joint.csv", timeout=20000)
+    expect(page.locator(".fd-fit-bilinear")).to_be_visible()
+    page.locator(".fd-flange-model select").select_option("bilinear")
+    page.wait_for_timeout(300)
+    page.locator(".fd-flange-use button").click()
+    # back on the Response tab, simulating with the fitted law
+    page.wait_for_function("() => { const m = window.Bokeh.documents[0]"
+                           ".get_model_by_name('fd-src-time'); return m && m.tags.length; }",
+                           timeout=15000)
+    wait_generation_above(page, g)
+    expect(page.locator(".fd-model select")).to_have_value("bilinear")
+    a = float(page.locator(".fd-a input").input_value())
+    b = float(page.locator(".fd-b input").input_value())
+    assert a == pytest.approx(expected["a"], rel=1e-5)
+    assert b == pytest.approx(expected["b"], rel=1e-5)
+    expect(page.locator(".fd-summary .fd-status")).to_have_text("ok")
+    assert real_errors(console_errors) == []
+
+
+def test_damping_control_and_measured_overlay(page, server, tmp_path):
+    open_app(page, server["url"], "?preset=fig22")
+    g = generation(page)
+    set_entry(page, ".fd-damping", 5000)
+    wait_generation_above(page, g)
+    expect(page.locator(".fd-summary")).to_contain_text("damped")
+    # a measured record of the same damped system: its decay gives back ζ
+    s = PRESETS["fig22"].system()
+    lin = fd.System(s.m, s.J, s.L, fd.make_spring("linear", a=2e7))
+    c = lin.damping_for_ratio(0.03)
+    r = fd.simulate(fd.System(s.m, s.J, s.L, lin.spring, damping=c), theta_dot0=1.0,
+                    t_end=1.0, n_points=4001)
+    csv = tmp_path / "measured.csv"
+    csv.write_text("t,theta\n" + "".join(f"{t:.17g},{x:.17g}\n" for t, x in zip(r.t, r.theta)))
+    page.locator(".fd-measured-upload input[type=file]").set_input_files(str(csv))
+    expect(page.locator(".fd-measured-zeta")).to_contain_text("0.03", timeout=20000)
+    page.wait_for_function(
+        "() => window.Bokeh.documents[0].get_model_by_name('fd-src-measured').data.t.length === 4001",
+        timeout=10000)
