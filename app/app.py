@@ -238,15 +238,27 @@ class FlangeApp(pn.viewable.Viewer):
                              pn.Card(about, title="About the model", collapsed=True,
                                      sizing_mode="stretch_width"),
                              sizing_mode="stretch_width")
-        # dynamic: a tab is only rendered when it is opened; Compare computes only
-        # while it is shown
-        compare = CompareView(state=self.state)
-        flange = FlangeView(state=self.state)
-        tabs = pn.Tabs(("Response", response), ("Studies", StudiesView(state=self.state)),
-                       ("Compare", compare), ("Flange", flange), dynamic=True,
-                       css_classes=["fd-tabs"], sizing_mode="stretch_width")
-        flange.on_use = lambda: setattr(tabs, "active", 0)
-        tabs.param.watch(lambda e: setattr(compare, "active", e.new == 2), "active")
+        # The other tabs are built when first opened (most sessions never open
+        # them: less memory per session, a faster first render); dynamic: a tab is
+        # only rendered while shown. Compare computes only while it is shown.
+        builders = {1: lambda: StudiesView(state=self.state),
+                    2: lambda: CompareView(state=self.state),
+                    3: lambda: FlangeView(state=self.state,
+                                          on_use=lambda: setattr(tabs, "active", 0))}
+        holders = {i: pn.Column(sizing_mode="stretch_width") for i in builders}
+        built = {}
+        tabs = pn.Tabs(("Response", response), ("Studies", holders[1]), ("Compare", holders[2]),
+                       ("Flange", holders[3]), dynamic=True, css_classes=["fd-tabs"],
+                       sizing_mode="stretch_width")
+
+        def opened(event):
+            i = event.new
+            if i in builders and i not in built:
+                built[i] = builders[i]()
+                holders[i].objects = [built[i]]
+            if 2 in built:
+                built[2].active = i == 2
+        tabs.param.watch(opened, "active")
         return tabs
 
     def template(self):

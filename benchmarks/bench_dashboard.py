@@ -70,6 +70,21 @@ def cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def browser_cpu_seconds() -> float:
+    """CPU time of every chromium process on the machine (the pages' rendering)."""
+    total = 0.0
+    for d in pathlib.Path("/proc").iterdir():
+        if not d.name.isdigit():
+            continue
+        try:
+            if "chrom" not in (d / "comm").read_text():
+                continue
+            total += cpu_seconds(int(d.name))
+        except (OSError, IndexError, ValueError):
+            continue
+    return total
+
+
 def pct(xs, q):
     xs = sorted(xs)
     return xs[min(len(xs) - 1, int(round(q * (len(xs) - 1))))]
@@ -135,16 +150,20 @@ async def main_async(args, base):
             page, errors, first_ms = await open_page(browser, base + path, names)
             await run_steps(page, names, steps=3)  # warm-up, not counted
             await page.evaluate("() => { window.__lat.key = []; for (const k in window.__lat.got) window.__lat.got[k] = []; }")
+            b0 = browser_cpu_seconds()
             lat = await run_steps(page, names, steps=args.steps)
+            await asyncio.sleep(0.5)  # let the last step's painting finish
+            cpu = (browser_cpu_seconds() - b0) / args.steps
             results[label] = dict(median=statistics.median(lat), p95=pct(lat, 0.95),
-                                  first=first_ms, errors=errors)
+                                  first=first_ms, errors=errors, cpu=cpu)
             await page.context.close()
         m, d = results["minimal"], results["dashboard"]
         print(f"single session, {args.steps} keyboard steps on the θ̇0 slider "
               f"(keydown -> new data in every figure):")
         for k, r in results.items():
             print(f"  {k:9}: median {r['median']:6.1f} ms, p95 {r['p95']:6.1f} ms, "
-                  f"first full render {r['first']:.0f} ms, console errors {len(r['errors'])}")
+                  f"first full render {r['first']:.0f} ms, console errors {len(r['errors'])}, "
+                  f"browser CPU {r['cpu'] * 1e3:.0f} ms per step (rendering, all processes)")
         print(f"  ratio of medians dashboard/minimal: {d['median'] / m['median']:.2f} "
               f"(goal <= 1.5); dashboard p95 {d['p95']:.0f} ms (goal <= 250); "
               f"first render {d['first'] / 1000:.2f} s (goal <= 3)")
@@ -158,11 +177,15 @@ async def main_async(args, base):
                 pages.append(await open_page(browser, base + "/app", DASH_SOURCES))
             print(f"{args.sessions} sessions open; server RSS {rss_mb(args.server_pid):.0f} MB")
             cpu0, wall0 = cpu_seconds(args.server_pid), time.monotonic()
+            bcpu0 = browser_cpu_seconds()
             lats = await asyncio.gather(*[run_steps(p, DASH_SOURCES, duration=args.duration)
                                           for p, _, _ in pages], return_exceptions=True)
             cpu1, wall1 = cpu_seconds(args.server_pid), time.monotonic()
+            bcpu1 = browser_cpu_seconds()
             print(f"  server CPU while stepping: {cpu1 - cpu0:.1f} s in {wall1 - wall0:.1f} s "
-                  f"({100 * (cpu1 - cpu0) / (wall1 - wall0):.0f} % of one core)")
+                  f"({100 * (cpu1 - cpu0) / (wall1 - wall0):.0f} % of one core); chromium "
+                  f"{bcpu1 - bcpu0:.1f} s ({100 * (bcpu1 - bcpu0) / (wall1 - wall0):.0f} % of one "
+                  f"core, {os.cpu_count()} cores in all)")
             failures = [x for x in lats if isinstance(x, BaseException)]
             allv = [v for x in lats if not isinstance(x, BaseException) for v in x]
             errs = sum(len(e) for _, e, _ in pages)
