@@ -138,6 +138,7 @@ def summary(result: Result) -> dict:
         "energy_drift": result.energy_drift,
         "energy0_J": result.energy0,
         "energy_scale_J": result.energy_scale,
+        "energy_drift_over_E0": result.energy_drift_over_e0,
         "damping_Ns_per_m": s.damping,
         "energy_balance_error": result.energy_balance_error,
         "damper_work_J": float(result.damper_work[-1]) if result.t.size else 0.0,

@@ -114,6 +114,15 @@ class Result:
         return float(np.max(np.abs(bal)) / scale) if scale else 0.0
 
     @property
+    def energy_drift_over_e0(self) -> float:
+        """``max |E − E0| / |E0|`` literally (NaN when damped or E0 = 0). Equals
+        `energy_drift` for linear and bilinear springs; overstates the error where
+        the terms of E outgrow E0 (see `energy_scale`)."""
+        if self.energy.size == 0 or self.system.damping > 0 or self.energy0 == 0:
+            return float("nan")
+        return float(np.max(np.abs(self.energy - self.energy0)) / abs(self.energy0))
+
+    @property
     def energy_drift(self) -> float:
         """``max |E − E0| / energy_scale`` over the output instants (NaN for a damped
         system, whose energy decays: see `energy_balance_error`).
