@@ -344,12 +344,21 @@ class SummaryView(pn.viewable.Viewer):
         mx = info["max_abs"]
         status_color = {"ok": "#1a7f37"}.get(res.status, "#b35900")
         coupled = "uncoupled (J = mL²)" if info["uncoupled"] else "inertially coupled"
+        if s.damping > 0:
+            energy = (f"<b>damped</b>, c = {s.damping:.4g} N·s/m per spring: "
+                      f"{info['damper_work_J']:.4g} J of E0 = {info['energy0_J']:.4g} J "
+                      f"dissipated; energy balance E + W − E0 within "
+                      f"{info['energy_balance_error']:.1e} (quadrature of the output)")
+        else:
+            energy = (f"<b>energy drift</b> max|E−E0| / E_scale = {info['energy_drift']:.2e} "
+                      f"(E0 = {info['energy0_J']:.4g} J, E_scale = {info['energy_scale_J']:.4g}"
+                      " J: the size of the energy in play)")
         self.pane.object = f"""
 <div class="fd-summary-body" data-generation="{generation}" style="font-size:14px">
 <p><b>Status:</b> <span class="fd-status" style="color:{status_color}">{html.escape(res.status)}</span>
  — {html.escape(res.message)}<br>
 <b>Solver:</b> {html.escape(res.solver)}, solve time {res.solve_seconds * 1e3:.3f} ms;
- <b>energy drift</b> max|E−E0| / E_scale = {info['energy_drift']:.2e} (E0 = {info['energy0_J']:.4g} J, E_scale = {info['energy_scale_J']:.4g} J: the size of the energy in play)<br>
+ {energy}<br>
 <b>mL²/J</b> = {info['coupling_mL2_over_J']:.4g}: {coupled}<br>
 <b>Zones visited:</b> <span class="fd-zones">{' → '.join(info['zones_visited'])}</span>;
  {len(sw)} switches{': ' + sw_text if sw else ''}<br>
