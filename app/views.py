@@ -117,9 +117,8 @@ class TimeView(pn.viewable.Viewer):
         # plot; an acceleration on a plot of its own beside the model's
         self.measured = None  # (quantity, t, values)
         self.meas_src = ColumnDataSource(name="fd-src-measured", data=dict(t=[], y=[]))
-        r = figs[0].line("t", "y", source=self.meas_src, color="#56B4E9", line_width=1.4,
-                         line_dash="dashed")
-        figs[0].legend[0].items.append(LegendItem(label=value("measured"), renderers=[r]))
+        self.meas_renderer = figs[0].line("t", "y", source=self.meas_src, color="#56B4E9",
+                                          line_width=1.4, line_dash="dashed", visible=False)
         self.acc_src = ColumnDataSource(name="fd-src-accel", data=dict(t=[], sim=[], meas=[]))
         self.acc_fig = _fig("fd-time-accel", height=190, x_range=self.x_range,
                             title="acceleration: measured vs model")
@@ -164,6 +163,12 @@ class TimeView(pn.viewable.Viewer):
         if q in ("u", "theta"):
             self.meas_src.data = {"t": t, "y": x if q == "u" else s.L * x}
             self.acc_fig.visible = False
+            if not self.meas_renderer.visible:  # its legend entry appears with it
+                self.meas_renderer.visible = True
+                legend = self.figures[0].legend[0]
+                legend.items = [*legend.items, LegendItem(
+                    label=value(f"measured {'u' if q == 'u' else 'L·θ'}"),
+                    renderers=[self.meas_renderer])]
         else:
             f1 = s.force(res.delta1) + s.damping * res.delta_dot1
             f2 = s.force(res.delta2) + s.damping * res.delta_dot2
