@@ -42,8 +42,7 @@ class Problem:
     t: np.ndarray
     t_end: float
     rtol: float
-    delta_scale: float
-    velocity_scale: float
+    delta_scale: float       # amplitude scale of the springs [m]
     fixed_step: float | None = None
 
 
@@ -273,12 +272,9 @@ def _solve(system, initial, t_end, n_points, rtol, method, fixed_step):
     zone0 = int(s.zone(d0[0], d0[1], v0[0], v0[1]))
     e0 = float(s.energy(d0[0], d0[1], v0[0], v0[1]))
     k0 = float(s.spring.tangent(0.0, s.formulation))
-    g11, g12 = s.inverse_mass_delta
     delta_scale = max(np.abs(d0).max(), math.sqrt(2 * abs(e0) / k0), 1e-300)
-    velocity_scale = max(np.abs(v0).max(), math.sqrt(2 * abs(e0) * (g11 + abs(g12))), 1e-300)
     t = np.linspace(0.0, t_end, n_points)
-    p = Problem(s, initial, d0, v0, zone0, t, float(t_end), rtol, delta_scale,
-                velocity_scale, fixed_step)
+    p = Problem(s, initial, d0, v0, zone0, t, float(t_end), rtol, delta_scale, fixed_step)
     method = method or default_solver(s)
     if method not in SOLVERS:
         raise ValueError(f"method must be one of {', '.join(SOLVERS)}, got {method!r}")
