@@ -29,6 +29,8 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 from scipy.optimize import brentq
 
+from .system import _positive
+
 #: name -> (unit, meaning); the order of the command line and the dashboard
 PARAMETERS = {
     "E_FL": ("Pa", "flange Young's modulus"),
@@ -66,13 +68,10 @@ class Flange:
 
     def __post_init__(self):
         for f in fields(self):
-            v = getattr(self, f.name)
-            unit = PARAMETERS[f.name][0]
-            ok = isinstance(v, (int, float)) and math.isfinite(v)
-            if not ok or (v < 0 if f.name == "F_B0" else v <= 0):
-                need = ">= 0" if f.name == "F_B0" else "> 0"
-                raise ValueError(f"{f.name} ({PARAMETERS[f.name][1]}) must be finite and "
-                                 f"{need} {unit}, got {v!r}")
+            unit, meaning = PARAMETERS[f.name]
+            object.__setattr__(self, f.name, _positive(
+                f"{f.name} ({meaning})", getattr(self, f.name), unit,
+                allow_zero=f.name == "F_B0"))
 
     @property
     def EI(self) -> float:
@@ -113,8 +112,6 @@ class Flange:
         fb = F * lc / a
         EI = self.EI
         delta0 = F * lc**3 / (3 * EI) - fb * a * a * (3 * lc - a) / (6 * EI)
-        if lc <= self.l_B:
-            raise ValueError(f"l_C = {lc:g} m <= l_B = {self.l_B:g} m at F = {F:g} N")
         return {"F": F, "a": a, "l_C": lc, "F_B": fb, "F_g": F * self.l_B / a,
                 "delta0": delta0}
 

@@ -24,13 +24,15 @@ ZONE_SPRINGS = {  # zone -> (spring 1 in tension?, spring 2 in tension?)  (Eq. 1
     1: (True, True), 2: (True, False), 3: (False, False), 4: (False, True)}
 
 
-def _positive(name: str, value, unit: str) -> float:
+def _positive(name: str, value, unit: str, *, allow_zero: bool = False) -> float:
+    """``value`` as a float, or a ValueError naming the parameter, unit and value."""
     try:
         v = float(value)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a number in {unit}, got {value!r}") from None
-    if not math.isfinite(v) or not v > 0:
-        raise ValueError(f"{name} must be finite and > 0 {unit}, got {v!r}")
+    if not math.isfinite(v) or not (v >= 0 if allow_zero else v > 0):
+        need = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name} must be finite and {need} {unit}, got {value!r}")
     return v
 
 
@@ -90,13 +92,8 @@ class System:
     damping: float = 0.0
 
     def __post_init__(self):
-        try:
-            c = float(self.damping)
-        except (TypeError, ValueError):
-            raise ValueError(f"damping must be a number in N·s/m, got {self.damping!r}") from None
-        if not (math.isfinite(c) and c >= 0):
-            raise ValueError(f"damping must be finite and >= 0 N·s/m, got {self.damping!r}")
-        object.__setattr__(self, "damping", c)
+        object.__setattr__(self, "damping",
+                           _positive("damping", self.damping, "N·s/m", allow_zero=True))
         object.__setattr__(self, "m", _positive("m", self.m, "kg"))
         object.__setattr__(self, "J", _positive("J", self.J, "kg·m²"))
         object.__setattr__(self, "L", _positive("L", self.L, "m"))
