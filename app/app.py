@@ -266,7 +266,11 @@ class FlangeApp(pn.viewable.Viewer):
         tpl = pn.template.BootstrapTemplate(
             title="flangedyn — bolted flange joint vibration",
             sidebar=self.sidebar, main=[self], sidebar_width=380,
-            header_background="#0b3d5c")
+            header_background="#0b3d5c",
+            # no header spinner: a step answers in ~0.1 s, and toggling it twice per
+            # step cost the server ~13 % of its time and the page extra frames;
+            # anything slow (a study) shows its own progress bar
+            busy_indicator=None)
         return tpl
 
 

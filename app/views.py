@@ -10,8 +10,8 @@ import numpy as np
 import panel as pn
 import param
 from bokeh.core.properties import value
-from bokeh.models import (ColumnDataSource, DataRange1d, HoverTool, LabelSet,
-                          Legend, LegendItem, Range1d)
+from bokeh.models import (ColumnDataSource, HoverTool, LabelSet,
+                          Legend, LegendItem, Range1d, Slope)
 from bokeh.plotting import figure
 
 from flangedyn.analysis import zone_modes
@@ -51,6 +51,44 @@ def update_response(src: ColumnDataSource, res, generation: int) -> None:
     src.tags = [generation]
 
 
+class FollowRange:
+    """A Range1d that the server sets to the data's extent at each update, until the
+    user zooms or pans it; the reset tool brings it back to the current extent
+    (reset_start/reset_end always hold it) and from then on it follows again.
+
+    Server-set, rather than a DataRange1d computed in the browser: a DataRange1d
+    changes while the plot paints and so makes every plot paint twice per update."""
+
+    def __init__(self, padding: float = 0.1):
+        self.padding = padding
+        self.range = Range1d(start=-1.0, end=1.0, reset_start=-1.0, reset_end=1.0)
+        self._set = (-1.0, 1.0)  # what the server last put there
+
+    @property
+    def user_moved(self) -> bool:
+        r = self.range
+        return (r.start, r.end) != self._set
+
+    def follow(self, *arrays) -> None:
+        lo = hi = None
+        for a in arrays:
+            a = np.asarray(a, dtype=float)
+            a = a[np.isfinite(a)]
+            if a.size:
+                lo = a.min() if lo is None else min(lo, a.min())
+                hi = a.max() if hi is None else max(hi, a.max())
+        if lo is None:  # nothing finite to show: leave the view as it is
+            return
+        span = hi - lo
+        pad = self.padding * span if span > 0 else max(abs(lo), 1e-12)
+        start, end = float(lo - pad), float(hi + pad)
+        moved = self.user_moved
+        self.range.update(reset_start=start, reset_end=end)
+        if not moved:
+            self.range.update(start=start, end=end)
+        self._set = (start, end)
+
+
 def _fig(name, **kw):
     kw.setdefault("tools", _TOOLS)
     kw.setdefault("sizing_mode", "stretch_width")
@@ -71,7 +109,9 @@ class TimeView(pn.viewable.Viewer):
         self.src = self.source
         self.zone_src = ColumnDataSource(name="fd-src-zones", data=dict(
             left=[], right=[], color=[], zone=[]))
-        self.x_range = DataRange1d(range_padding=0)
+        self.x_follow = FollowRange(padding=0.0)
+        self.x_range = self.x_follow.range
+        self.y_follow = []
         figs = []
         specs = [
             ("displacement", ("u", "u [m]", "#000000"), ("Ltheta", "L·θ [m]", "#D55E00"),
@@ -93,7 +133,9 @@ class TimeView(pn.viewable.Viewer):
                 r = p.line("t", col, source=self.src, color=color, line_width=1.6)
                 items.append((label, [r]))
             # the y range follows the curves only, not the zone band behind them
-            p.y_range = DataRange1d(renderers=[rr for _, (rr,) in items])
+            follow = FollowRange()
+            p.y_range = follow.range
+            self.y_follow.append((follow, (s1[0], s2[0])))
             p.add_layout(Legend(items=items, location="top_right", click_policy="hide"))
             p.yaxis.axis_label = ylabel
             p.add_tools(HoverTool(tooltips=[("t", "@t{0.0000} s"), (s1[1], f"@{s1[0]}"),
@@ -198,6 +240,10 @@ class TimeView(pn.viewable.Viewer):
     def update(self, res, generation):
         self._last = res
         update_response(self.src, res, generation)
+        data = self.src.data
+        self.x_follow.follow(data["t"])
+        for follow, cols in self.y_follow:
+            follow.follow(*(data[c] for c in cols))
         if self.measured is not None:
             self._overlay(res)
         edges = [0.0] + [sw.t for sw in res.switches] + [float(res.t[-1]) if res.t.size else 0.0]
@@ -223,20 +269,26 @@ class UThetaView(pn.viewable.Viewer):
         self.traj = self.source
         self.start = ColumnDataSource(data=dict(theta=[0.0], u=[0.0]))
         self.wedges = ColumnDataSource(data=dict(xs=[], ys=[], color=[], zone=[]))
-        self.lines = ColumnDataSource(data=dict(xs=[], ys=[], label=[]))
         self.labels = ColumnDataSource(data=dict(x=[], y=[], text=[]))
         p = _fig("fd-u-theta-fig", height=380, title="u–θ plane (zones I–IV)",
                  match_aspect=False)
         p.patches("xs", "ys", color="color", alpha=0.18, source=self.wedges, line_alpha=0)
-        p.multi_line("xs", "ys", source=self.lines, color="#444444", line_dash="dashed")
+        # the boundaries δ2 = 0 (u = Lθ) and δ1 = 0 (u = −Lθ): lines drawn across
+        # the visible frame only, however far the user zooms out (a dashed segment
+        # drawn to "far away" costs the browser tens of ms per redraw)
+        self.boundaries = [Slope(gradient=g, y_intercept=0.0, line_color="#444444",
+                                 line_dash="dashed", name=f"fd-boundary-{k}")
+                           for k, g in (("delta2", 1.0), ("delta1", -1.0))]
+        for b_ in self.boundaries:
+            p.add_layout(b_)
         r = p.line("theta", "u", source=self.traj, color="#000000", line_width=1.4)
-        s = p.scatter("theta", "u", source=self.start, size=9, color="#D55E00",
+        p.scatter("theta", "u", source=self.start, size=9, color="#D55E00",
                       legend_label="start")
         p.add_layout(LabelSet(x="x", y="y", text="text", source=self.labels,
                               text_font_size="16pt", text_font_style="bold",
                               text_align="center", text_baseline="middle"))
-        p.x_range = DataRange1d(renderers=[r, s], range_padding=0.15)
-        p.y_range = DataRange1d(renderers=[r, s], range_padding=0.15)
+        self.x_follow, self.y_follow = FollowRange(0.15), FollowRange(0.15)
+        p.x_range, p.y_range = self.x_follow.range, self.y_follow.range
         p.xaxis.axis_label = "θ [rad]"
         p.yaxis.axis_label = "u [m]"
         p.legend.location = "bottom_right"
@@ -249,6 +301,8 @@ class UThetaView(pn.viewable.Viewer):
         L = res.system.L
         th, u = res.theta, res.u
         self.start.data = {"theta": [res.initial.theta], "u": [res.initial.u]}
+        self.x_follow.follow(th, [res.initial.theta])
+        self.y_follow.follow(u, [res.initial.u])
         amp = max(np.abs(u).max(initial=0.0), L * np.abs(th).max(initial=0.0), 1e-12)
         big = 1e3 * amp
         b = big / L
@@ -256,8 +310,7 @@ class UThetaView(pn.viewable.Viewer):
             "xs": [[0, b, -b], [0, b, b], [0, b, -b], [0, -b, -b]],
             "ys": [[0, big, big], [0, big, -big], [0, -big, -big], [0, -big, big]],
             "color": [ZONE_COLORS[z] for z in (1, 2, 3, 4)], "zone": ["I", "II", "III", "IV"]}
-        self.lines.data = {"xs": [[-b, b], [-b, b]], "ys": [[-big, big], [big, -big]],
-                           "label": ["δ2 = 0 (u = Lθ)", "δ1 = 0 (u = −Lθ)"]}
+        self.boundaries[0].gradient, self.boundaries[1].gradient = L, -L
         # labels inside each wedge, at the scale of the motion
         tu = max(np.abs(u).max(initial=0.0), 1e-3 * amp)
         tt = max(np.abs(th).max(initial=0.0), 1e-3 * amp / L)
@@ -287,8 +340,8 @@ class DeltaView(pn.viewable.Viewer):
         p.add_layout(LabelSet(x="x", y="y", text="text", source=self.labels,
                               text_font_size="16pt", text_font_style="bold",
                               text_align="center", text_baseline="middle"))
-        p.x_range = DataRange1d(renderers=[r], range_padding=0.15)
-        p.y_range = DataRange1d(renderers=[r], range_padding=0.15)
+        self.x_follow, self.y_follow = FollowRange(0.15), FollowRange(0.15)
+        p.x_range, p.y_range = self.x_follow.range, self.y_follow.range
         p.xaxis.axis_label = "δ1 [m] (spring 1, + = tension)"
         p.yaxis.axis_label = "δ2 [m] (spring 2, + = tension)"
         p.add_tools(HoverTool(tooltips=[("δ1", "@delta1 m"), ("δ2", "@delta2 m")],
@@ -299,6 +352,8 @@ class DeltaView(pn.viewable.Viewer):
 
     def update(self, res, generation):
         d1, d2 = res.delta1, res.delta2
+        self.x_follow.follow(d1)
+        self.y_follow.follow(d2)
         amp = max(np.abs(d1).max(initial=0.0), np.abs(d2).max(initial=0.0), 1e-12)
         big = 1e3 * amp
         self.quads.data = {"left": [0, 0, -big, -big], "right": [big, big, 0, 0],

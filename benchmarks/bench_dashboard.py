@@ -24,6 +24,7 @@ import argparse
 import asyncio
 import os
 import pathlib
+import random
 import shutil
 import statistics
 import subprocess
@@ -52,7 +53,10 @@ HOOK = """(names) => {
       }
     }
     window.__lat.got[n] = [];
-    m.connect(m.properties[prop].change, () => window.__lat.got[n].push(performance.now()));
+    m.connect(m.properties[prop].change, () => {
+      window.__lat.got[n].push(performance.now());
+      if (window.__lat.check) window.__lat.check();
+    });
   }
   return true;
 }"""
@@ -108,19 +112,26 @@ async def open_page(browser, url, names):
 
 
 STEP_JS = """async ([handle, names, key]) => {
-  // one keyboard step, timed in the page: keydown on the slider handle, then wait
-  // for the next data change of every named source (no driver round trips)
+  // one keyboard step, timed in the page: keydown on the slider handle, then the
+  // next data change of every named source. Event-driven (the sources' change
+  // callbacks resolve it), so a waiting page costs no CPU: with 20 pages on two
+  // cores, polling would steal the time it measures.
   const got = window.__lat.got;
   const before = names.map(n => got[n].length);
   const t0 = performance.now();
+  const done = new Promise((resolve, reject) => {
+    const timer = setTimeout(() => { window.__lat.check = null; reject(new Error('no new data within 30 s')); }, 30000);
+    window.__lat.check = () => {
+      if (names.every((n, j) => got[n].length > before[j])) {
+        window.__lat.check = null;
+        clearTimeout(timer);
+        resolve(Math.max(...names.map((n, j) => got[n][before[j]])) - t0);
+      }
+    };
+  });
   handle.dispatchEvent(new KeyboardEvent('keydown', {key, code: key, bubbles: true, composed: true}));
   handle.dispatchEvent(new KeyboardEvent('keyup', {key, code: key, bubbles: true, composed: true}));
-  const deadline = t0 + 30000;
-  while (!names.every((n, j) => got[n].length > before[j])) {
-    if (performance.now() > deadline) throw new Error('no new data within 30 s');
-    await new Promise(r => setTimeout(r, 2));
-  }
-  return Math.max(...names.map((n, j) => got[n][before[j]])) - t0;
+  return await done;
 }"""
 
 
@@ -130,14 +141,25 @@ async def step(page, names, i, timeout=30000):
     return await page.evaluate(STEP_JS, [handle, names, key])
 
 
-async def run_steps(page, names, steps=None, duration=None, pause=0.1):
+async def run_steps(page, names, steps=None, duration=None, pause=0.1, pace=0.0, phase=0.0):
+    """Step the slider ``steps`` times or for ``duration`` s. With ``pace`` > 0 a step
+    starts every ``pace`` seconds (a user pressing the arrow key at a steady rate,
+    first press after ``phase`` s), otherwise the next step follows ``pause`` s after
+    the previous one's data arrived (as fast as the page answers)."""
     lat = []
     t_end = time.monotonic() + duration if duration else None
     i = 0
+    if pace:
+        await asyncio.sleep(phase)
+    next_t = time.monotonic()
     while (steps is not None and i < steps) or (t_end is not None and time.monotonic() < t_end):
         lat.append(await step(page, names, i))
         i += 1
-        await asyncio.sleep(pause)
+        if pace:
+            next_t += pace
+            await asyncio.sleep(max(0.0, next_t - time.monotonic()))
+        else:
+            await asyncio.sleep(pause)
     return lat
 
 
@@ -150,12 +172,13 @@ async def main_async(args, base):
             page, errors, first_ms = await open_page(browser, base + path, names)
             await run_steps(page, names, steps=3)  # warm-up, not counted
             await page.evaluate("() => { window.__lat.key = []; for (const k in window.__lat.got) window.__lat.got[k] = []; }")
-            b0 = browser_cpu_seconds()
+            b0, s0 = browser_cpu_seconds(), cpu_seconds(args.server_pid)
             lat = await run_steps(page, names, steps=args.steps)
             await asyncio.sleep(0.5)  # let the last step's painting finish
             cpu = (browser_cpu_seconds() - b0) / args.steps
+            scpu = (cpu_seconds(args.server_pid) - s0) / args.steps
             results[label] = dict(median=statistics.median(lat), p95=pct(lat, 0.95),
-                                  first=first_ms, errors=errors, cpu=cpu)
+                                  first=first_ms, errors=errors, cpu=cpu, scpu=scpu)
             await page.context.close()
         m, d = results["minimal"], results["dashboard"]
         print(f"single session, {args.steps} keyboard steps on the θ̇0 slider "
@@ -163,7 +186,8 @@ async def main_async(args, base):
         for k, r in results.items():
             print(f"  {k:9}: median {r['median']:6.1f} ms, p95 {r['p95']:6.1f} ms, "
                   f"first full render {r['first']:.0f} ms, console errors {len(r['errors'])}, "
-                  f"browser CPU {r['cpu'] * 1e3:.0f} ms per step (rendering, all processes)")
+                  f"CPU per step: browser {r['cpu'] * 1e3:.0f} ms (all its processes), "
+                  f"server {r['scpu'] * 1e3:.0f} ms")
         print(f"  ratio of medians dashboard/minimal: {d['median'] / m['median']:.2f} "
               f"(goal <= 1.5); dashboard p95 {d['p95']:.0f} ms (goal <= 250); "
               f"first render {d['first'] / 1000:.2f} s (goal <= 3)")
@@ -178,7 +202,9 @@ async def main_async(args, base):
             print(f"{args.sessions} sessions open; server RSS {rss_mb(args.server_pid):.0f} MB")
             cpu0, wall0 = cpu_seconds(args.server_pid), time.monotonic()
             bcpu0 = browser_cpu_seconds()
-            lats = await asyncio.gather(*[run_steps(p, DASH_SOURCES, duration=args.duration)
+            rng = random.Random(1)
+            lats = await asyncio.gather(*[run_steps(p, DASH_SOURCES, duration=args.duration,
+                                                    pace=args.pace, phase=rng.uniform(0, args.pace))
                                           for p, _, _ in pages], return_exceptions=True)
             cpu1, wall1 = cpu_seconds(args.server_pid), time.monotonic()
             bcpu1 = browser_cpu_seconds()
@@ -191,7 +217,10 @@ async def main_async(args, base):
             errs = sum(len(e) for _, e, _ in pages)
             for p, _, _ in pages:
                 await p.context.close()
-            print(f"  {len(allv)} steps in {args.duration:.0f} s over {args.sessions} sessions: "
+            mode = (f"one step every {args.pace:g} s per session" if args.pace
+                    else "each session stepping as fast as its page answers")
+            print(f"  {len(allv)} steps in {args.duration:.0f} s over {args.sessions} sessions ({mode}), "
+                  f"{(cpu1 - cpu0 + bcpu1 - bcpu0) / max(len(allv), 1) * 1e3:.0f} ms CPU per step: "
                   f"median {statistics.median(allv):.0f} ms, p95 {pct(allv, 0.95):.0f} ms "
                   f"= {pct(allv, 0.95) / d['p95']:.2f}x the single-session p95 (goal <= 3); "
                   f"failed sessions {len(failures)}, console errors {errs}")
@@ -207,6 +236,9 @@ def main():
     ap.add_argument("--steps", type=int, default=25)
     ap.add_argument("--sessions", type=int, default=1)
     ap.add_argument("--duration", type=float, default=60.0)
+    ap.add_argument("--pace", type=float, default=0.0,
+                    help="with --sessions: seconds between one session's steps (0: each "
+                         "session steps again 0.1 s after its last step's data arrived)")
     args = ap.parse_args()
     port = free_port()
     env_origin = f"127.0.0.1:{port}"
