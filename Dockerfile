@@ -10,11 +10,12 @@ ENV DEBIAN_FRONTEND=noninteractive \
     PIP_NO_CACHE_DIR=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1
 
-# python3 and venv only where the base lacks them (a bare Debian base does)
-RUN if ! python3 -c "import venv, ensurepip" 2>/dev/null; then \
-        apt-get update && apt-get install -y --no-install-recommends python3 python3-venv \
-        && apt-get clean && rm -rf /var/lib/apt/lists/* /var/cache/apt/*; \
-    fi \
+# python3 and venv only where the base lacks them (a bare Debian base does);
+# jemalloc, which app/serve.py preloads so that closed sessions give memory back
+RUN pkgs="libjemalloc2"; \
+    if ! python3 -c "import venv, ensurepip" 2>/dev/null; then pkgs="$pkgs python3 python3-venv"; fi; \
+    apt-get update && apt-get install -y --no-install-recommends $pkgs \
+    && apt-get clean && rm -rf /var/lib/apt/lists/* /var/cache/apt/* \
     && python3 -m venv /opt/venv
 ENV PATH=/opt/venv/bin:$PATH
 

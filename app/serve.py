@@ -5,10 +5,18 @@
 Environment: FLANGEDYN_ALLOWED_ORIGIN (default ``localhost:5006``; a comma-separated
 list of host[:port] allowed to open the websocket, never ``*``), FLANGEDYN_ADDRESS
 (default ``0.0.0.0``), FLANGEDYN_PORT (default 5006).
+
+Memory: a server that has held 20 sessions keeps the memory they used after they
+close (the sessions are freed; CPython's and glibc's allocators keep the pages).
+Where jemalloc is installed (Debian's ``libjemalloc2``, installed by the image and
+by scripts/test.sh), the server runs on it, with CPython's small-object allocator
+handing everything to it and freed pages returned to the system within a second or
+two (``server_env``). Without it the server runs as before, only holding more.
 """
 
 from __future__ import annotations
 
+import ctypes.util
 import os
 import pathlib
 import sys
@@ -32,6 +40,25 @@ def command() -> list[str]:
     return cmd
 
 
+#: jemalloc: purge freed pages after 1 s, in its own thread (no request waits for it)
+JEMALLOC_CONF = "background_thread:true,dirty_decay_ms:1000,muzzy_decay_ms:0"
+
+
+def server_env(environ: dict | None = None, jemalloc: str | None = None) -> dict:
+    """The server's environment: ``environ`` (default os.environ) plus jemalloc
+    preloaded when it is installed, unless LD_PRELOAD or PYTHONMALLOC is already set
+    (the caller's choice wins) or FLANGEDYN_JEMALLOC=0."""
+    env = dict(os.environ if environ is None else environ)
+    if env.get("FLANGEDYN_JEMALLOC", "1") == "0" or "LD_PRELOAD" in env or "PYTHONMALLOC" in env:
+        return env
+    lib = jemalloc if jemalloc is not None else ctypes.util.find_library("jemalloc")
+    if lib:
+        env.update(LD_PRELOAD=lib, PYTHONMALLOC="malloc",
+                   MALLOC_CONF=env.get("MALLOC_CONF", JEMALLOC_CONF))
+    return env
+
+
 if __name__ == "__main__":
     cmd = command()
-    os.execv(cmd[0], cmd)  # the server becomes this process: it gets SIGTERM directly
+    # the server becomes this process: it gets SIGTERM directly
+    os.execve(cmd[0], cmd, server_env())

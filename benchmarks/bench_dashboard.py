@@ -15,7 +15,10 @@ session is timed from navigation start.
 With ``--sessions 20 --duration 60`` it opens that many sessions at once, each
 stepping the slider for the duration, and reports errors, p95 against the
 single-session p95, and the server's memory (RSS) before the sessions opened and
-after they closed and were cleaned up.
+after they closed and were cleaned up. ``--pace S`` makes each session step once
+every S seconds (a user pressing the arrow key at a steady rate) instead of as fast
+as its page answers. The server runs in the environment app/serve.py gives it
+(jemalloc where installed; ``FLANGEDYN_JEMALLOC=0`` to compare without).
 """
 
 from __future__ import annotations
@@ -36,6 +39,9 @@ from playwright.async_api import async_playwright
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "scripts"))
 from browser import CHROMIUM_ARGS as ARGS, free_port, wait_http  # noqa: E402
+
+sys.path.insert(0, str(ROOT / "app"))
+from serve import server_env  # noqa: E402
 # fd-src-time feeds the time histories and both planes; fd-src-zones the zone bands
 DASH_SOURCES = ["fd-src-time", "fd-src-zones", "fd-summary"]
 MIN_SOURCES = ["fd-src-minimal"]
@@ -246,7 +252,10 @@ def main():
            "--address", "127.0.0.1", "--port", str(port), f"--allow-websocket-origin={env_origin}",
            "--num-procs", "1", "--check-unused-sessions", "2000",
            "--unused-session-lifetime", "2000"]
-    server = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    env = server_env()  # the environment app/serve.py gives the server (allocator)
+    print(f"server allocator: {env.get('LD_PRELOAD') or 'default (no jemalloc)'}")
+    server = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL)
     args.server_pid = server.pid
     base = f"http://{env_origin}"
     try:

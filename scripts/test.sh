@@ -5,12 +5,14 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 # Debian packages: chromium for the browser tests, podman (+ runc, debootstrap)
-# to build and run the Docker image without a Docker daemon.
+# to build and run the Docker image without a Docker daemon, jemalloc for the
+# server (app/serve.py preloads it: closed sessions give their memory back).
 need=()
 command -v chromium >/dev/null || need+=(chromium)
 command -v podman >/dev/null || need+=(podman)
 command -v runc >/dev/null || need+=(runc)
 command -v debootstrap >/dev/null || need+=(debootstrap)
+ldconfig -p | grep -q libjemalloc.so.2 || need+=(libjemalloc2)
 if [ ${#need[@]} -gt 0 ]; then
   export DEBIAN_FRONTEND=noninteractive
   apt-get install -y -qq "${need[@]}" >/dev/null 2>&1 \

@@ -1,20 +1,25 @@
-"""Closed sessions are cleaned up: every per-session object is freed on the server.
+"""Closed sessions are cleaned up: every per-session object is freed on the server,
+and the server process gives the memory back.
 
-The app is served in this process (panel.serve in a thread) so that the test can
-count the server's live objects; the browsers are real chromium pages.
+The first test serves the app in this process (panel.serve in a thread) so that it
+can count the server's live objects; the second runs the real server (app/serve.py,
+as the image does) and reads its resident memory. The browsers are real chromium
+pages.
 """
 
 from __future__ import annotations
 
+import ctypes.util
 import gc
 import pathlib
 import shutil
+import subprocess
 import time
 
 import panel as pn
 import pytest
 
-from conftest import CHROMIUM_ARGS, free_port, wait_http
+from conftest import CHROMIUM_ARGS, free_port, start_server, wait_http
 
 pytestmark = pytest.mark.ui
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -60,3 +65,59 @@ def test_closed_sessions_free_every_session_object(playwright):
             assert live(name) == 0, name
     finally:
         server.stop()
+
+
+def rss_mb(pid: int) -> float:
+    for line in pathlib.Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    raise AssertionError("no VmRSS")
+
+
+def test_server_memory_returns_after_sessions_close(playwright, tmp_path):
+    """Twelve sessions at once, each stepping the impact slider, then closed: the
+    server's RSS comes back within 10 % of its warm level (it ran on jemalloc,
+    which scripts/test.sh installs; on glibc's allocator it stayed ~30 % up)."""
+    assert ctypes.util.find_library("jemalloc"), "libjemalloc2 missing (scripts/test.sh installs it)"
+    port = free_port()
+    with open(tmp_path / "server.log", "w") as log:
+        proc = start_server(port, log)
+        try:
+            url = f"http://127.0.0.1:{port}/app"
+            wait_http(url)
+            maps = pathlib.Path(f"/proc/{proc.pid}/maps").read_text()
+            assert "libjemalloc" in maps
+            browser = playwright.chromium.launch(executable_path=shutil.which("chromium"),
+                                                 args=CHROMIUM_ARGS)
+
+            def wave(n):
+                contexts = []
+                for _ in range(n):
+                    ctx = browser.new_context()
+                    page = ctx.new_page()
+                    page.goto(url)
+                    page.locator(".fd-summary-body").wait_for(timeout=60000)
+                    contexts.append((ctx, page))
+                for k in range(3):
+                    for _, page in contexts:
+                        page.locator(".fd-theta_dot0 .noUi-handle").press("ArrowRight")
+                    contexts[-1][1].wait_for_timeout(300)
+                for ctx, _ in contexts:
+                    ctx.close()
+                time.sleep(6)  # unused sessions are cleaned up every 2 s; 1 s decay
+
+            wave(2)  # warm: every kernel, model class and cache loaded once
+            before = rss_mb(proc.pid)
+            wave(12)
+            browser.close()
+            deadline = time.monotonic() + 20  # sessions cleaned, pages purged
+            while (after := rss_mb(proc.pid)) > 1.10 * before and time.monotonic() < deadline:
+                time.sleep(0.5)
+            print(f"server RSS {before:.0f} MB -> {after:.0f} MB")
+            assert after <= 1.10 * before, (before, after)
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
