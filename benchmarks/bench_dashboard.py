@@ -204,8 +204,14 @@ async def main_async(args, base):
             args.rss0 = rss_mb(args.server_pid)
             pages = []
             for _ in range(args.sessions):
-                pages.append(await open_page(browser, base + "/app", DASH_SOURCES))
-            print(f"{args.sessions} sessions open; server RSS {rss_mb(args.server_pid):.0f} MB")
+                p = await open_page(browser, base + "/app", DASH_SOURCES)
+                await run_steps(p[0], DASH_SOURCES, steps=3)  # warm-up, as for one session
+                pages.append(p)
+            b0, t0 = browser_cpu_seconds(), time.monotonic()
+            await asyncio.sleep(5)
+            idle = (browser_cpu_seconds() - b0) / (time.monotonic() - t0)
+            print(f"{args.sessions} sessions open; server RSS {rss_mb(args.server_pid):.0f} MB; "
+                  f"chromium at rest {100 * idle:.0f} % of one core")
             cpu0, wall0 = cpu_seconds(args.server_pid), time.monotonic()
             bcpu0 = browser_cpu_seconds()
             rng = random.Random(1)

@@ -79,6 +79,9 @@ def test_container_serves_allows_only_its_origin_and_stops_on_sigterm(podman, pa
         # a real browser session from the allowed origin works
         open_app(page, url)
         assert len(source(page, "fd-src-time")["data"]["t"]) == 2001
+        # the server (PID 1) runs on jemalloc, as app/serve.py sets it up
+        maps = podman("exec", cid, "cat", "/proc/1/maps", timeout=30)
+        assert "libjemalloc" in maps.stdout, maps.stderr
         # A websocket handshake from another origin is refused, from the allowed
         # one accepted: what a browser page on another site would send. (Chromium
         # itself will not let such a page reach loopback at all, so the check is
