@@ -9,7 +9,7 @@ import math
 import numpy as np
 import panel as pn
 import param
-from bokeh.core.properties import value
+from bokeh.core.properties import field, value
 from bokeh.models import (ColumnDataSource, HoverTool, LabelSet,
                           Legend, LegendItem, Range1d, Slope)
 from bokeh.plotting import figure
@@ -99,7 +99,8 @@ def _fig(name, **kw):
 
 
 class TimeView(pn.viewable.Viewer):
-    """u, θ / u̇, θ̇ / δ1, δ2 on one shared time axis, with the zone band."""
+    """u, θ / u̇, θ̇ / δ1, δ2 on one shared time axis, the zones shaded behind them and
+    as a strip along the springs plot."""
 
     state = param.ClassSelector(class_=FlangeState)
     source = param.ClassSelector(class_=ColumnDataSource)
@@ -122,9 +123,11 @@ class TimeView(pn.viewable.Viewer):
              "δ1, δ2 [m]"),
         ]
         for title, s1, s2, ylabel in specs:
-            p = _fig(f"fd-time-{title}", height=190, x_range=self.x_range,
+            p = _fig(f"fd-time-{title}", height=230 if title == "springs" else 190,
+                     x_range=self.x_range,
                      title=f"{title} (θ drawn as L·θ so both share a scale)"
-                     if title != "springs" else "spring deformations (+ = tension)")
+                     if title != "springs" else
+                     "spring deformations (+ = tension); strip: the zone, edges at the switches")
             p.extra_y_ranges = {"band": Range1d(0, 1)}
             p.quad(left="left", right="right", bottom=0, top=1, color="color", alpha=0.12,
                    source=self.zone_src, y_range_name="band")
@@ -142,17 +145,16 @@ class TimeView(pn.viewable.Viewer):
                                             (s2[1], f"@{s2[0]}")],
                                   mode="vline", renderers=p.renderers[1:2]))
             figs.append(p)
-        band = _fig("fd-time-zones", height=90, x_range=self.x_range, y_range=Range1d(0, 1),
-                    title="zone (colour band; edges are the exact switch instants)",
-                    tools="xpan,xwheel_zoom,reset")
-        band.quad(left="left", right="right", bottom=0, top=1, color="color",
-                  source=self.zone_src, legend_field="zone")
-        band.yaxis.visible = False
-        band.xaxis.axis_label = "t [s]"
-        band.legend.orientation = "horizontal"
-        band.legend.location = "top_left"
-        band.add_tools(HoverTool(tooltips=[("zone", "@zone"), ("from", "@left{0.000000} s"),
-                                           ("to", "@right{0.000000} s")]))
+        # the zone along the time axis: a strip at the foot of the springs plot, in
+        # the zone colours, its edges the exact switch instants (hover for them)
+        springs = figs[2]
+        strip = springs.quad(left="left", right="right", bottom=0, top=0.07, color="color",
+                             source=self.zone_src, y_range_name="band", line_alpha=0)
+        springs.add_layout(Legend(items=[LegendItem(label=field("zone"), renderers=[strip])],
+                                  location="bottom_left", orientation="horizontal",
+                                  title="zone", background_fill_alpha=0.7))
+        springs.add_tools(HoverTool(renderers=[strip], tooltips=[
+            ("zone", "@zone"), ("from", "@left{0.000000} s"), ("to", "@right{0.000000} s")]))
         for p in figs:
             p.xaxis.axis_label = "t [s]"
         # a measured record overlaid: displacement (u, or θ drawn as L·θ) on the first
@@ -162,15 +164,7 @@ class TimeView(pn.viewable.Viewer):
         self.meas_renderer = figs[0].line("t", "y", source=self.meas_src, color="#56B4E9",
                                           line_width=1.4, line_dash="dashed", visible=False)
         self.acc_src = ColumnDataSource(name="fd-src-accel", data=dict(t=[], sim=[], meas=[]))
-        self.acc_fig = _fig("fd-time-accel", height=190, x_range=self.x_range,
-                            title="acceleration: measured vs model")
-        ra = self.acc_fig.line("t", "sim", source=self.acc_src, color="#000000")
-        rb = self.acc_fig.line("t", "meas", source=self.acc_src, color="#56B4E9",
-                               line_dash="dashed")
-        self.acc_fig.add_layout(Legend(items=[("model", [ra]), ("measured", [rb])],
-                                       click_policy="hide"))
-        self.acc_fig.xaxis.axis_label = "t [s]"
-        self.acc_fig.visible = False
+        self.acc_fig = None  # built with the first measured acceleration
         self.upload = pn.widgets.FileInput(accept=".csv", css_classes=["fd-measured-upload"])
         self.upload.param.watch(self._uploaded, "value")
         self.meas_info = pn.pane.HTML(
@@ -178,12 +172,23 @@ class TimeView(pn.viewable.Viewer):
             "<code>u</code> [m], <code>theta</code> [rad], <code>u_ddot</code> [m/s²], "
             "<code>theta_ddot</code> [rad/s²].", css_classes=["fd-measured-info"],
             sizing_mode="stretch_width")
-        self.figures = figs + [band]
+        self.figures = figs
         self._layout = pn.Column(*[pn.pane.Bokeh(f, sizing_mode="stretch_width") for f in self.figures],
-                                 pn.pane.Bokeh(self.acc_fig, sizing_mode="stretch_width"),
                                  pn.Row(self.upload, self.meas_info, sizing_mode="stretch_width"),
                                  css_classes=["fd-time"], sizing_mode="stretch_width")
         self._last = None
+
+    def _accel_figure(self):
+        if self.acc_fig is None:
+            f = _fig("fd-time-accel", height=190, x_range=self.x_range,
+                     title="acceleration: measured vs model")
+            ra = f.line("t", "sim", source=self.acc_src, color="#000000")
+            rb = f.line("t", "meas", source=self.acc_src, color="#56B4E9", line_dash="dashed")
+            f.add_layout(Legend(items=[("model", [ra]), ("measured", [rb])], click_policy="hide"))
+            f.xaxis.axis_label = "t [s]"
+            self.acc_fig = f
+            self._layout.insert(len(self.figures), pn.pane.Bokeh(f, sizing_mode="stretch_width"))
+        return self.acc_fig
 
     def _uploaded(self, event):
         if not event.new:
@@ -204,7 +209,8 @@ class TimeView(pn.viewable.Viewer):
         est = estimate_damping_ratio(t, x)
         if q in ("u", "theta"):
             self.meas_src.data = {"t": t, "y": x if q == "u" else s.L * x}
-            self.acc_fig.visible = False
+            if self.acc_fig is not None:
+                self.acc_fig.visible = False
             if not self.meas_renderer.visible:  # its legend entry appears with it
                 self.meas_renderer.visible = True
                 legend = self.figures[0].legend[0]
@@ -216,13 +222,14 @@ class TimeView(pn.viewable.Viewer):
             f2 = s.force(res.delta2) + s.damping * res.delta_dot2
             sim = -(f1 + f2) / s.m if q == "u_ddot" else -s.L * (f1 - f2) / s.J
             n = res.t.size
+            acc = self._accel_figure()
             self.acc_src.data = {"t": np.concatenate([res.t, t]),
                                  "sim": np.concatenate([sim, np.full(t.size, np.nan)]),
                                  "meas": np.concatenate([np.full(n, np.nan), x])}
-            self.acc_fig.title.text = (f"acceleration {'ü [m/s²]' if q == 'u_ddot' else 'θ̈ [rad/s²]'}"
+            acc.title.text = (f"acceleration {'ü [m/s²]' if q == 'u_ddot' else 'θ̈ [rad/s²]'}"
                                        ": measured vs model")
-            self.acc_fig.yaxis.axis_label = "ü [m/s²]" if q == "u_ddot" else "θ̈ [rad/s²]"
-            self.acc_fig.visible = True
+            acc.yaxis.axis_label = "ü [m/s²]" if q == "u_ddot" else "θ̈ [rad/s²]"
+            acc.visible = True
         if est["zeta"] is None:
             zeta = f"no damping estimate: {html.escape(est['reason'])}"
         else:
