@@ -107,6 +107,16 @@ async def open_page(browser, url, names):
     errors = []
     page.on("pageerror", lambda e: errors.append(str(e)))
     page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
+    # the page reports each step's latency by calling back (no polling, no promise
+    # kept waiting across the driver)
+    waiting = {}
+
+    def step_done(ms):
+        fut = waiting.pop("step", None)
+        if fut is not None and not fut.done():
+            fut.set_result(ms)
+    await page.expose_function("__fdStepDone", step_done)
+    page.fd_waiting = waiting
     await page.goto(url)
     first = await page.wait_for_function(
         "(n) => { const d = window.Bokeh && window.Bokeh.documents[0];"
@@ -115,38 +125,38 @@ async def open_page(browser, url, names):
     first_ms = await first.json_value()
     await page.wait_for_timeout(300)
     await page.evaluate(HOOK, names)
+    page.fd_handle = await page.locator(".fd-theta_dot0 .noUi-handle").element_handle()
     return page, errors, first_ms
 
 
-STEP_JS = """async ([handle, names, key]) => {
+STEP_JS = """([handle, names, key]) => {
   // one keyboard step, timed in the page: keydown on the slider handle, then the
-  // next data change of every named source. Event-driven (the sources' change
-  // callbacks resolve it), so a waiting page costs no CPU: with 20 pages on two
-  // cores, polling would steal the time it measures.
+  // next data change of every named source, reported by the sources' change
+  // callbacks (event-driven: a waiting page costs no CPU; with 20 pages on two
+  // cores, polling would steal the time it measures)
   const got = window.__lat.got;
   const before = names.map(n => got[n].length);
   const t0 = performance.now();
-  const done = new Promise((resolve, reject) => {
-    const timer = setTimeout(() => { window.__lat.check = null; reject(new Error('no new data within 30 s')); }, 30000);
-    window.__lat.check = () => {
-      if (names.every((n, j) => got[n].length > before[j])) {
-        window.__lat.check = null;
-        clearTimeout(timer);
-        resolve(Math.max(...names.map((n, j) => got[n][before[j]])) - t0);
-      }
-    };
-  });
-  window.__lat.pending = done;  // held by the page until it settles
+  window.__lat.check = () => {
+    if (names.every((n, j) => got[n].length > before[j])) {
+      window.__lat.check = null;
+      window.__fdStepDone(Math.max(...names.map((n, j) => got[n][before[j]])) - t0);
+    }
+  };
   handle.dispatchEvent(new KeyboardEvent('keydown', {key, code: key, bubbles: true, composed: true}));
   handle.dispatchEvent(new KeyboardEvent('keyup', {key, code: key, bubbles: true, composed: true}));
-  return await done;
 }"""
 
 
-async def step(page, names, i, timeout=30000):
-    handle = await page.locator(".fd-theta_dot0 .noUi-handle").element_handle()
+async def step(page, names, i, timeout=30.0):
     key = "ArrowRight" if (i // 40) % 2 == 0 else "ArrowLeft"
-    return await page.evaluate(STEP_JS, [handle, names, key])
+    fut = asyncio.get_running_loop().create_future()
+    page.fd_waiting["step"] = fut
+    await page.evaluate(STEP_JS, [page.fd_handle, names, key])
+    try:
+        return await asyncio.wait_for(fut, timeout)
+    except asyncio.TimeoutError:
+        raise RuntimeError(f"no new data within {timeout:g} s") from None
 
 
 async def run_steps(page, names, steps=None, duration=None, pause=0.1, pace=0.0, phase=0.0):
