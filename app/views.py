@@ -9,7 +9,7 @@ import math
 import numpy as np
 import panel as pn
 import param
-from bokeh.core.properties import field, value
+from bokeh.core.properties import value
 from bokeh.models import (ColumnDataSource, HoverTool, LabelSet,
                           Legend, LegendItem, Range1d, Slope)
 from bokeh.plotting import figure
@@ -89,6 +89,20 @@ class FollowRange:
         self._set = (start, end)
 
 
+def _line_proxy(p, renderer):
+    """A stand-in for a line ``renderer`` in a legend: the same look, no data.
+
+    A Bokeh legend redraws itself whenever anything its renderers reference changes,
+    the data source included, so a legend pointing at the real line would be rebuilt
+    at every step; this one never changes. Hiding it (click) hides the real line."""
+    g = renderer.glyph
+    # one NaN point: nothing drawn in the plot, but a row for the legend's swatch
+    proxy = p.line([np.nan], [np.nan], line_color=g.line_color, line_width=g.line_width,
+                   line_dash=g.line_dash)
+    proxy.js_link("visible", renderer, "visible")
+    return proxy
+
+
 def _fig(name, **kw):
     kw.setdefault("tools", _TOOLS)
     kw.setdefault("sizing_mode", "stretch_width")
@@ -131,27 +145,30 @@ class TimeView(pn.viewable.Viewer):
             p.extra_y_ranges = {"band": Range1d(0, 1)}
             p.quad(left="left", right="right", bottom=0, top=1, color="color", alpha=0.12,
                    source=self.zone_src, y_range_name="band")
-            items = []
-            for col, label, color in (s1, s2):
-                r = p.line("t", col, source=self.src, color=color, line_width=1.6)
-                items.append((label, [r]))
+            lines = [p.line("t", col, source=self.src, color=color, line_width=1.0)
+                     for col, _, color in (s1, s2)]
             # the y range follows the curves only, not the zone band behind them
             follow = FollowRange()
             p.y_range = follow.range
             self.y_follow.append((follow, (s1[0], s2[0])))
-            p.add_layout(Legend(items=items, location="top_right", click_policy="hide"))
+            p.add_layout(Legend(items=[(label, [_line_proxy(p, r)])
+                                       for (_, label, _), r in zip((s1, s2), lines)],
+                                location="top_right", click_policy="hide"))
             p.yaxis.axis_label = ylabel
             p.add_tools(HoverTool(tooltips=[("t", "@t{0.0000} s"), (s1[1], f"@{s1[0]}"),
                                             (s2[1], f"@{s2[0]}")],
-                                  mode="vline", renderers=p.renderers[1:2]))
+                                  mode="vline", renderers=lines[:1]))
             figs.append(p)
         # the zone along the time axis: a strip at the foot of the springs plot, in
         # the zone colours, its edges the exact switch instants (hover for them)
         springs = figs[2]
         strip = springs.quad(left="left", right="right", bottom=0, top=0.07, color="color",
                              source=self.zone_src, y_range_name="band", line_alpha=0)
-        springs.add_layout(Legend(items=[LegendItem(label=field("zone"), renderers=[strip])],
-                                  location="bottom_left", orientation="horizontal",
+        # the legend names all four zones (as the planes show them), with stand-ins
+        # that never change (see _line_proxy)
+        swatches = [LegendItem(label=ZONE_NAMES[z], renderers=[springs.scatter(
+            [np.nan], [np.nan], marker="square", size=11, color=ZONE_COLORS[z])]) for z in (1, 2, 3, 4)]
+        springs.add_layout(Legend(items=swatches, location="bottom_left", orientation="horizontal",
                                   title="zone", background_fill_alpha=0.7))
         springs.add_tools(HoverTool(renderers=[strip], tooltips=[
             ("zone", "@zone"), ("from", "@left{0.000000} s"), ("to", "@right{0.000000} s")]))
@@ -216,7 +233,7 @@ class TimeView(pn.viewable.Viewer):
                 legend = self.figures[0].legend[0]
                 legend.items = [*legend.items, LegendItem(
                     label=value(f"measured {'u' if q == 'u' else 'L·θ'}"),
-                    renderers=[self.meas_renderer])]
+                    renderers=[_line_proxy(self.figures[0], self.meas_renderer)])]
         else:
             f1 = s.force(res.delta1) + s.damping * res.delta_dot1
             f2 = s.force(res.delta2) + s.damping * res.delta_dot2
@@ -288,9 +305,9 @@ class UThetaView(pn.viewable.Viewer):
                            for k, g in (("delta2", 1.0), ("delta1", -1.0))]
         for b_ in self.boundaries:
             p.add_layout(b_)
-        r = p.line("theta", "u", source=self.traj, color="#000000", line_width=1.4)
-        p.scatter("theta", "u", source=self.start, size=9, color="#D55E00",
-                      legend_label="start")
+        r = p.line("theta", "u", source=self.traj, color="#000000", line_width=1.0)
+        p.scatter("theta", "u", source=self.start, size=9, color="#D55E00")
+        p.add_layout(Legend(items=[("start", [p.scatter([np.nan], [np.nan], size=9, color="#D55E00")])]))
         p.add_layout(LabelSet(x="x", y="y", text="text", source=self.labels,
                               text_font_size="16pt", text_font_style="bold",
                               text_align="center", text_baseline="middle"))
@@ -343,7 +360,7 @@ class DeltaView(pn.viewable.Viewer):
         p = _fig("fd-delta-fig", height=380, title="δ1–δ2 plane (quadrants = zones)")
         p.quad(left="left", right="right", bottom="bottom", top="top", color="color",
                alpha=0.18, line_alpha=0, source=self.quads)
-        r = p.line("delta1", "delta2", source=self.traj, color="#000000", line_width=1.4)
+        r = p.line("delta1", "delta2", source=self.traj, color="#000000", line_width=1.0)
         p.add_layout(LabelSet(x="x", y="y", text="text", source=self.labels,
                               text_font_size="16pt", text_font_style="bold",
                               text_align="center", text_baseline="middle"))
@@ -388,6 +405,10 @@ class SummaryView(pn.viewable.Viewer):
     def __init__(self, **params):
         super().__init__(**params)
         self.pane = pn.pane.HTML("", css_classes=["fd-summary"], sizing_mode="stretch_width")
+        # the zones' modes depend on m, J, L and the springs only: a step of the
+        # impact leaves this HTML unchanged, and an unchanged string is not re-sent
+        self.modes = pn.pane.HTML("", css_classes=["fd-modes-pane"], sizing_mode="stretch_width")
+        self._layout = pn.Column(self.pane, self.modes, sizing_mode="stretch_width")
 
     def update(self, res, generation):
         info = self.state.info
@@ -433,11 +454,13 @@ class SummaryView(pn.viewable.Viewer):
  transverse θ {_fmt(fd_['theta'], 'Hz')} {html.escape(notes['theta'])}<br>
 <b>Max amplitudes:</b> |u| {_fmt(mx['u'], 'm')}, |θ| {_fmt(mx['theta'], 'rad')},
  |δ1| {_fmt(mx['delta1'], 'm')}, |δ2| {_fmt(mx['delta2'], 'm')}</p>
-<table class="fd-modes" style="border-collapse:collapse" border="1" cellpadding="4">
+</div>"""
+        self.modes.object = f"""
+<table class="fd-modes" style="border-collapse:collapse;font-size:14px" border="1" cellpadding="4">
 <tr><th>zone</th><th>k1 [N/m]</th><th>k2 [N/m]</th><th>f1 [Hz]</th><th>f2 [Hz]</th>
 <th>mode shapes{lin}</th></tr>
 {''.join(rows)}
-</table></div>"""
+</table>"""
 
     def __panel__(self):
-        return self.pane
+        return self._layout

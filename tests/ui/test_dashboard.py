@@ -323,3 +323,56 @@ def test_damping_control_and_measured_overlay(page, server, tmp_path):
     page.wait_for_function(
         "() => window.Bokeh.documents[0].get_model_by_name('fd-src-measured').data.t.length === 4001",
         timeout=10000)
+
+
+def _x_range(page, fig="fd-u-theta-fig"):
+    return page.evaluate(
+        "(f) => { const p = window.Bokeh.documents[0].get_model_by_name(f);"
+        " return [p.x_range.start, p.x_range.end]; }", fig)
+
+
+def _step(page):
+    g = generation(page)
+    handle = page.locator(".fd-theta_dot0 .noUi-handle")
+    handle.focus()
+    handle.press("ArrowRight")
+    wait_generation_above(page, g)
+
+
+def test_views_follow_the_data_and_keep_the_users_zoom_until_reset(page, server):
+    open_app(page, server["url"], "?preset=custom&model=linear")
+    r0 = _x_range(page)
+    _step(page)  # linear springs: θ̇0 1.0 -> 1.1 scales the θ range by 1.1
+    r1 = _x_range(page)
+    assert (r1[1] - r1[0]) / (r0[1] - r0[0]) == pytest.approx(1.1, rel=1e-3)
+    # the user pans the u–θ plane
+    box = page.locator(".fd-u-theta canvas").first.bounding_box()
+    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(cx, cy)
+    page.mouse.down()
+    page.mouse.move(cx + 80, cy + 40, steps=5)
+    page.mouse.up()
+    panned = _x_range(page)
+    assert panned != r1
+    page.wait_for_timeout(300)  # the pan reaches the server
+    _step(page)
+    assert _x_range(page) == panned  # kept: the new data did not move the view
+    # reset: the view of the current data, and from then on it follows again
+    page.locator(".fd-u-theta .bk-tool-icon-reset").first.click()
+    page.wait_for_timeout(300)
+    r2 = _x_range(page)
+    assert (r2[1] - r2[0]) / (r0[1] - r0[0]) == pytest.approx(1.2, rel=1e-3)
+    _step(page)
+    r3 = _x_range(page)
+    assert (r3[1] - r3[0]) / (r0[1] - r0[0]) == pytest.approx(1.3, rel=1e-3)
+
+
+def test_a_legend_click_hides_its_curve(page, server):
+    open_app(page, server["url"])
+    visible = ("() => { const p = window.Bokeh.documents[0].get_model_by_name('fd-time-displacement');"
+               " return p.renderers.filter(r => r.data_source && r.data_source.name === 'fd-src-time')"
+               ".map(r => [r.glyph.y.field, r.visible]); }")
+    assert page.evaluate(visible) == [["u", True], ["Ltheta", True]]
+    page.locator(".fd-time").get_by_text("L·θ [m]", exact=True).first.click()
+    page.wait_for_function(f"() => ({visible})()[1][1] === false")
+    assert page.evaluate(visible) == [["u", True], ["Ltheta", False]]
