@@ -265,7 +265,10 @@ class FlangeApp(pn.viewable.Viewer):
         # Bootstrap's template pulls nothing from a CDN: the page works offline
         tpl = pn.template.BootstrapTemplate(
             title="flangedyn — bolted flange joint vibration",
-            sidebar=self.sidebar, main=[self], sidebar_width=380,
+            # one root for the whole sidebar: each root added to a document makes Bokeh
+            # walk every model again (a root per widget cost ~0.4 s per new session)
+            sidebar=[pn.Column(*self.sidebar, sizing_mode="stretch_width")],
+            main=[self], sidebar_width=380,
             header_background="#0b3d5c",
             # no header spinner: a step answers in ~0.1 s, and toggling it twice per
             # step cost the server ~13 % of its time and the page extra frames;

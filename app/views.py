@@ -10,7 +10,7 @@ import numpy as np
 import panel as pn
 import param
 from bokeh.core.properties import value
-from bokeh.models import (ColumnDataSource, HoverTool, LabelSet,
+from bokeh.models import (ColumnDataSource, GlyphRenderer, HoverTool, LabelSet,
                           Legend, LegendItem, Range1d, Slope)
 from bokeh.plotting import figure
 
@@ -89,7 +89,20 @@ class FollowRange:
         self._set = (start, end)
 
 
-def _line_proxy(p, renderer):
+def _lean(p):
+    """No selection or mute styles on the response plots (they have no selection
+    tools): two glyph models fewer per renderer, for every session."""
+    for r in p.renderers:
+        if isinstance(r, GlyphRenderer):
+            r.nonselection_glyph = None
+            r.muted_glyph = None
+    return p
+
+
+_NAN_ROW = {"x": [np.nan], "y": [np.nan]}
+
+
+def _line_proxy(p, renderer, source=None):
     """A stand-in for a line ``renderer`` in a legend: the same look, no data.
 
     A Bokeh legend redraws itself whenever anything its renderers reference changes,
@@ -97,8 +110,8 @@ def _line_proxy(p, renderer):
     at every step; this one never changes. Hiding it (click) hides the real line."""
     g = renderer.glyph
     # one NaN point: nothing drawn in the plot, but a row for the legend's swatch
-    proxy = p.line([np.nan], [np.nan], line_color=g.line_color, line_width=g.line_width,
-                   line_dash=g.line_dash)
+    proxy = p.line("x", "y", source=source or ColumnDataSource(data=_NAN_ROW),
+                   line_color=g.line_color, line_width=g.line_width, line_dash=g.line_dash)
     proxy.js_link("visible", renderer, "visible")
     return proxy
 
@@ -151,7 +164,8 @@ class TimeView(pn.viewable.Viewer):
             follow = FollowRange()
             p.y_range = follow.range
             self.y_follow.append((follow, (s1[0], s2[0])))
-            p.add_layout(Legend(items=[(label, [_line_proxy(p, r)])
+            nan_row = ColumnDataSource(data=_NAN_ROW)
+            p.add_layout(Legend(items=[(label, [_line_proxy(p, r, nan_row)])
                                        for (_, label, _), r in zip((s1, s2), lines)],
                                 location="top_right", click_policy="hide"))
             p.yaxis.axis_label = ylabel
@@ -166,8 +180,10 @@ class TimeView(pn.viewable.Viewer):
                              source=self.zone_src, y_range_name="band", line_alpha=0)
         # the legend names all four zones (as the planes show them), with stand-ins
         # that never change (see _line_proxy)
+        nan_row = ColumnDataSource(data=_NAN_ROW)
         swatches = [LegendItem(label=ZONE_NAMES[z], renderers=[springs.scatter(
-            [np.nan], [np.nan], marker="square", size=11, color=ZONE_COLORS[z])]) for z in (1, 2, 3, 4)]
+            "x", "y", source=nan_row, marker="square", size=11, color=ZONE_COLORS[z])])
+            for z in (1, 2, 3, 4)]
         springs.add_layout(Legend(items=swatches, location="bottom_left", orientation="horizontal",
                                   title="zone", background_fill_alpha=0.7))
         springs.add_tools(HoverTool(renderers=[strip], tooltips=[
@@ -189,7 +205,7 @@ class TimeView(pn.viewable.Viewer):
             "<code>u</code> [m], <code>theta</code> [rad], <code>u_ddot</code> [m/s²], "
             "<code>theta_ddot</code> [rad/s²].", css_classes=["fd-measured-info"],
             sizing_mode="stretch_width")
-        self.figures = figs
+        self.figures = [_lean(p) for p in figs]
         self._layout = pn.Column(*[pn.pane.Bokeh(f, sizing_mode="stretch_width") for f in self.figures],
                                  pn.Row(self.upload, self.meas_info, sizing_mode="stretch_width"),
                                  css_classes=["fd-time"], sizing_mode="stretch_width")
@@ -317,7 +333,7 @@ class UThetaView(pn.viewable.Viewer):
         p.yaxis.axis_label = "u [m]"
         p.legend.location = "bottom_right"
         p.add_tools(HoverTool(tooltips=[("θ", "@theta rad"), ("u", "@u m")], renderers=[r]))
-        self.fig = p
+        self.fig = _lean(p)
         self._layout = pn.Column(pn.pane.Bokeh(p, sizing_mode="stretch_width"),
                                  css_classes=["fd-u-theta"], sizing_mode="stretch_width")
 
@@ -370,7 +386,7 @@ class DeltaView(pn.viewable.Viewer):
         p.yaxis.axis_label = "δ2 [m] (spring 2, + = tension)"
         p.add_tools(HoverTool(tooltips=[("δ1", "@delta1 m"), ("δ2", "@delta2 m")],
                               renderers=[r]))
-        self.fig = p
+        self.fig = _lean(p)
         self._layout = pn.Column(pn.pane.Bokeh(p, sizing_mode="stretch_width"),
                                  css_classes=["fd-delta"], sizing_mode="stretch_width")
 
