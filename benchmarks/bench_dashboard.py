@@ -10,7 +10,8 @@ response source of the time histories, the u–θ and δ1–δ2 planes; the zone
 the summary), median and p95 over
 the steps. The same is done on the minimal app's slider; the ratio of medians is
 the figure of merit (goal: ≤ 1.5, p95 ≤ 250 ms). The first full render of a fresh
-session is timed from navigation start.
+session (a new browser context: nothing cached) is timed from navigation start,
+three times; the median and the largest are printed.
 
 With ``--sessions 20 --duration 60`` it opens that many sessions at once, each
 stepping the slider for the duration, and reports errors, p95 against the
@@ -187,7 +188,14 @@ async def main_async(args, base):
         results = {}
         for label, path, names in (("minimal", "/minimal_app", MIN_SOURCES),
                                    ("dashboard", "/app", DASH_SOURCES)):
-            page, errors, first_ms = await open_page(browser, base + path, names)
+            # first full render: three fresh sessions (each a new browser context,
+            # nothing cached), the last one then stepped
+            firsts = []
+            for k in range(3):
+                page, errors, first_ms = await open_page(browser, base + path, names)
+                firsts.append(first_ms)
+                if k < 2:
+                    await page.context.close()
             await run_steps(page, names, steps=3)  # warm-up, not counted
             await page.evaluate("() => { window.__lat.key = []; for (const k in window.__lat.got) window.__lat.got[k] = []; }")
             b0, s0 = browser_cpu_seconds(), cpu_seconds(args.server_pid)
@@ -196,19 +204,22 @@ async def main_async(args, base):
             cpu = (browser_cpu_seconds() - b0) / args.steps
             scpu = (cpu_seconds(args.server_pid) - s0) / args.steps
             results[label] = dict(median=statistics.median(lat), p95=pct(lat, 0.95),
-                                  first=first_ms, errors=errors, cpu=cpu, scpu=scpu)
+                                  first=statistics.median(firsts), first_max=max(firsts),
+                                  errors=errors, cpu=cpu, scpu=scpu)
             await page.context.close()
         m, d = results["minimal"], results["dashboard"]
         print(f"single session, {args.steps} keyboard steps on the θ̇0 slider "
               f"(keydown -> new data in every figure):")
         for k, r in results.items():
             print(f"  {k:9}: median {r['median']:6.1f} ms, p95 {r['p95']:6.1f} ms, "
-                  f"first full render {r['first']:.0f} ms, console errors {len(r['errors'])}, "
+                  f"first full render {r['first']:.0f} ms (median of 3, max {r['first_max']:.0f}), "
+                  f"console errors {len(r['errors'])}, "
                   f"CPU per step: browser {r['cpu'] * 1e3:.0f} ms (all its processes), "
                   f"server {r['scpu'] * 1e3:.0f} ms")
         print(f"  ratio of medians dashboard/minimal: {d['median'] / m['median']:.2f} "
               f"(goal <= 1.5); dashboard p95 {d['p95']:.0f} ms (goal <= 250); "
-              f"first render {d['first'] / 1000:.2f} s (goal <= 3)")
+              f"first render {d['first'] / 1000:.2f} s, at most {d['first_max'] / 1000:.2f} s "
+              f"(goal <= 3)")
         if args.sessions > 1:
             # the baseline: the server warm (both apps served, kernels loaded), the
             # single-session pages closed and cleaned up, before the sessions open
