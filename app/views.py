@@ -99,7 +99,9 @@ def _lean(p):
     return p
 
 
-_NAN_ROW = {"x": [np.nan], "y": [np.nan]}
+def _nan_row() -> ColumnDataSource:
+    """One NaN point: nothing drawn in the plot, but a row for a legend swatch."""
+    return ColumnDataSource(data={"x": [np.nan], "y": [np.nan]})
 
 
 def _line_proxy(p, renderer, source=None):
@@ -110,7 +112,7 @@ def _line_proxy(p, renderer, source=None):
     at every step; this one never changes. Hiding it (click) hides the real line."""
     g = renderer.glyph
     # one NaN point: nothing drawn in the plot, but a row for the legend's swatch
-    proxy = p.line("x", "y", source=source or ColumnDataSource(data=_NAN_ROW),
+    proxy = p.line("x", "y", source=source or _nan_row(),
                    line_color=g.line_color, line_width=g.line_width, line_dash=g.line_dash)
     proxy.js_link("visible", renderer, "visible")
     return proxy
@@ -164,7 +166,7 @@ class TimeView(pn.viewable.Viewer):
             follow = FollowRange()
             p.y_range = follow.range
             self.y_follow.append((follow, (s1[0], s2[0])))
-            nan_row = ColumnDataSource(data=_NAN_ROW)
+            nan_row = _nan_row()
             p.add_layout(Legend(items=[(label, [_line_proxy(p, r, nan_row)])
                                        for (_, label, _), r in zip((s1, s2), lines)],
                                 location="top_right", click_policy="hide"))
@@ -180,7 +182,7 @@ class TimeView(pn.viewable.Viewer):
                              source=self.zone_src, y_range_name="band", line_alpha=0)
         # the legend names all four zones (as the planes show them), with stand-ins
         # that never change (see _line_proxy)
-        nan_row = ColumnDataSource(data=_NAN_ROW)
+        nan_row = _nan_row()
         swatches = [LegendItem(label=ZONE_NAMES[z], renderers=[springs.scatter(
             "x", "y", source=nan_row, marker="square", size=11, color=ZONE_COLORS[z])])
             for z in (1, 2, 3, 4)]
