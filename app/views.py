@@ -111,7 +111,6 @@ def _line_proxy(p, renderer, source=None):
     the data source included, so a legend pointing at the real line would be rebuilt
     at every step; this one never changes. Hiding it (click) hides the real line."""
     g = renderer.glyph
-    # one NaN point: nothing drawn in the plot, but a row for the legend's swatch
     proxy = p.line("x", "y", source=source or _nan_row(),
                    line_color=g.line_color, line_width=g.line_width, line_dash=g.line_dash)
     proxy.js_link("visible", renderer, "visible")
@@ -325,7 +324,8 @@ class UThetaView(pn.viewable.Viewer):
             p.add_layout(b_)
         r = p.line("theta", "u", source=self.traj, color="#000000", line_width=1.0)
         p.scatter("theta", "u", source=self.start, size=9, color="#D55E00")
-        p.add_layout(Legend(items=[("start", [p.scatter([np.nan], [np.nan], size=9, color="#D55E00")])]))
+        p.add_layout(Legend(items=[("start", [p.scatter("x", "y", source=_nan_row(), size=9,
+                                                         color="#D55E00")])]))
         p.add_layout(LabelSet(x="x", y="y", text="text", source=self.labels,
                               text_font_size="16pt", text_font_style="bold",
                               text_align="center", text_baseline="middle"))

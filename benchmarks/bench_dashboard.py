@@ -40,7 +40,7 @@ from playwright.async_api import async_playwright
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "scripts"))
-from browser import CHROMIUM_ARGS as ARGS, free_port, wait_http  # noqa: E402
+from browser import CHROMIUM_ARGS as ARGS, free_port, rss_mb, wait_http  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "app"))
 from serve import server_env  # noqa: E402
@@ -68,13 +68,6 @@ HOOK = """(names) => {
   }
   return true;
 }"""
-
-
-def rss_mb(pid: int) -> float:
-    for line in pathlib.Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1]) / 1024
-    return float("nan")
 
 
 def cpu_seconds(pid: int) -> float:

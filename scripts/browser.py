@@ -1,5 +1,5 @@
 """What every script that drives the dashboard in Debian's chromium shares: the
-launch flags, a free port, waiting for the server. Used by the browser tests
+launch flags, a free port, waiting for the server, the server's memory. Used by the browser tests
 (tests/ui/conftest.py), the dashboard benchmark and the screenshot script."""
 
 from __future__ import annotations
@@ -13,6 +13,14 @@ import urllib.request
 CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
                  "--disable-background-networking", "--disable-component-update",
                  "--disable-sync"]
+
+
+def rss_mb(pid: int) -> float:
+    """Resident memory of process ``pid`` [MB] (Linux)."""
+    for line in open(f"/proc/{pid}/status"):
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1]) / 1024
+    raise RuntimeError(f"no VmRSS for process {pid}")
 
 
 def free_port() -> int:

@@ -20,6 +20,7 @@ import panel as pn
 import pytest
 
 from conftest import CHROMIUM_ARGS, free_port, start_server, wait_http
+from browser import rss_mb
 
 pytestmark = pytest.mark.ui
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -65,13 +66,6 @@ def test_closed_sessions_free_every_session_object(playwright):
             assert live(name) == 0, name
     finally:
         server.stop()
-
-
-def rss_mb(pid: int) -> float:
-    for line in pathlib.Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("VmRSS:"):
-            return int(line.split()[1]) / 1024
-    raise AssertionError("no VmRSS")
 
 
 def test_server_memory_returns_after_sessions_close(playwright, tmp_path):
