@@ -1,6 +1,9 @@
 """The one serve command line, used by the Docker image and the browser tests.
 
-    python app/serve.py            ->  panel serve app/app.py --address ... --port ...
+    python app/serve.py   ->  python -m panel serve app/dashboard.py --address ... --port ...
+
+run in the repository: ``-m`` puts the working directory on the import path, and
+that is where the (not installed) ``app`` package is found.
 
 Environment: FLANGEDYN_ALLOWED_ORIGIN (default ``localhost:5006``; a comma-separated
 list of host[:port] allowed to open the websocket, never ``*``), FLANGEDYN_ADDRESS
@@ -31,7 +34,7 @@ def command() -> list[str]:
         sys.exit("FLANGEDYN_ALLOWED_ORIGIN must list host[:port] origins; '*' is refused")
     port = os.environ.get("FLANGEDYN_PORT", "5006")
     address = os.environ.get("FLANGEDYN_ADDRESS", "0.0.0.0")
-    cmd = [sys.executable, "-m", "panel", "serve", str(ROOT / "app" / "app.py"),
+    cmd = [sys.executable, "-m", "panel", "serve", str(ROOT / "app" / "dashboard.py"),
            "--address", address, "--port", port, "--liveness", "--num-procs", "1",
            # closed sessions are cleaned up within seconds
            "--check-unused-sessions", "2000", "--unused-session-lifetime", "2000"]
@@ -60,5 +63,6 @@ def server_env(environ: dict | None = None, jemalloc: str | None = None) -> dict
 
 if __name__ == "__main__":
     cmd = command()
+    os.chdir(ROOT)  # the import path of `-m panel` (see the docstring)
     # the server becomes this process: it gets SIGTERM directly
     os.execve(cmd[0], cmd, server_env())

@@ -33,8 +33,8 @@ def free_session_memory(session_context):
     """On session close: collect the session's figures and results at once and
     hand the freed pages back to the OS (glibc keeps them otherwise).
 
-    Lives here, not in app.py: Bokeh runs app.py as a throw-away module whose
-    globals are gone by the time a session is destroyed."""
+    Lives here, not in dashboard.py: Bokeh runs dashboard.py as a throw-away
+    module whose globals are gone by the time a session is destroyed."""
     gc.collect()
     if _LIBC is not None:
         _LIBC.malloc_trim(0)

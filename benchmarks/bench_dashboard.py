@@ -2,7 +2,7 @@
 
 Run: ``python benchmarks/bench_dashboard.py [--steps 25] [--sessions 1] [--duration 0]``
 
-One `panel serve` process serves both the dashboard (app/app.py) and a minimal app
+One `panel serve` process serves both the dashboard (app/dashboard.py) and a minimal app
 (benchmarks/minimal_app.py: one slider, one 2000-point curve). In Debian's
 chromium, a keyboard step on the θ̇0 slider is timed in the page, from the keydown
 event to the arrival of the new data in every figure's data source (the one
@@ -180,7 +180,7 @@ async def main_async(args, base):
         browser = await pw.chromium.launch(executable_path=shutil.which("chromium"), args=ARGS)
         results = {}
         for label, path, names in (("minimal", "/minimal_app", MIN_SOURCES),
-                                   ("dashboard", "/app", DASH_SOURCES)):
+                                   ("dashboard", "/dashboard", DASH_SOURCES)):
             # first full render: three fresh sessions (each a new browser context,
             # nothing cached), the last one then stepped
             firsts = []
@@ -218,7 +218,7 @@ async def main_async(args, base):
             # single-session pages closed and cleaned up, before the sessions open
             await asyncio.sleep(8)
             args.rss0 = rss_mb(args.server_pid)
-            path, names, single = (("/app", DASH_SOURCES, d) if args.sessions_app == "dashboard"
+            path, names, single = (("/dashboard", DASH_SOURCES, d) if args.sessions_app == "dashboard"
                                    else ("/minimal_app", MIN_SOURCES, m))
             pages = []
             for i in range(args.sessions):
@@ -276,7 +276,7 @@ def main():
     args = ap.parse_args()
     port = free_port()
     env_origin = f"127.0.0.1:{port}"
-    cmd = [sys.executable, "-m", "panel", "serve", "app/app.py", "benchmarks/minimal_app.py",
+    cmd = [sys.executable, "-m", "panel", "serve", "app/dashboard.py", "benchmarks/minimal_app.py",
            "--address", "127.0.0.1", "--port", str(port), f"--allow-websocket-origin={env_origin}",
            "--num-procs", "1", "--check-unused-sessions", "2000",
            "--unused-session-lifetime", "2000"]
@@ -287,7 +287,7 @@ def main():
     args.server_pid = server.pid
     base = f"http://{env_origin}"
     try:
-        wait_http(base + "/app")
+        wait_http(base + "/dashboard")
         asyncio.run(main_async(args, base))
         if args.sessions > 1:
             # unused sessions are cleaned up every 2 s; the allocator returns freed

@@ -20,11 +20,11 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 def serve(port: int) -> subprocess.Popen:
     proc = subprocess.Popen(
-        [sys.executable, "-m", "panel", "serve", "app/app.py", "--port", str(port),
+        [sys.executable, "-m", "panel", "serve", "app/dashboard.py", "--port", str(port),
          "--address", "127.0.0.1", f"--allow-websocket-origin=127.0.0.1:{port}"],
         cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        wait_http(f"http://127.0.0.1:{port}/app")
+        wait_http(f"http://127.0.0.1:{port}/dashboard")
     except RuntimeError:
         proc.kill()
         raise
@@ -42,7 +42,7 @@ def main():
     if url is None:
         port = free_port()
         proc = serve(port)
-        url = f"http://127.0.0.1:{port}/app"
+        url = f"http://127.0.0.1:{port}/dashboard"
     try:
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=shutil.which("chromium"),

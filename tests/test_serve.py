@@ -39,3 +39,13 @@ def test_command_refuses_a_wildcard_origin(monkeypatch):
     monkeypatch.setenv("FLANGEDYN_ALLOWED_ORIGIN", "*")
     with pytest.raises(SystemExit, match="refused"):
         serve.command()
+
+
+def test_command_serves_the_dashboard_with_the_repository_on_the_import_path(monkeypatch):
+    monkeypatch.delenv("FLANGEDYN_ALLOWED_ORIGIN", raising=False)
+    cmd = serve.command()
+    # `-m panel`: the working directory (serve.py changes to the repository) is
+    # where the `app` package is imported from
+    assert cmd[1:4] == ["-m", "panel", "serve"]
+    assert cmd[4] == str(serve.ROOT / "app" / "dashboard.py")
+    assert "--allow-websocket-origin=localhost:5006" in cmd

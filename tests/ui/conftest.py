@@ -13,6 +13,10 @@ import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "scripts"))
+# the dashboard's `app` package is not installed: test_sessions serves it in this
+# process, which finds it where `python -m panel serve` in the repository does
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
 from browser import CHROMIUM_ARGS, free_port, wait_http  # noqa: E402,F401
 
 
@@ -33,7 +37,7 @@ def server(tmp_path_factory):
     log_path = tmp_path_factory.mktemp("server") / "panel.log"
     log = open(log_path, "w")
     proc = start_server(port, log)
-    url = f"http://127.0.0.1:{port}/app"
+    url = f"http://127.0.0.1:{port}/dashboard"
     try:
         wait_http(url)
         yield {"url": url, "proc": proc, "port": port, "log": log_path}

@@ -18,10 +18,10 @@ TAG = "localhost/flangedyn:test"
 
 
 def ws_handshake(hostport: str, origin: str) -> int:
-    """HTTP status of a websocket upgrade of /app/ws with the given Origin."""
+    """HTTP status of a websocket upgrade of /dashboard/ws with the given Origin."""
     import http.client
     conn = http.client.HTTPConnection(hostport, timeout=10)
-    conn.request("GET", "/app/ws", headers={
+    conn.request("GET", "/dashboard/ws", headers={
         "Connection": "Upgrade", "Upgrade": "websocket", "Origin": origin,
         "Sec-WebSocket-Version": "13", "Sec-WebSocket-Key": "x3JJHMbDL1EzLkh9GBhXDw=="})
     status = conn.getresponse().status
@@ -72,7 +72,7 @@ def test_container_serves_allows_only_its_origin_and_stops_on_sigterm(podman, pa
     assert run.returncode == 0, run.stderr
     cid = run.stdout.strip()
     try:
-        url = f"http://{origin}/app"
+        url = f"http://{origin}/dashboard"
         wait_http(url, timeout=60)
         html = urllib.request.urlopen(url, timeout=10).read().decode()
         assert re.search(r"<title>flangedyn", html)

@@ -33,12 +33,12 @@ def live(name: str) -> int:
 
 def test_closed_sessions_free_every_session_object(playwright):
     port = free_port()
-    server = pn.serve({"app": str(ROOT / "app" / "app.py")}, port=port, address="127.0.0.1",
+    server = pn.serve({"dashboard": str(ROOT / "app" / "dashboard.py")}, port=port, address="127.0.0.1",
                       threaded=True, show=False, websocket_origin=[f"127.0.0.1:{port}"],
                       check_unused_sessions_milliseconds=500,
                       unused_session_lifetime_milliseconds=500)
     try:
-        url = f"http://127.0.0.1:{port}/app"
+        url = f"http://127.0.0.1:{port}/dashboard"
         wait_http(url)
         deadline = time.monotonic() + 30
         while live("FlangeState") and time.monotonic() < deadline:  # wait_http's session
@@ -77,7 +77,7 @@ def test_server_memory_returns_after_sessions_close(playwright, tmp_path):
     with open(tmp_path / "server.log", "w") as log:
         proc = start_server(port, log)
         try:
-            url = f"http://127.0.0.1:{port}/app"
+            url = f"http://127.0.0.1:{port}/dashboard"
             wait_http(url)
             maps = pathlib.Path(f"/proc/{proc.pid}/maps").read_text()
             assert "libjemalloc" in maps

@@ -1,6 +1,8 @@
 """flangedyn dashboard: wiring and template only.
 
-Serve with ``panel serve app/app.py`` from the repository root.
+Serve from the repository root with ``python -m panel serve app/dashboard.py``
+(``-m`` puts the working directory, the repository, on the import path, where the
+``app`` package lives; the package is not installed) or ``python app/serve.py``.
 """
 
 from __future__ import annotations
@@ -8,27 +10,19 @@ from __future__ import annotations
 import io
 import logging
 import pathlib
-import sys
 import time
 
 import panel as pn
 import param
 
+from app.compare import CompareView
+from app.flange_view import FlangeView
+from app.state import CUSTOM, FlangeState, coefficient_label, free_session_memory
+from app.studies import StudiesView
+from app.views import DeltaView, SummaryView, TimeView, UThetaView, response_source
+from flangedyn.presets import PRESETS
+
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-# `panel serve app/app.py` runs this file as a script with app/ first on sys.path,
-# where `app` would name this file instead of the package: put the repository first.
-sys.path[:] = [str(ROOT)] + [p for p in sys.path if p != str(ROOT)]
-if not hasattr(sys.modules.get("app"), "__path__"):
-    sys.modules.pop("app", None)
-
-from app.compare import CompareView  # noqa: E402
-from app.flange_view import FlangeView  # noqa: E402
-from app.state import CUSTOM, FlangeState, coefficient_label, free_session_memory  # noqa: E402
-from app.studies import StudiesView  # noqa: E402
-from app.views import (DeltaView, SummaryView, TimeView, UThetaView,  # noqa: E402
-                       response_source)
-from flangedyn.presets import PRESETS  # noqa: E402
-
 ASSETS = ROOT / "assets"
 MIN_INTERVAL = 0.04  # s: at most ~25 recomputations a second while a slider is dragged
 log = logging.getLogger("flangedyn.app")
