@@ -140,6 +140,10 @@ class SpringLaw:
         """
         return (-math.inf, math.inf)
 
+    def escape_barriers(self, formulation: str = "paper") -> tuple[float, float]:
+        """The potential's outermost maxima (lo < 0 < hi) [m]; ``-inf``/``inf`` for none."""
+        return (-math.inf, math.inf)
+
 
 @dataclass(frozen=True)
 class PolynomialSpring(SpringLaw):
@@ -183,10 +187,13 @@ class PolynomialSpring(SpringLaw):
         d = np.abs(np.asarray(delta, dtype=float))
         return d * d * (abs(p1) / 2 + d * (abs(p2) / 3 + d * abs(p3) / 4))
 
-    def escape_limits(self, formulation: str = "paper") -> tuple[float, float]:
+    def escape_barriers(self, formulation: str = "paper") -> tuple[float, float]:
+        """The potential's outermost maxima (lo < 0 < hi) [m], past which the force
+        pushes a spring outward for ever; ``-inf``/``inf`` where the well is unbounded
+        on that side. Passing one is an escape (`simulate` reports its instant)."""
         # f/δ = p1 + p2 δ + p3 δ² is > 0 near 0. A side escapes when f/δ stays
-        # negative out to infinity on it; past its outermost root the force pushes
-        # outward and grows, so three times that root is beyond any return.
+        # negative out to infinity on it: past its outermost root the force pushes
+        # outward and grows.
         p1, p2, p3 = self.force_poly(formulation)
         real = _nonzero_roots(p1, p2, p3)
         lo, hi = -math.inf, math.inf
@@ -195,10 +202,15 @@ class PolynomialSpring(SpringLaw):
         neg = [r for r in real if r < 0]
         pos = [r for r in real if r > 0]
         if far_neg and neg:
-            lo = 3 * min(neg)
+            lo = min(neg)
         if far_pos and pos:
-            hi = 3 * max(pos)
+            hi = max(pos)
         return lo, hi
+
+    def escape_limits(self, formulation: str = "paper") -> tuple[float, float]:
+        # three times the barrier is beyond any return: the integration stops there
+        lo, hi = self.escape_barriers(formulation)
+        return 3 * lo, 3 * hi
 
     def barriers(self, formulation: str = "paper") -> list[float]:
         """Real non-zero roots of the force: the tops of the potential barriers [m]."""

@@ -62,10 +62,11 @@ def _damped_run(p: Problem, k_tension: float, k_compression: float):
     zone = np.empty(n, dtype=np.int8)
     y0 = np.array([p.initial.u, p.initial.theta, p.initial.u_dot, p.initial.theta_dot])
     cap = _switch_capacity(p, float(np.abs(lam).max()))
+    same = simultaneous_tolerance(2 * math.pi / float(np.abs(lam).max()))
     while True:
         sw_t, sw_f, sw_to = np.empty(cap), np.empty(cap, np.int8), np.empty(cap, np.int8)
         status, nsw, nseg = damped.propagate(
-            lam, V, W, s.L, y0, p.zone0 - 1, p.t, p.t_end, p.delta_scale, sw_t, sw_f,
+            lam, V, W, s.L, y0, p.zone0 - 1, p.t, p.t_end, p.delta_scale, same, sw_t, sw_f,
             sw_to, cap, *outs, zone)
         if status != damped.SWITCH_CAPACITY:
             break
@@ -99,11 +100,12 @@ def _modal_run(p: Problem, k_tension: float, k_compression: float):
     outs = [np.empty(n) for _ in range(4)]
     zone = np.empty(n, dtype=np.int8)
     cap = _switch_capacity(p, omega.max())
+    same = simultaneous_tolerance(2 * math.pi / float(omega.max()))
     while True:
         sw_t, sw_f, sw_to = np.empty(cap), np.empty(cap, np.int8), np.empty(cap, np.int8)
         status, nsw, nseg = modal.propagate(
             omega, phi, proj, p.delta0, p.delta_dot0, p.zone0 - 1, p.t, p.t_end,
-            p.delta_scale, sw_t, sw_f, sw_to, cap, *outs, zone)
+            p.delta_scale, same, sw_t, sw_f, sw_to, cap, *outs, zone)
         if status != modal.SWITCH_CAPACITY:
             break
         cap *= 4
@@ -174,12 +176,29 @@ def solve_exact_modal(p: Problem) -> Result:
 
 
 _DOP_MESSAGES = {
-    dop853.ESCAPED: ("escaped", "a spring crossed its potential barrier at t = {t:.6g} s: "
-                     "the motion runs off to infinity (escape)"),
+    dop853.ESCAPED: ("escaped", "the state ran off toward infinity at t = {t:.6g} s"),
     dop853.NON_FINITE: ("non-finite", "the state became non-finite at t = {t:.6g} s"),
     dop853.STEP_TOO_SMALL: ("failed", "step size became too small at t = {t:.6g} s"),
     dop853.TOO_MANY_STEPS: ("failed", "step limit reached at t = {t:.6g} s"),
 }
+
+
+def simultaneous_tolerance(period_min: float, rtol: float = 0.0) -> float:
+    """Crossings of the two springs closer than this [s] are one switch, from the
+    zone before the first to the zone after the second (every solver's rule).
+
+    ``SIMULTANEOUS`` of the shortest natural period, or ``SIMULTANEOUS_RTOL × rtol``
+    of it for an integrator whose crossing instants are only as accurate as its
+    tolerance: both far below any sampling of the motion, far above the round-off
+    of a crossing that is simultaneous in exact arithmetic (a motion through the
+    origin of the δ1–δ2 plane).
+    """
+    return max(SIMULTANEOUS, SIMULTANEOUS_RTOL * rtol) * period_min
+
+
+#: see `simultaneous_tolerance`
+SIMULTANEOUS = 1e-12
+SIMULTANEOUS_RTOL = 1e3
 
 
 def solve_dop853(p: Problem) -> Result:
@@ -188,6 +207,7 @@ def solve_dop853(p: Problem) -> Result:
     p1, p2, p3 = s.spring.force_poly(s.formulation)
     g11, g12 = s.inverse_mass_delta
     lo, hi = s.spring.escape_limits(s.formulation)
+    bar_lo, bar_hi = s.spring.escape_barriers(s.formulation)
     y0 = np.array([p.initial.u, p.initial.theta, p.initial.u_dot, p.initial.theta_dot],
                   dtype=float)
     L = s.L
@@ -201,8 +221,10 @@ def solve_dop853(p: Problem) -> Result:
     w_max = math.sqrt(abs(p1) * (abs(g11) + abs(g12)))
     fixed = p.fixed_step is not None
     h0 = p.fixed_step if fixed else 2 * math.pi / w_max / 100
+    same = simultaneous_tolerance(2 * math.pi / w_max, p.rtol)
     n = p.t.size
     out = np.empty((n, 4))
+    bar_info = np.empty(3)
     tension0 = np.array([p.zone0 in (1, 2), p.zone0 in (1, 4)])
     cap = _switch_capacity(p, w_max)
     t0 = time.perf_counter()
@@ -210,7 +232,8 @@ def solve_dop853(p: Problem) -> Result:
         sw_t, sw_f, sw_to = np.empty(cap), np.empty(cap, np.int8), np.empty(cap, np.int8)
         status, k, nsw, t_stop, nsteps, nrej = dop853.integrate(
             y0, p.t, p.t_end, L, 1.0 / s.m, L / s.J, p1, p2, p3, s.damping, p.rtol, atol, h0,
-            fixed, lo, hi, tension0, sw_t, sw_f, sw_to, 20_000_000, out)
+            fixed, lo, hi, bar_lo, bar_hi, tension0, same, sw_t, sw_f, sw_to, 20_000_000,
+            out, bar_info)
         if status != dop853.SWITCH_CAPACITY:
             break
         cap *= 4
@@ -220,6 +243,19 @@ def solve_dop853(p: Problem) -> Result:
     zone = s.zone(d1, d2, v1, v2).astype(np.int8) if k else np.empty(0, np.int8)
     switches = _switches(sw_t, sw_f, sw_to, nsw)
     stats = dict(steps=nsteps, rejected=nrej, rtol=p.rtol)
+    t_bar = float(bar_info[0])
+    if t_bar >= 0.0 and status in (dop853.OK, dop853.ESCAPED):
+        # passing the potential's maximum is the escape, whether or not the run
+        # was long enough to see the spring run away
+        i, level = int(bar_info[1]), float(bar_info[2])
+        stats["t_escape"] = t_bar
+        after = ("stopped at t = {:.6g} s, far past it".format(t_stop)
+                 if status == dop853.ESCAPED else "the run ended before it ran away")
+        msg = (f"spring {i} passed its potential barrier (the maximum of V, δ = "
+               f"{level:.4g} m) at t = {t_bar:.6g} s: the motion runs off to infinity "
+               f"(escape; {after})")
+        return _result(p, "dop853", outs, zone, switches, "escaped", msg, seconds, n=k,
+                       t_stop=t_stop, **stats)
     if status == dop853.OK:
         return _result(p, "dop853", outs, zone, switches, "ok",
                        f"DOP853, {nsteps} steps, rtol {p.rtol:g}", seconds, n=k, **stats)

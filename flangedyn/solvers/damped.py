@@ -132,11 +132,11 @@ def _first_exit(g, lam, sgn, tau_max, scale, h):
 
 
 @njit(cache=True)
-def propagate(lam, V, W, L, y0, zone0, t_out, t_end, scale, sw_t, sw_from, sw_to,
+def propagate(lam, V, W, L, y0, zone0, t_out, t_end, scale, same, sw_t, sw_from, sw_to,
               max_switches, out_d1, out_d2, out_v1, out_v2, out_zone):
     """Propagate y0 = (u, θ, u̇, θ̇) from zone ``zone0`` (0-3) to ``t_end``; fills the
-    outputs (spring deformations and velocities) and the switch arrays.
-    Returns (status, switches, segments)."""
+    outputs (spring deformations and velocities) and the switch arrays. Crossings
+    of the two springs closer than ``same`` [s] are one switch. Returns (status, switches, segments)."""
     n = t_out.shape[0]
     y = y0.copy()
     z = zone0
@@ -152,7 +152,6 @@ def propagate(lam, V, W, L, y0, zone0, t_out, t_end, scale, sw_t, sw_from, sw_to
     for zz in range(4):
         for j in range(4):
             same_scale = max(same_scale, abs(lam[zz, j]))
-    same = 1e-12 * 2.0 * math.pi / same_scale
     h = 2.0 * math.pi / same_scale / _SAMPLES
     while True:
         nseg += 1

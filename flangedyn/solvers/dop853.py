@@ -11,8 +11,11 @@ them is a small difference of two large numbers). Compiling the whole
 loop removes the per-step Python overhead that dominates ``solve_ivp`` on a small
 system.
 
-Zone switches are located on the dense output (bisection to round-off of the
-interpolant) whenever a spring changes sign across a step.
+Zone switches are located on each step's dense output: every sign change of δ1
+and δ2 the interpolant holds (a dip and return inside one step included: its
+extrema are located too), each bisected to round-off. Crossings of the two
+springs closer than a stated tolerance are one switch (`flangedyn.solvers` gives
+the rule). The passage over a potential barrier is located the same way.
 
 References: E. Hairer, S. P. Nørsett, G. Wanner, *Solving Ordinary Differential
 Equations I*, Sec. II.5 and II.6; article section 7 (its MATLAB ODE solution).
@@ -70,14 +73,135 @@ def _dense(F, y_old, x, i):
 
 
 @njit(cache=True)
+def _spring_poly(F, y_old, L, sign, c):
+    """Monomial coefficients ``c[0..7]`` of δ(x) = u(x) + sign·L·θ(x) on the step's
+    7th-order interpolant, x in [0, 1] (``_dense`` expanded)."""
+    for j in range(8):
+        c[j] = 0.0
+    deg = 0
+    c[0] = F[6, 0] + sign * L * F[6, 1]
+    for m in range(6, -1, -1):
+        if m < 6:
+            c[0] += F[m, 0] + sign * L * F[m, 1]
+        if (6 - m) % 2 == 0:
+            # multiply by x
+            for j in range(deg + 1, 0, -1):
+                c[j] = c[j - 1]
+            c[0] = 0.0
+        else:
+            # multiply by (1 − x)
+            for j in range(deg + 1, 0, -1):
+                c[j] = c[j] - c[j - 1]
+        deg += 1
+    c[0] += y_old[0] + sign * L * y_old[1]
+
+
+@njit(cache=True, inline="always")
+def _horner(c, x):
+    r = c[7]
+    for j in range(6, -1, -1):
+        r = r * x + c[j]
+    return r
+
+
+@njit(cache=True, inline="always")
+def _horner_d(c, x):
+    r = 7.0 * c[7]
+    for j in range(6, 0, -1):
+        r = r * x + j * c[j]
+    return r
+
+
+@njit(cache=True, inline="always")
+def _beyond(v, level, above):
+    """Has the value left the side it is on (strictly; equality stays)?"""
+    return v < level if above else v > level
+
+
+@njit(cache=True)
+def _level_crossings(c, level, above, xs, nmax):
+    """Every crossing of δ(x) = level in (0, 1] by the polynomial ``c``, starting on
+    the side ``above`` (δ ≥ level) at x = 0. Writes the x of each crossing (the
+    first point past the level, to round-off) into ``xs``; returns their count.
+
+    The sign changes a step's interpolant holds are all seen, including a dip and
+    return inside the step: the polynomial is monotone between consecutive
+    extrema, and the extrema are located as the roots of δ'(x) (sampled at 1/16 of
+    the step, each sign change bisected).
+    """
+    # cheap exclusion: |Σ_{j≥1} c_j x^j| ≤ Σ|c_j| on [0, 1]
+    tail = 0.0
+    for j in range(1, 8):
+        tail += abs(c[j])
+    if above and c[0] - level > tail:
+        return 0
+    if (not above) and level - c[0] > tail:
+        return 0
+    n = 0
+    x_prev = 0.0          # the last point looked at; δ there is on the side `above`
+    da = _horner_d(c, 0.0)
+    for s in range(1, 17):
+        xa = (s - 1) / 16.0
+        xb = s / 16.0
+        db = _horner_d(c, xb)
+        npts = 0
+        if da != 0.0 and (da > 0.0) != (db > 0.0):
+            # δ' changes sign: an extremum inside, located by bisection
+            lo = xa
+            hi = xb
+            up = da > 0.0
+            for _ in range(60):
+                mid = 0.5 * (lo + hi)
+                if mid <= lo or mid >= hi:
+                    break
+                if (_horner_d(c, mid) > 0.0) == up:
+                    lo = mid
+                else:
+                    hi = mid
+            xe = lo
+            npts = 2
+        else:
+            xe = xb
+            npts = 1
+        for q in range(npts):
+            xp = xe if q == 0 else xb
+            if _beyond(_horner(c, xp), level, above):
+                # δ is monotone on (x_prev, xp]: one crossing, bisected to the
+                # first point past the level
+                lo = x_prev
+                hi = xp
+                for _ in range(100):
+                    mid = 0.5 * (lo + hi)
+                    if mid <= lo or mid >= hi:
+                        break
+                    if _beyond(_horner(c, mid), level, above):
+                        hi = mid
+                    else:
+                        lo = mid
+                if n < nmax:
+                    xs[n] = hi
+                    n += 1
+                above = not above
+            x_prev = xp
+        da = db
+    return n
+
+
+@njit(cache=True)
 def integrate(y0, t_out, t_end, L, inv_m, l_over_j, p1, p2, p3, damp, rtol, atol, h0, fixed,
-              esc_lo, esc_hi, tension0, sw_t, sw_from, sw_to, max_steps, out):
+              esc_lo, esc_hi, bar_lo, bar_hi, tension0, same, sw_t, sw_from, sw_to,
+              max_steps, out, bar_info):
     """Integrate from ``y0 = (u, θ, u̇, θ̇)`` to ``t_end``.
 
     Writes the state at ``t_out`` into ``out`` (n, 4) and zone switches into the
-    ``sw_*`` arrays. With ``fixed`` true every step has length ``h0`` (for
-    convergence-order tests). Returns (status, n_filled, n_switches, t_stop, n_steps,
-    n_rejected).
+    ``sw_*`` arrays. Every sign change of δ1, δ2 on each step's interpolant is a
+    crossing; crossings of the two springs closer than ``same`` [s] are one switch
+    from the zone before to the zone after (as in `modal.propagate`). The first
+    passage of a spring over its potential barrier (``bar_lo`` < 0 < ``bar_hi``,
+    ±inf for none) is located the same way: ``bar_info`` receives (t, spring 1/2, barrier),
+    t = −1 when none. With ``fixed`` true every step has length ``h0``
+    (convergence-order tests). Returns (status, n_filled, n_switches, t_stop,
+    n_steps, n_rejected).
     """
     n = t_out.shape[0]
     K = np.zeros((16, 4))
@@ -86,6 +210,10 @@ def integrate(y0, t_out, t_end, L, inv_m, l_over_j, p1, p2, p3, damp, rtol, atol
     y_new = np.empty(4)
     tmp = np.empty(4)
     f = np.empty(4)
+    cpoly = np.empty(8)
+    xs = np.empty(16)
+    ev_t = np.empty(64)
+    ev_i = np.empty(64, dtype=np.int64)
     _rhs(y, f, L, inv_m, l_over_j, p1, p2, p3, damp)
     t = 0.0
     k = 0
@@ -96,11 +224,19 @@ def integrate(y0, t_out, t_end, L, inv_m, l_over_j, p1, p2, p3, damp, rtol, atol
     tension = np.empty(2, dtype=np.bool_)
     tension[0] = tension0[0]
     tension[1] = tension0[1]
+    bar_info[0] = -1.0
+    bar_info[1] = 0.0
+    for i in range(2):
+        d = y[0] + L * y[1] if i == 0 else y[0] - L * y[1]
+        if bar_info[0] < 0.0 and (d < bar_lo or d > bar_hi):
+            bar_info[0] = 0.0   # starts beyond a barrier
+            bar_info[1] = i + 1
+            bar_info[2] = bar_lo if d < bar_lo else bar_hi
+    barrier_open = bar_lo > -math.inf or bar_hi < math.inf
     nsw = 0
     nsteps = 0
     nrej = 0
     h_abs = h0
-    roots = np.empty(2)
     while t < t_end:
         if nsteps >= max_steps:
             return TOO_MANY_STEPS, k, nsw, t, nsteps, nrej
@@ -172,67 +308,75 @@ def integrate(y0, t_out, t_end, L, inv_m, l_over_j, p1, p2, p3, damp, rtol, atol
                 finite = False
         if not finite:
             return NON_FINITE, k, nsw, t, nsteps, nrej
-        # does this step need the interpolant?
-        n1 = y_new[0] + L * y_new[1]
-        n2 = y_new[0] - L * y_new[1]
-        nv1 = y_new[2] + L * y_new[3]
-        nv2 = y_new[2] - L * y_new[3]
-        new_t1 = n1 > 0.0 or (n1 == 0.0 and nv1 >= 0.0)
-        new_t2 = n2 > 0.0 or (n2 == 0.0 and nv2 >= 0.0)
-        crossing = (new_t1 != tension[0]) or (new_t2 != tension[1])
-        if crossing or (k < n and t_out[k] <= t_new):
-            for s in range(_NS + 1, 16):
-                for c in range(4):
-                    acc = 0.0
-                    for j in range(s):
-                        acc += _A[s, j] * K[j, c]
-                    tmp[c] = y[c] + h * acc
-                _rhs(tmp, K[s], L, inv_m, l_over_j, p1, p2, p3, damp)
+        # the step's 7th-order interpolant (every step: events are found on it)
+        for s in range(_NS + 1, 16):
             for c in range(4):
-                dy = y_new[c] - y[c]
-                F[0, c] = dy
-                F[1, c] = h * K[0, c] - dy
-                F[2, c] = 2.0 * dy - h * (K[_NS, c] + K[0, c])
-                for r in range(4):
-                    acc = 0.0
-                    for j in range(16):
-                        acc += _D[r, j] * K[j, c]
-                    F[3 + r, c] = h * acc
-        if crossing:
-            # switch instants on the interpolant, in time order
-            for i in range(2):
-                roots[i] = math.inf
-                newt = new_t1 if i == 0 else new_t2
-                if newt != tension[i]:
-                    lo = 0.0
-                    hi = 1.0
-                    side = tension[i]
-                    for _ in range(100):
-                        mid = 0.5 * (lo + hi)
-                        if mid <= lo or mid >= hi:
-                            break
-                        um = _dense(F, y, mid, 0)
-                        lth = L * _dense(F, y, mid, 1)
-                        dm = um + lth if i == 0 else um - lth
-                        if (dm >= 0.0) == side:
-                            lo = mid
-                        else:
-                            hi = mid
-                    roots[i] = t + hi * h
-            first = 0 if roots[0] <= roots[1] else 1
-            for r in range(2):
-                i = first if r == 0 else 1 - first
-                if roots[i] == math.inf:
-                    continue
-                if nsw >= sw_t.shape[0]:
-                    return SWITCH_CAPACITY, k, nsw, t, nsteps, nrej
-                zf = (1 if tension[1] else 2) if tension[0] else (4 if tension[1] else 3)
-                tension[i] = not tension[i]
-                zt = (1 if tension[1] else 2) if tension[0] else (4 if tension[1] else 3)
-                sw_t[nsw] = roots[i]
-                sw_from[nsw] = zf
-                sw_to[nsw] = zt
-                nsw += 1
+                acc = 0.0
+                for j in range(s):
+                    acc += _A[s, j] * K[j, c]
+                tmp[c] = y[c] + h * acc
+            _rhs(tmp, K[s], L, inv_m, l_over_j, p1, p2, p3, damp)
+        for c in range(4):
+            dy = y_new[c] - y[c]
+            F[0, c] = dy
+            F[1, c] = h * K[0, c] - dy
+            F[2, c] = 2.0 * dy - h * (K[_NS, c] + K[0, c])
+            for r in range(4):
+                acc = 0.0
+                for j in range(16):
+                    acc += _D[r, j] * K[j, c]
+                F[3 + r, c] = h * acc
+        # every crossing of zero by either spring in this step, in time order
+        nev = 0
+        for i in range(2):
+            _spring_poly(F, y, L, 1.0 if i == 0 else -1.0, cpoly)
+            m = _level_crossings(cpoly, 0.0, tension[i], xs, 16)
+            for r in range(m):
+                if nev < 64:
+                    ev_t[nev] = t + xs[r] * h
+                    ev_i[nev] = i
+                    nev += 1
+            if barrier_open and bar_info[0] < 0.0:
+                # the barriers: passing outward from the well side
+                for lvl in (bar_lo, bar_hi):
+                    if lvl == -math.inf or lvl == math.inf:
+                        continue
+                    mb = _level_crossings(cpoly, lvl, lvl < 0.0, xs, 16)
+                    if mb > 0:
+                        tb = t + xs[0] * h
+                        if bar_info[0] < 0.0 or tb < bar_info[0]:
+                            bar_info[0] = tb
+                            bar_info[1] = i + 1
+                            bar_info[2] = lvl
+        # insertion sort (a handful at most)
+        for a in range(1, nev):
+            tv = ev_t[a]
+            iv = ev_i[a]
+            b = a - 1
+            while b >= 0 and ev_t[b] > tv:
+                ev_t[b + 1] = ev_t[b]
+                ev_i[b + 1] = ev_i[b]
+                b -= 1
+            ev_t[b + 1] = tv
+            ev_i[b + 1] = iv
+        for e in range(nev):
+            i = ev_i[e]
+            zf = (1 if tension[1] else 2) if tension[0] else (4 if tension[1] else 3)
+            tension[i] = not tension[i]
+            zt = (1 if tension[1] else 2) if tension[0] else (4 if tension[1] else 3)
+            if nsw > 0 and ev_t[e] - sw_t[nsw - 1] <= same:
+                # the same instant as the last switch, to round-off: one switch
+                # from the zone before it to the zone after this one
+                sw_to[nsw - 1] = zt
+                if sw_from[nsw - 1] == zt:
+                    nsw -= 1   # out and straight back: no switch at all
+                continue
+            if nsw >= sw_t.shape[0]:
+                return SWITCH_CAPACITY, k, nsw, t, nsteps, nrej
+            sw_t[nsw] = ev_t[e]
+            sw_from[nsw] = zf
+            sw_to[nsw] = zt
+            nsw += 1
         while k < n and t_out[k] <= t_new:
             x = (t_out[k] - t) / h
             for c in range(4):

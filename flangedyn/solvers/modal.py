@@ -160,12 +160,14 @@ def _first_exit(phi, om, q, qd, i, sgn, tau_max, scale):
 
 
 @njit(cache=True)
-def propagate(omega, phi, proj, y0, v0, zone0, t_out, t_end, scale,
+def propagate(omega, phi, proj, y0, v0, zone0, t_out, t_end, scale, same,
               sw_t, sw_from, sw_to, max_switches,
               out_d1, out_d2, out_v1, out_v2, out_zone):
     """Propagate from (y0, v0) in zone ``zone0`` (0-3) to ``t_end``.
 
     Fills the output arrays at the instants ``t_out`` and the switch arrays.
+    Crossings of the two springs closer than ``same`` [s] are one switch
+    (`flangedyn.solvers.simultaneous_tolerance`).
     Returns (status, number of switches, number of segments).
     """
     n = t_out.shape[0]
@@ -181,8 +183,6 @@ def propagate(omega, phi, proj, y0, v0, zone0, t_out, t_end, scale,
     tension = np.empty(2, dtype=np.bool_)
     tension[0] = z == 0 or z == 1
     tension[1] = z == 0 or z == 3
-    # a switch this close to another is the same instant (motion through the origin)
-    same = 1e-12 * 2.0 * math.pi / omega.max()
     while True:
         nseg += 1
         P = proj[z]
