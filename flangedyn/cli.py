@@ -126,13 +126,31 @@ def _cmd_simulate(args) -> int:
     return 0  # an escaped motion is a result, not an error: see "status"
 
 
+def _energy_line(info) -> str:
+    e0, scale = info["energy0_J"], info["energy_scale_J"]
+    if info["damping_Ns_per_m"] > 0:
+        return (f"energy: damped; {info['damper_work_J']:.4g} J of E0 = {e0:.4g} J "
+                f"dissipated, balance max|E + W − E0| / E_scale {info['energy_balance_error']:.1e}")
+    if not e0:
+        return f"energy: E0 = 0 J; max|E − E0| / E_scale {info['energy_drift_over_scale']:.2e}"
+    return (f"energy error max|E − E0| / |E0| {info['energy_drift_over_E0']:.2e} "
+            f"(E0 = {e0:.4g} J; relative to the energy in play E_scale = {scale:.4g} J "
+            f"= {scale / abs(e0):.3g} |E0|: {info['energy_drift_over_scale']:.2e})")
+
+
+def _predictability_line(info) -> str:
+    note = info["predictability"]["note"]
+    return f"predictability: {note}" if note.startswith("not computed") else note
+
+
 def _print_human(info, out):
     p = info["parameters"]
     print(f"{p['model']} springs ({p['formulation']}), m={p['m']:g} kg, J={p['J']:g} kg·m², "
           f"L={p['L']:g} m, mL²/J={info['coupling_mL2_over_J']:.4g}")
     print(f"status: {info['status']} — {info['message']}")
-    print(f"solver: {info['solver']}, {info['solve_seconds'] * 1e3:.3f} ms, "
-          f"energy drift {info['energy_drift']:.2e}")
+    print(f"solver: {info['solver']}, {info['solve_seconds'] * 1e3:.3f} ms")
+    print(_energy_line(info))
+    print(_predictability_line(info))
     print(f"zones visited: {' → '.join(info['zones_visited'])}, "
           f"{len(info['switches'])} switches")
     fd = info["dominant_frequency_hz"]

@@ -4,8 +4,15 @@ Least squares through the origin (F(0) = 0): linear F = aδ; bilinear F = aδ fo
 δ ≥ 0, bδ for δ < 0 (a = tension, b = compression slope, each branch fitted on
 its own); quadratic F = aδ² + bδ; cubic F = aδ³ + bδ² + cδ. Reports the
 coefficients, R², the largest residual, and warnings where the fitted spring is
-not stiff at δ = 0 or has a barrier (a load maximum, where dF/dδ = 0) inside the
-range of the data.
+not stiff at δ = 0 or has a load maximum or minimum (a turning point of the load
+curve, dF/dδ = 0: the fitted stiffness changes sign there) inside the range of
+the data.
+
+Not to be confused with the *potential barrier* of the dynamics (docs/model.md
+§2, `SpringLaw.barriers`): the maximum of V, where the spring *force* f(δ)
+returns to zero and past which a motion escapes. They are different points: for
+a quadratic law the load maximum is at δ = −b/(2a), the barrier at −b/a
+(load-curve formulation) or −b/(3a) (paper).
 """
 
 from __future__ import annotations
@@ -98,12 +105,19 @@ def fit_spring(delta, load, model: str) -> Fit:
         if k0 <= 0:
             warnings.append(f"not stiff at δ = 0: the linear coefficient {names[-1]} = "
                             f"{k0:.4g} N/m is <= 0")
-        # a barrier: dF/dδ = 0 (a load maximum) inside the data's range
-        deriv = np.polyder(np.r_[values, 0.0])
+        # a turning point of the load curve, dF/dδ = 0, inside the data's range
+        # (not the dynamics' escape barrier, where the force itself returns to 0)
+        load = np.r_[values, 0.0]
+        deriv = np.polyder(load)
         for r in np.roots(deriv) if deriv.size > 1 else []:
             if abs(r.imag) < 1e-12 * max(1.0, abs(r.real)) and d.min() <= r.real <= d.max():
-                warnings.append(f"barrier inside the data: dF/dδ = 0 at δ = {r.real:.4g} m "
-                                "(the fitted law stops resisting there)")
+                x = float(r.real)
+                curv = float(np.polyval(np.polyder(deriv), x)) if deriv.size > 1 else 0.0
+                kind = ("load maximum" if curv < 0 else "load minimum" if curv > 0
+                        else "stiffness turning point")
+                warnings.append(f"{kind} inside the data: dF/dδ = 0 at δ = {x:.4g} m, "
+                                f"F = {float(np.polyval(load, x)):.4g} N (the fitted stiffness "
+                                "changes sign there)")
         if not (d > 0).any() or not (d < 0).any():
             side = "tension" if (d > 0).any() else "compression"
             warnings.append(f"single-branch data: only {side}; the fit says nothing "

@@ -74,13 +74,23 @@ class Result:
     def energy_scale(self) -> float:
         """The size of the energy in play [J], the reference of `energy_drift`:
         ``max(|E0|, max over the run of T + S(δ1) + S(δ2))``, S = `potential_scale`
-        (the magnitudes of the terms of V).
+        (the magnitudes of the terms of V). Always ``>= |E0|``.
 
-        For linear and bilinear springs every term is positive and this is E0
-        exactly; in the well around δ = 0 of a polynomial law it is E0 within a few
-        per cent. For a motion that falls into a second, deeper well of a cubic law
-        the terms of E grow far beyond E0 and so do their round-off and any
-        relative integration error: dividing by E0 would call that drift.
+        Its ratio to |E0| is the factor between `energy_drift_over_e0` and
+        `energy_drift`:
+
+        * linear and bilinear springs: every term is positive, so it is E0 (to
+          round-off) and the two figures agree;
+        * a quadratic law, for a motion that does not pass its barrier δ*: each
+          term-to-V ratio is ``(3 + 2x) / (3 − 2x)`` with ``x = δ/δ*`` on the
+          barrier side (1 on the other), so ``E0 <= energy_scale <= 5 E0``; the
+          factor 5 is reached as the motion comes close to the barrier top;
+        * a cubic law with one well: at most ``max S/V`` times E0 (1.69 for the
+          article's cubic in the paper formulation, 1.53 in load-curve);
+        * a cubic law's second, deeper well, or past a barrier: far beyond E0.
+
+        Round-off in E, and any relative integration error, grow with the terms,
+        not with their sum E0: that is why `energy_drift` divides by this.
         """
         if self.energy.size == 0:
             return float("nan")
@@ -115,9 +125,11 @@ class Result:
 
     @property
     def energy_drift_over_e0(self) -> float:
-        """``max |E − E0| / |E0|`` literally (NaN when damped or E0 = 0). Equals
-        `energy_drift` for linear and bilinear springs; overstates the error where
-        the terms of E outgrow E0 (see `energy_scale`)."""
+        """``max |E − E0| / |E0|`` literally (NaN when damped or E0 = 0): the headline
+        energy error of the summary. ``= energy_drift × energy_scale / |E0|``, so
+        never smaller than `energy_drift`; equal to it for linear and bilinear
+        springs, up to 5× larger near a quadratic law's barrier (see
+        `energy_scale`)."""
         if self.energy.size == 0 or self.system.damping > 0 or self.energy0 == 0:
             return float("nan")
         return float(np.max(np.abs(self.energy - self.energy0)) / abs(self.energy0))
@@ -125,11 +137,13 @@ class Result:
     @property
     def energy_drift(self) -> float:
         """``max |E − E0| / energy_scale`` over the output instants (NaN for a damped
-        system, whose energy decays: see `energy_balance_error`).
+        system, whose energy decays: see `energy_balance_error`). 0 at rest.
 
-        ``max |E − E0| / E0`` for linear and bilinear springs and, within a few per
-        cent, for any motion in the well around δ = 0; measured against the size of
-        the terms of E where they outgrow E0 (see `energy_scale`). 0 at rest.
+        The error relative to the size of the energy in play, not to E0:
+        ``energy_drift = energy_drift_over_e0 × |E0| / energy_scale <=
+        energy_drift_over_e0``, equal for linear and bilinear springs, smaller by
+        the factor ``energy_scale / |E0|`` (up to 5 for a quadratic law in its
+        well, see `energy_scale`) otherwise.
         """
         if self.energy.size == 0 or self.system.damping > 0:
             return float("nan")  # damped: see energy_balance_error

@@ -54,3 +54,33 @@ def test_summary_fields_and_zones_visited():
     assert set(info["natural_frequencies_hz"]) == {"I", "II", "III", "IV"}
     assert info["dominant_frequency_hz"]["theta"] == pytest.approx(
         natural_frequencies_hz(r.system)["II"][0], rel=0.15)
+
+
+def test_summary_reports_the_predictability_horizon():
+    chaotic = fd.System(1000.0, 2500.0, 1.0, fd.make_spring("bilinear", a=19_045e3, b=19_045e6))
+    r = fd.simulate(chaotic, theta_dot0=1.0)
+    info = summary(r)
+    h = info["predictability_horizon_s"]
+    assert h is not None and 0 < h < 0.8
+    # the summary reuses the run as the reference: the same figure as computed afresh
+    from flangedyn.dynamics import predictability_horizon
+    assert h == pytest.approx(predictability_horizon(chaotic, r.initial, 1.0))
+    assert f"~{h:.2g} s" in info["predictability"]["note"]
+    assert info["predictability"]["max_separation"] > info["predictability"]["threshold"]
+    regular = summary(fd.simulate(article_system("bilinear"), theta_dot0=1.0))
+    assert regular["predictability_horizon_s"] is None
+    assert regular["predictability"]["note"].startswith("stays predictable over the run")
+    skipped = summary(r, predictability_horizon=False)
+    assert skipped["predictability_horizon_s"] is None
+    assert skipped["predictability"]["note"] == "not computed"
+
+
+def test_summary_energy_headline_is_literal():
+    r = fd.simulate(article_system("quadratic", J=1000.0), theta_dot0=30.0)
+    info = summary(r, predictability_horizon=False)
+    lit = float(np.max(np.abs(r.energy - r.energy0)) / abs(r.energy0))
+    assert info["energy_drift_over_E0"] == pytest.approx(lit, rel=1e-12)
+    assert info["energy_drift_over_scale"] * info["energy_scale_J"] == pytest.approx(
+        lit * abs(info["energy0_J"]), rel=1e-12)
+    keys = list(info)
+    assert keys.index("energy_drift_over_E0") < keys.index("energy_drift_over_scale")

@@ -40,7 +40,8 @@ def test_json_has_every_field():
     proc = run_cli("simulate", "--model", "cubic", "--J", "1000", "--json")
     info = json.loads(proc.stdout)
     for key in ("status", "message", "solver", "solve_seconds", "energy_drift",
-                "zones_visited", "switches", "dominant_frequency_hz",
+                "energy_drift_over_E0", "energy_scale_J", "energy_drift_over_scale",
+                "predictability_horizon_s", "zones_visited", "switches", "dominant_frequency_hz",
                 "natural_frequencies_hz", "max_abs", "parameters"):
         assert key in info
     assert set(info["max_abs"]) == {"u", "theta", "delta1", "delta2"}
@@ -121,3 +122,32 @@ def test_sweep_command_writes_the_table(tmp_path):
 def test_sweep_bad_input_exit_2(args, needle, tmp_path):
     proc = run_cli("sweep", "--preset", "fig22", "--out", str(tmp_path / "x.csv"), *args)
     assert proc.returncode == 2 and needle in proc.stderr and proc.stderr.count("\n") == 1
+
+
+CHAOTIC = ["--model", "bilinear", "--a", "19045e3", "--b", "19045e6", "--m", "1000",
+           "--J", "2500", "--L", "1", "--theta-dot0", "1"]
+
+
+def test_json_predictability_horizon_finite_for_chaos_null_when_regular():
+    chaos = json.loads(run_cli("simulate", *CHAOTIC, "--json").stdout)
+    h = chaos["predictability_horizon_s"]
+    assert isinstance(h, float) and 0 < h < 0.8
+    regular = json.loads(run_cli("simulate", "--preset", "fig22", "--json").stdout)
+    assert "predictability_horizon_s" in regular and regular["predictability_horizon_s"] is None
+
+
+def test_text_summary_says_how_long_the_motion_is_predictable(capsys):
+    assert main(["simulate", *CHAOTIC]) == 0
+    out = capsys.readouterr().out
+    line = next(x for x in out.splitlines() if x.startswith("predictable for ~"))
+    h = float(line.split("~")[1].split(" s")[0])
+    assert 0 < h < 0.8 and "only statistically meaningful" in line
+    assert main(["simulate", "--preset", "fig22"]) == 0
+    assert "stays predictable over the run" in capsys.readouterr().out
+
+
+def test_text_summary_headline_energy_is_over_e0(capsys):
+    assert main(["simulate", "--preset", "fig17", "--theta-dot0", "18"]) == 0
+    out = capsys.readouterr().out
+    line = next(x for x in out.splitlines() if x.startswith("energy error"))
+    assert line.startswith("energy error max|E − E0| / |E0| ") and "E_scale" in line

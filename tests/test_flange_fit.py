@@ -75,13 +75,39 @@ def test_fit_recovers_known_coefficients(model, noise):
     assert fit.max_residual_N == pytest.approx(np.max(np.abs(f_noisy - fit.predict(d))))
 
 
-def test_fit_warns_of_a_barrier_and_a_soft_origin():
+def test_fit_warns_of_a_load_maximum_and_a_soft_origin():
     d = np.linspace(-1e-4, 1e-4, 201)
-    # k = 2aδ + b vanishes at δ = -b/(2a) = 5e-5 m: inside the data
+    # k = 2aδ + b vanishes at δ = -b/(2a) = 5e-5 m: inside the data, a load maximum
     fit = fit_spring(d, -3e12 * d**2 + 3e8 * d, "quadratic")
-    assert any("barrier" in w for w in fit.warnings)
+    (w,) = [w for w in fit.warnings if "dF/dδ = 0" in w]
+    assert w.startswith("load maximum inside the data") and "δ = 5e-05 m" in w
+    # the dynamics' "barrier" (escape past the potential's maximum) is another
+    # thing: the fit's warning must not use the word
+    assert not any("barrier" in w for w in fit.warnings)
+    # mirrored law: the turning point is in compression, the largest compressive load
+    fit = fit_spring(d, 3e12 * d**2 + 3e8 * d, "quadratic")
+    assert any(w.startswith("load minimum inside the data") and "δ = -5e-05 m" in w
+               for w in fit.warnings)
+    # turning point outside the data: no warning
+    assert not fit_spring(d / 10, -3e12 * (d / 10)**2 + 3e8 * d / 10, "quadratic").warnings
     fit = fit_spring(d, -1e8 * d, "linear")
     assert any("not stiff" in w for w in fit.warnings)
+
+
+def test_load_maximum_is_not_the_escape_barrier():
+    """The fit's turning point (dF/dδ = 0) and the dynamics' barrier (f = 0, the
+    potential's maximum) are different points, in both formulations."""
+    from flangedyn import make_spring
+    q = make_spring("quadratic", a=-3e12, b=3e8)
+    d = np.linspace(-1e-4, 1.2e-4, 221)
+    fit = fit_spring(d, q.load(d), "quadratic")
+    (w,) = [w for w in fit.warnings if "dF/dδ = 0" in w]
+    x = float(w.split("at δ = ")[1].split(" m")[0])
+    assert x == pytest.approx(-q.b / (2 * q.a), rel=1e-3)      # 5e-5 m
+    assert q.barriers("load-curve") == [pytest.approx(-q.b / q.a)]      # 1e-4 m
+    assert q.barriers("paper") == [pytest.approx(-q.b / (3 * q.a))]    # 3.3e-5 m
+    for barrier in (q.barriers("load-curve")[0], q.barriers("paper")[0]):
+        assert abs(barrier - x) > 0.3 * x
 
 
 @pytest.mark.parametrize("text,msg", [
