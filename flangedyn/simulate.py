@@ -4,12 +4,17 @@ from __future__ import annotations
 
 import math
 from numbers import Integral
+from typing import NamedTuple
 
+import numpy as np
+
+from .limits import MAX_POINTS, MAX_STEPS, MAX_SWITCHES
 from .result import Result
-from .solvers import DEFAULT_RTOL, _solve, warmup
+from .solvers import choose
+from .solvers.common import DEFAULT_RTOL, Problem
+from .solvers.warmup import warmup
+from .springs import PolynomialSpring
 from .system import State, System
-
-MAX_POINTS = 10_000_000
 
 
 def initial_state(system: System, *, u0=0.0, theta0=0.0, u_dot0=0.0, theta_dot0=0.0,
@@ -31,7 +36,8 @@ def initial_state(system: System, *, u0=0.0, theta0=0.0, u_dot0=0.0, theta_dot0=
 def simulate(system: System, initial: State | None = None, *, u0=0.0, theta0=0.0,
              u_dot0=0.0, theta_dot0=0.0, delta_dot0=None, t_end: float = 1.0,
              n_points: int = 2001, rtol: float | None = None, method: str | None = None,
-             fixed_step: float | None = None) -> Result:
+             fixed_step: float | None = None, max_steps: int = MAX_STEPS,
+             max_switches: int = MAX_SWITCHES) -> Result:
     """Compute the free motion of ``system`` from an initial state.
 
     Parameters
@@ -50,11 +56,16 @@ def simulate(system: System, initial: State | None = None, *, u0=0.0, theta0=0.0
     rtol : float, optional
         Relative tolerance of the integrator (polynomial springs only); default
         1e-12. Absolute tolerances are ``rtol`` times the motion's own scales.
-    method : {"closed-form", "exact-modal", "dop853"}, optional
-        Override the solver chosen for the spring law.
+    method : str, optional
+        A name in `flangedyn.solvers.SOLVERS` ("closed-form", "exact-modal",
+        "dop853"); by default the first registered solver that accepts the system.
     fixed_step : float, optional
         With ``method="dop853"``: take fixed steps of this size [s] (for
         convergence-order studies).
+    max_steps, max_switches : int
+        Work budgets: a run that needs more integrator steps or zone switches stops
+        with status "failed" and a message naming the keyword to raise
+        (`estimate_cost` tells beforehand).
 
     Returns
     -------
@@ -87,5 +98,91 @@ def simulate(system: System, initial: State | None = None, *, u0=0.0, theta0=0.0
             raise ValueError(f"fixed_step must be in (0, t_end] s, got {fixed_step!r}")
         if method != "dop853":
             raise ValueError("fixed_step needs method='dop853'")
+    for name, v in (("max_steps", max_steps), ("max_switches", max_switches)):
+        if isinstance(v, bool) or not isinstance(v, Integral) or v < 1:
+            raise ValueError(f"{name} must be a positive integer, got {v!r}")
+    solver = choose(system, method)
     warmup()
-    return _solve(system, initial, t_end, int(n_points), rtol, method, fixed_step)
+    return solver.solve(_problem(system, initial, t_end, int(n_points), rtol, fixed_step,
+                                 int(max_steps), int(max_switches)))
+
+
+def _problem(s, initial, t_end, n_points, rtol, fixed_step, max_steps, max_switches):
+    d0 = np.array(s.to_delta(initial.u, initial.theta), dtype=float)
+    v0 = np.array(s.to_delta(initial.u_dot, initial.theta_dot), dtype=float)
+    zone0 = int(s.zone(d0[0], d0[1], v0[0], v0[1]))
+    e0 = float(s.energy(d0[0], d0[1], v0[0], v0[1]))
+    k0 = float(s.spring.tangent(0.0, s.formulation))
+    delta_scale = max(np.abs(d0).max(), math.sqrt(2 * abs(e0) / k0), 1e-300)
+    return Problem(s, initial, d0, v0, zone0, np.linspace(0.0, t_end, n_points), float(t_end),
+                   rtol, delta_scale, max_steps, max_switches, fixed_step)
+
+
+class Cost(NamedTuple):
+    """What a run will cost, estimated before it starts (`estimate_cost`)."""
+
+    solver: str
+    switches: int     # zone switches expected (an upper estimate)
+    steps: int        # integrator steps expected (0 for the exact solvers)
+    points: int       # output instants
+    seconds: float    # solve time on one core of a 2020s machine, within ~3×
+    frequency_hz: float  # the highest frequency the motion can have
+
+
+#: per-unit costs [s] measured on the article's presets (benchmarks/bench_solvers.py)
+_SECONDS_PER_STEP = 1.2e-6
+_SECONDS_PER_SWITCH = 2.5e-6
+_SECONDS_PER_POINT = 6e-8
+#: DOP853 steps per period of the fastest motion at rtol 1e-12 (the presets: 30-60)
+_STEPS_PER_PERIOD = 60
+
+
+def _reach(system, e0: float) -> tuple[float, float]:
+    """The deformations (lo < 0 < hi) [m] where one spring alone would hold all of
+    ``e0`` as potential energy (bounded by the escape barriers)."""
+    sp, f = system.spring, system.formulation
+    lo_b, hi_b = sp.escape_barriers(f)
+    k0 = float(sp.tangent(0.0, f))
+    out = []
+    for sign, bar in ((-1.0, lo_b), (1.0, hi_b)):
+        d = math.sqrt(2 * e0 / k0) if e0 > 0 else 0.0
+        for _ in range(200):   # grow until V(d) >= e0 or the barrier
+            if d == 0 or abs(d) >= abs(bar) or float(sp.potential(sign * d, f)) >= e0:
+                break
+            d *= 2
+        out.append(sign * min(d, abs(bar)))
+    return out[0], out[1]
+
+
+def estimate_cost(system: System, t_end: float, n_points: int,
+                  initial: State | None = None, *, method: str | None = None) -> Cost:
+    """Estimate a run's work before starting it, from the zone frequencies.
+
+    The highest frequency is bounded (Gershgorin) by ``√(k_max · Σ|M_δ⁻¹|)``, with
+    ``k_max`` the largest tangent stiffness the motion can reach (for a polynomial
+    law: over the deformations where one spring alone holds the initial energy;
+    for the others the stiffer of k+ and k−). Each spring crosses zero at most about
+    twice per period of that frequency. Cheap (microseconds): callers use it to
+    refuse a run before it starts.
+    """
+    solver = choose(system, method)
+    if initial is None:
+        initial = State()
+    sp, f = system.spring, system.formulation
+    d1, d2 = system.to_delta(initial.u, initial.theta)
+    v1, v2 = system.to_delta(initial.u_dot, initial.theta_dot)
+    e0 = abs(float(system.energy(d1, d2, v1, v2)))
+    lo, hi = _reach(system, e0)
+    lo, hi = min(lo, d1, d2), max(hi, d1, d2)
+    grid = np.linspace(lo, hi, 65) if hi > lo else np.zeros(1)
+    k_max = float(np.max(np.abs(sp.tangent(grid, f))))
+    if hasattr(sp, "b") and not isinstance(sp, PolynomialSpring):
+        k_max = max(k_max, abs(sp.a), abs(sp.b))
+    g = float(sum(abs(x) for x in system.inverse_mass_delta))
+    f_max = math.sqrt(k_max * g) / (2 * math.pi)
+    periods = float(t_end) * f_max
+    switches = int(4 * periods) + 4
+    steps = 0 if solver.exact else int(_STEPS_PER_PERIOD * periods) + 16
+    seconds = (steps * _SECONDS_PER_STEP + switches * _SECONDS_PER_SWITCH
+               + int(n_points) * _SECONDS_PER_POINT)
+    return Cost(solver.name, switches, steps, int(n_points), seconds, f_max)

@@ -15,7 +15,7 @@ from scipy.integrate import solve_ivp
 
 import flangedyn as fd
 from flangedyn.presets import PRESETS
-from flangedyn.solvers import simultaneous_tolerance
+from flangedyn.solvers.common import simultaneous_tolerance
 
 from helpers import article_system
 
@@ -127,7 +127,10 @@ def polynomial_cases(draw):
     k0 = float(s.spring.tangent(0.0, s.formulation))
     g = sum(abs(x) for x in s.inverse_mass_delta)
     period = 2 * math.pi / math.sqrt(k0 * g)
-    return s, fd.State(0.0, 0.0, draw(speed), draw(speed)), draw(st.floats(1, 15)) * period
+    # an impact, or a purely axial motion (both springs cross at the same instants)
+    axial = draw(st.booleans())
+    state = fd.State(0.0, 0.0, draw(speed), 0.0 if axial else draw(speed))
+    return s, state, draw(st.floats(1, 15)) * period
 
 
 @settings(max_examples=60, deadline=None, derandomize=True,

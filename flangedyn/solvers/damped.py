@@ -133,7 +133,7 @@ def _first_exit(g, lam, sgn, tau_max, scale, h):
 
 @njit(cache=True)
 def propagate(lam, V, W, L, y0, zone0, t_out, t_end, scale, same, sw_t, sw_from, sw_to,
-              max_switches, out_d1, out_d2, out_v1, out_v2, out_zone):
+              capacity, max_switches, out_d1, out_d2, out_v1, out_v2, out_zone):
     """Propagate y0 = (u, θ, u̇, θ̇) from zone ``zone0`` (0-3) to ``t_end``; fills the
     outputs (spring deformations and velocities) and the switch arrays. Crossings
     of the two springs closer than ``same`` [s] are one switch. Returns (status, switches, segments)."""
@@ -179,9 +179,9 @@ def propagate(lam, V, W, L, y0, zone0, t_out, t_end, scale, same, sw_t, sw_from,
         if tau == math.inf:
             return OK, nsw, nseg
         if nsw >= max_switches:
-            return SWITCH_CAPACITY, nsw, nseg
-        if nsw >= 10_000_000:
             return SWITCH_LIMIT, nsw, nseg
+        if nsw >= capacity:
+            return SWITCH_CAPACITY, nsw, nseg
         flip1 = tau1 - tau <= same
         flip2 = tau2 - tau <= same
         d1, w1, a1 = _eval(g[0], lz, tau)

@@ -25,9 +25,16 @@ from __future__ import annotations
 
 import math
 
+import time
+
 import numpy as np
 from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _dc
+
+from ..springs import PolynomialSpring
+from . import Solver
+from .common import (grow_until_fits, limit_message, make_result, simultaneous_tolerance,
+                     switch_capacity, switches)
 
 # The tableau is data: the same arrays scipy's DOP853 uses.
 _NS = _dc.N_STAGES
@@ -38,7 +45,7 @@ _E3 = np.ascontiguousarray(_dc.E3, dtype=np.float64)
 _E5 = np.ascontiguousarray(_dc.E5, dtype=np.float64)
 _D = np.ascontiguousarray(_dc.D, dtype=np.float64)
 
-OK, ESCAPED, NON_FINITE, STEP_TOO_SMALL, TOO_MANY_STEPS, SWITCH_CAPACITY = range(6)
+OK, ESCAPED, NON_FINITE, STEP_TOO_SMALL, TOO_MANY_STEPS, SWITCH_CAPACITY, SWITCH_LIMIT = range(7)
 
 _SAFETY = 0.9
 _MIN_FACTOR = 0.2
@@ -190,7 +197,7 @@ def _level_crossings(c, level, above, xs, nmax):
 @njit(cache=True)
 def integrate(y0, t_out, t_end, L, inv_m, l_over_j, p1, p2, p3, damp, rtol, atol, h0, fixed,
               esc_lo, esc_hi, bar_lo, bar_hi, tension0, same, sw_t, sw_from, sw_to,
-              max_steps, out, bar_info):
+              max_switches, max_steps, out, bar_info):
     """Integrate from ``y0 = (u, θ, u̇, θ̇)`` to ``t_end``.
 
     Writes the state at ``t_out`` into ``out`` (n, 4) and zone switches into the
@@ -371,6 +378,8 @@ def integrate(y0, t_out, t_end, L, inv_m, l_over_j, p1, p2, p3, damp, rtol, atol
                 if sw_from[nsw - 1] == zt:
                     nsw -= 1   # out and straight back: no switch at all
                 continue
+            if nsw >= max_switches:
+                return SWITCH_LIMIT, k, nsw, ev_t[e], nsteps, nrej
             if nsw >= sw_t.shape[0]:
                 return SWITCH_CAPACITY, k, nsw, t, nsteps, nrej
             sw_t[nsw] = ev_t[e]
@@ -391,3 +400,85 @@ def integrate(y0, t_out, t_end, L, inv_m, l_over_j, p1, p2, p3, damp, rtol, atol
         if d1 < esc_lo or d2 < esc_lo or d1 > esc_hi or d2 > esc_hi:
             return ESCAPED, k, nsw, t, nsteps, nrej
     return OK, k, nsw, t, nsteps, nrej
+
+
+_MESSAGES = {
+    ESCAPED: ("escaped", "the state ran off toward infinity at t = {t:.6g} s"),
+    NON_FINITE: ("non-finite", "the state became non-finite at t = {t:.6g} s"),
+    STEP_TOO_SMALL: ("failed", "step size became too small at t = {t:.6g} s"),
+}
+
+
+class DOP853(Solver):
+    """Any polynomial spring: compiled DOP853 with dense output (rtol, default 1e-12)."""
+
+    name = "dop853"
+    springs = (PolynomialSpring,)
+    damping = True
+    exact = False
+    description = ("scipy's DOP853 tableau compiled with numba, state (u, θ, u̇, θ̇), "
+                   "dense output, rtol 1e-12")
+
+    def solve(self, p):
+        s = p.system
+        p1, p2, p3 = s.spring.force_poly(s.formulation)
+        g11, g12 = s.inverse_mass_delta
+        lo, hi = s.spring.escape_limits(s.formulation)
+        bar_lo, bar_hi = s.spring.escape_barriers(s.formulation)
+        y0 = np.array([p.initial.u, p.initial.theta, p.initial.u_dot, p.initial.theta_dot],
+                      dtype=float)
+        L = s.L
+        # each coordinate at the amplitude its share of the energy allows (small-motion
+        # stiffness k0: V = k0 u² for u alone, k0 L² θ² for θ alone), or its start
+        e0 = abs(float(s.energy(*p.delta0, *p.delta_dot0)))
+        k0 = float(s.spring.tangent(0.0, s.formulation))
+        reach = np.array([math.sqrt(e0 / k0), math.sqrt(e0 / k0) / L,
+                          math.sqrt(2 * e0 / s.m), math.sqrt(2 * e0 / s.J)])
+        atol = p.rtol * np.maximum(np.maximum(reach, np.abs(y0)), 1e-300)
+        w_max = math.sqrt(abs(p1) * (abs(g11) + abs(g12)))
+        fixed = p.fixed_step is not None
+        h0 = p.fixed_step if fixed else 2 * math.pi / w_max / 100
+        same = simultaneous_tolerance(2 * math.pi / w_max, p.rtol)
+        out = np.empty((p.t.size, 4))
+        bar_info = np.empty(3)
+        tension0 = np.array([p.zone0 in (1, 2), p.zone0 in (1, 4)])
+        t0 = time.perf_counter()
+
+        def kernel(sw_t, sw_f, sw_to):
+            return integrate(y0, p.t, p.t_end, L, 1.0 / s.m, L / s.J, p1, p2, p3, s.damping,
+                             p.rtol, atol, h0, fixed, lo, hi, bar_lo, bar_hi, tension0, same,
+                             sw_t, sw_f, sw_to, p.max_switches, p.max_steps, out, bar_info)
+
+        (status, k, nsw, t_stop, nsteps, nrej), sw_t, sw_f, sw_to = grow_until_fits(
+            kernel, switch_capacity(p, w_max), p.max_switches, SWITCH_CAPACITY)
+        seconds = time.perf_counter() - t0
+        outs = (*s.to_delta(out[:, 0], out[:, 1]), *s.to_delta(out[:, 2], out[:, 3]))
+        d1, d2, v1, v2 = (o[:k] for o in outs)
+        zone = s.zone(d1, d2, v1, v2).astype(np.int8) if k else np.empty(0, np.int8)
+        sw = switches(sw_t, sw_f, sw_to, nsw)
+        stats = dict(steps=nsteps, rejected=nrej, rtol=p.rtol)
+
+        def done(status_name, message, stop=None):
+            return make_result(p, self.name, outs, zone, sw, status_name, message, seconds,
+                               n=k, t_stop=stop, **stats)
+
+        t_bar = float(bar_info[0])
+        if t_bar >= 0.0 and status in (OK, ESCAPED):
+            # passing the potential's maximum is the escape, whether or not the run
+            # was long enough to see the spring run away
+            i, level = int(bar_info[1]), float(bar_info[2])
+            stats["t_escape"] = t_bar
+            after = (f"stopped at t = {t_stop:.6g} s, far past it" if status == ESCAPED
+                     else "the run ended before it ran away")
+            return done("escaped", f"spring {i} passed its potential barrier (the maximum of "
+                        f"V, δ = {level:.4g} m) at t = {t_bar:.6g} s: the motion runs off to "
+                        f"infinity (escape; {after})", t_stop)
+        if status == OK:
+            return done("ok", f"DOP853, {nsteps} steps, rtol {p.rtol:g}")
+        if status == TOO_MANY_STEPS:
+            return done("failed", limit_message("step", p.max_steps, t_stop, "max_steps"), t_stop)
+        if status == SWITCH_LIMIT:
+            return done("failed", limit_message("switch", p.max_switches, t_stop,
+                                                "max_switches"), t_stop)
+        name, msg = _MESSAGES[status]
+        return done(name, msg.format(t=t_stop), t_stop)

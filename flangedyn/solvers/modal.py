@@ -161,7 +161,7 @@ def _first_exit(phi, om, q, qd, i, sgn, tau_max, scale):
 
 @njit(cache=True)
 def propagate(omega, phi, proj, y0, v0, zone0, t_out, t_end, scale, same,
-              sw_t, sw_from, sw_to, max_switches,
+              sw_t, sw_from, sw_to, capacity, max_switches,
               out_d1, out_d2, out_v1, out_v2, out_zone):
     """Propagate from (y0, v0) in zone ``zone0`` (0-3) to ``t_end``.
 
@@ -213,9 +213,9 @@ def propagate(omega, phi, proj, y0, v0, zone0, t_out, t_end, scale, same,
         if tau == math.inf:
             return OK, nsw, nseg
         if nsw >= max_switches:
-            return SWITCH_CAPACITY, nsw, nseg
-        if nsw >= 10_000_000:
             return SWITCH_LIMIT, nsw, nseg
+        if nsw >= capacity:
+            return SWITCH_CAPACITY, nsw, nseg
         flip1 = tau1 - tau <= same
         flip2 = tau2 - tau <= same
         d1, w1, a1 = _eval(F, om, q, qd, 0, tau)

@@ -1,0 +1,24 @@
+"""Compile (or load from numba's on-disk cache) every kernel, once per process."""
+
+from __future__ import annotations
+
+import time
+
+_compile_seconds: float | None = None
+
+
+def warmup() -> float:
+    """Run every kernel once on a tiny problem; returns the seconds it took the
+    first time (0-cost afterwards). `simulate` calls it before timing a solve."""
+    global _compile_seconds
+    if _compile_seconds is None:
+        from ..simulate import simulate
+        from ..springs import make_spring
+        from ..system import State, System
+        t0 = time.perf_counter()
+        _compile_seconds = 0.0   # simulate calls warmup: no recursion
+        for model, c in (("bilinear", 0.0), ("cubic", 0.0), ("bilinear", 0.1)):
+            sys_ = System(1.0, 1.0, 1.0, make_spring(model), damping=c)
+            simulate(sys_, State(theta_dot=1e-3), t_end=0.01, n_points=3)
+        _compile_seconds = time.perf_counter() - t0
+    return _compile_seconds
