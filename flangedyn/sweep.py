@@ -21,9 +21,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .analysis import dominant_frequency
-from .simulate import initial_state, simulate
-from .springs import FORMULATIONS, SPRING_MODELS, make_spring
-from .system import ZONE_NAMES, System
+from .params import build
+from .simulate import simulate
+from .springs import FORMULATIONS, SPRING_MODELS
+from .system import ZONE_NAMES
 
 NUMERIC = ("m", "J", "L", "u0", "theta0", "u_dot0", "theta_dot0", "a", "b", "c", "damping")
 VARIABLE = NUMERIC + ("formulation", "model")
@@ -133,13 +134,7 @@ def run_case(params: dict, t_end: float, n_points: int) -> dict:
     row = dict.fromkeys(METRICS, float("nan"))
     row.update(zones_visited="", switches=0)
     try:
-        coeffs = {k: params.get(k) for k in "abc"
-                  if k in SPRING_MODELS[params["model"]].coefficient_info}
-        system = System(params["m"], params["J"], params["L"],
-                        make_spring(params["model"], **coeffs), params["formulation"],
-                        damping=params.get("damping", 0.0) or 0.0)
-        state = initial_state(system, u0=params["u0"], theta0=params["theta0"],
-                              u_dot0=params["u_dot0"], theta_dot0=params["theta_dot0"])
+        system, state = build(params)
         res = simulate(system, state, t_end=t_end, n_points=n_points)
     except (ValueError, KeyError) as e:
         row["status"] = f"invalid: {e}"
