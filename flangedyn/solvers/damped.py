@@ -7,9 +7,9 @@ Inside a zone the motion is linear, ``y' = A_z y`` with y = (u, θ, u̇, θ̇) a
 so ``y(τ) = V e^{Λτ} V⁻¹ y0`` from the eigen-decomposition of A_z (the matrix
 exponential, evaluated exactly at any τ). Each spring's deformation is then a
 sum of (damped) complex exponentials, ``δi(τ) = Re Σ_k g_ik e^{λ_k τ}``; its
-sign changes are isolated and polished exactly as in the undamped solver
-(sampling at 1/32 of the fastest time scale |λ|, extremum checks for grazes,
-safeguarded bisection to a few ulps), the stiffness is switched and the next
+sign changes are found by `roots.first_exit`, the same root finding as the
+undamped solver's (sampling at 1/32 of the fastest time scale |λ|, extremum
+checks for grazes, Newton polished to a few ulps), the stiffness is switched and the next
 segment starts there. No time stepping.
 
 A (numerically) defective A_z — exactly critical damping of a mode — makes V
@@ -24,9 +24,9 @@ import math
 import numpy as np
 from numba import njit
 
+from .roots import SAMPLES_PER_PERIOD, evaluate, first_exit
+
 OK, SWITCH_CAPACITY, SWITCH_LIMIT = 0, 1, 2
-_SAMPLES = 32.0
-_EPS = 2.220446049250313e-16
 
 
 def zone_exponentials(system, k_tension: float, k_compression: float):
@@ -54,84 +54,6 @@ def zone_exponentials(system, k_tension: float, k_compression: float):
 
 
 @njit(cache=True)
-def _eval(g, lam, tau):
-    """Re Σ g e^{λτ} and its first two derivatives."""
-    d = 0.0
-    v = 0.0
-    a = 0.0
-    for k in range(4):
-        e = g[k] * np.exp(lam[k] * tau)
-        d += e.real
-        v += (lam[k] * e).real
-        a += (lam[k] * lam[k] * e).real
-    return d, v, a
-
-
-@njit(cache=True)
-def _bisect(g, lam, sgn, lo, hi, on_derivative):
-    """Root of h in [lo, hi] with h(lo) > 0 >= h(hi): h = sgn·δ, or h = −sgn·δ̇
-    (a minimum of sgn·δ). Returns hi once the bracket is a few ulps wide."""
-    for _ in range(200):
-        mid = 0.5 * (lo + hi)
-        if mid <= lo or mid >= hi:
-            break
-        d, v, a = _eval(g, lam, mid)
-        h = -sgn * v if on_derivative else sgn * d
-        if h > 0.0:
-            lo = mid
-        else:
-            hi = mid
-    return hi
-
-
-@njit(cache=True)
-def _first_exit(g, lam, sgn, tau_max, scale, h):
-    """First τ in (0, tau_max] where sgn·δ becomes < 0 beyond round-off, or inf."""
-    amp = 0.0
-    for k in range(4):
-        amp += abs(g[k])
-    if amp <= 1e-15 * scale:
-        return math.inf
-    noise = 8.0 * _EPS * amp
-    ta = 0.0
-    d, v, a = _eval(g, lam, 0.0)
-    ga, gda = sgn * d, sgn * v
-    while ta < tau_max:
-        tb = min(ta + h, tau_max)
-        d, v, a = _eval(g, lam, tb)
-        gb, gdb = sgn * d, sgn * v
-        # the envelope has decayed below round-off: no further crossing can be told
-        env = 0.0
-        for k in range(4):
-            env += abs(g[k]) * math.exp(lam[k].real * tb)
-        if gb <= 0.0 and (ga > 0.0 or gb < -noise):
-            if ga > 0.0:
-                return _bisect(g, lam, sgn, ta, tb, False)
-            if gda > 0.0 and gdb <= 0.0:
-                tm = _bisect(g, lam, -sgn, ta, tb, True)
-                dm, vm, am = _eval(g, lam, tm)
-                if sgn * dm > 0.0:
-                    return _bisect(g, lam, sgn, tm, tb, False)
-            for j in range(1, 65):
-                x = ta + (tb - ta) * j / 65.0
-                dx, vx, ax = _eval(g, lam, x)
-                if sgn * dx > 0.0:
-                    return _bisect(g, lam, sgn, x, tb, False)
-            return ta + (tb - ta) * 2.0 ** -40
-        if gda < 0.0 and gdb > 0.0:
-            tm = _bisect(g, lam, sgn, ta, tb, True)
-            dm, vm, am = _eval(g, lam, tm)
-            if sgn * dm < -noise:
-                if ga > 0.0:
-                    return _bisect(g, lam, sgn, ta, tm, False)
-                return tm
-        if env < noise * 1e-3:
-            return math.inf
-        ta, ga, gda = tb, gb, gdb
-    return math.inf
-
-
-@njit(cache=True)
 def propagate(lam, V, W, L, y0, zone0, t_out, t_end, scale, same, sw_t, sw_from, sw_to,
               capacity, max_switches, out_d1, out_d2, out_v1, out_v2, out_zone):
     """Propagate y0 = (u, θ, u̇, θ̇) from zone ``zone0`` (0-3) to ``t_end``; fills the
@@ -152,7 +74,7 @@ def propagate(lam, V, W, L, y0, zone0, t_out, t_end, scale, same, sw_t, sw_from,
     for zz in range(4):
         for j in range(4):
             same_scale = max(same_scale, abs(lam[zz, j]))
-    h = 2.0 * math.pi / same_scale / _SAMPLES
+    h = 2.0 * math.pi / same_scale / SAMPLES_PER_PERIOD
     while True:
         nseg += 1
         q = W[z] @ (y + 0j)
@@ -162,14 +84,14 @@ def propagate(lam, V, W, L, y0, zone0, t_out, t_end, scale, same, sw_t, sw_from,
                 g[i, j] = (V[z, 0, j] + s * L * V[z, 1, j]) * q[j]
         lz = lam[z]
         tau_max = t_end - t0
-        tau1 = _first_exit(g[0], lz, 1.0 if tension[0] else -1.0, tau_max, scale, h)
-        tau2 = _first_exit(g[1], lz, 1.0 if tension[1] else -1.0, tau_max, scale, h)
+        tau1 = first_exit(g[0], lz, 1.0 if tension[0] else -1.0, tau_max, scale, h)
+        tau2 = first_exit(g[1], lz, 1.0 if tension[1] else -1.0, tau_max, scale, h)
         tau = min(tau1, tau2)
         t_next = t0 + tau
         while k < n and t_out[k] < t_next:
             tk = t_out[k] - t0
-            d1, w1, a1 = _eval(g[0], lz, tk)
-            d2, w2, a2 = _eval(g[1], lz, tk)
+            d1, w1, a1 = evaluate(g[0], lz, tk)
+            d2, w2, a2 = evaluate(g[1], lz, tk)
             out_d1[k] = d1
             out_d2[k] = d2
             out_v1[k] = w1
@@ -184,8 +106,8 @@ def propagate(lam, V, W, L, y0, zone0, t_out, t_end, scale, same, sw_t, sw_from,
             return SWITCH_CAPACITY, nsw, nseg
         flip1 = tau1 - tau <= same
         flip2 = tau2 - tau <= same
-        d1, w1, a1 = _eval(g[0], lz, tau)
-        d2, w2, a2 = _eval(g[1], lz, tau)
+        d1, w1, a1 = evaluate(g[0], lz, tau)
+        d2, w2, a2 = evaluate(g[1], lz, tau)
         if flip1:
             d1 = 0.0
             tension[0] = not tension[0]

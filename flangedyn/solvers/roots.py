@@ -1,0 +1,124 @@
+"""The zero crossings of a sum of (damped) exponentials, exactly: the root finding
+shared by the piecewise-linear kernels (`modal`, undamped; `damped`).
+
+Inside a zone each spring's deformation is ``δ(τ) = Re Σ_k g_k e^{λ_k τ}``: for the
+undamped modes λ = ±iω (``g = φ (q − i q̇/ω)`` gives ``φ (q cos ωτ + q̇/ω sin ωτ)``),
+with dampers the eigenvalues of the zone's state matrix. Root isolation samples δ
+at a step ``h`` (1/32 of the fastest time scale) and also looks at every local
+extremum inside a sample interval, so a spring that only grazes zero (two roots
+close together) is still caught; each root is then polished by a safeguarded
+Newton iteration until the bracket is a few ulps wide.
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+EPS = 2.220446049250313e-16
+#: sampling step of the root isolation, as a fraction of the fastest time scale
+SAMPLES_PER_PERIOD = 32.0
+
+
+@njit(cache=True)
+def evaluate(g, lam, tau):
+    """δ, δ̇, δ̈ at τ: ``Re Σ g e^{λτ}`` and its first two derivatives."""
+    d = 0.0
+    v = 0.0
+    a = 0.0
+    for k in range(g.shape[0]):
+        e = g[k] * math.exp(lam[k].real * tau) * complex(
+            math.cos(lam[k].imag * tau), math.sin(lam[k].imag * tau))
+        le = lam[k] * e
+        d += e.real
+        v += le.real
+        a += (lam[k] * le).real
+    return d, v, a
+
+
+@njit(cache=True)
+def polish(g, lam, sgn, lo, hi, on_derivative):
+    """Safeguarded Newton for the root of h in [lo, hi], h(lo) > 0 >= h(hi), where
+    h = sgn·δ, or h = −sgn·δ̇ (locating a minimum of sgn·δ). Returns hi once the
+    bracket is a few ulps wide."""
+    x = 0.5 * (lo + hi)
+    for _ in range(200):
+        d, v, a = evaluate(g, lam, x)
+        if on_derivative:
+            gx, gd = -sgn * v, -sgn * a
+        else:
+            gx, gd = sgn * d, sgn * v
+        if gx > 0.0:
+            lo = x
+        else:
+            hi = x
+        if hi - lo <= 4.0 * EPS * max(abs(hi), 1e-300):
+            break
+        xn = x - gx / gd if gd != 0.0 else 0.5 * (lo + hi)
+        if not (lo <= xn <= hi):
+            xn = 0.5 * (lo + hi)
+        elif abs(xn - x) <= 4.0 * EPS * abs(x):
+            return xn  # Newton has converged to round-off
+        x = xn
+    return hi
+
+
+@njit(cache=True)
+def first_exit(g, lam, sgn, tau_max, scale, h):
+    """First τ in (0, tau_max] where g = sgn·δ becomes <= 0 (beyond round-off when
+    it starts on the boundary), or inf."""
+    amp = 0.0
+    for k in range(g.shape[0]):
+        amp += abs(g[k])
+    if amp <= 1e-15 * scale:
+        return math.inf  # this spring does not move in this zone
+    # round-off level of δ: a sign change within it is not a crossing
+    noise = 8.0 * EPS * amp
+    ta = 0.0
+    d, v, a = evaluate(g, lam, 0.0)
+    ga, gda = sgn * d, sgn * v
+    while ta < tau_max:
+        tb = min(ta + h, tau_max)
+        d, v, a = evaluate(g, lam, tb)
+        gb, gdb = sgn * d, sgn * v
+        if gb <= 0.0 and (ga > 0.0 or gb < -noise):
+            if ga > 0.0:
+                return polish(g, lam, sgn, ta, tb, False)
+            # started on the boundary: the motion first rises into the zone and
+            # comes back inside this interval; bracket from a point where g > 0
+            lo = ta
+            if gda > 0.0 and gdb <= 0.0:
+                # it rose into the zone: the root follows the first maximum
+                tm = polish(g, lam, -sgn, ta, tb, True)
+                dm, vm, am = evaluate(g, lam, tm)
+                if sgn * dm > 0.0:
+                    return polish(g, lam, sgn, tm, tb, False)
+            for j in range(1, 65):
+                x = ta + (tb - ta) * j / 65.0
+                dx, vx, ax = evaluate(g, lam, x)
+                if sgn * dx > 0.0:
+                    lo = x
+                    break
+            if lo == ta:
+                # g <= 0 throughout: the spring sat on the boundary with a state at
+                # round-off level (e.g. δ ~ t³ after a switch) and leaves the zone
+                # at once. Switch back now, not at the end of the interval.
+                return ta + (tb - ta) * 2.0 ** -40
+            return polish(g, lam, sgn, lo, tb, False)
+        if gda < 0.0 and gdb > 0.0:
+            # a local minimum inside: does it dip below zero (a graze)?
+            tm = polish(g, lam, sgn, ta, tb, True)
+            dm, vm, am = evaluate(g, lam, tm)
+            if sgn * dm < -noise:
+                if ga > 0.0:
+                    return polish(g, lam, sgn, ta, tm, False)
+                return tm
+        # with dampers: once the envelope is below round-off no crossing can be told
+        env = 0.0
+        for k in range(g.shape[0]):
+            env += abs(g[k]) * math.exp(lam[k].real * tb)
+        if env < noise * 1e-3:
+            return math.inf
+        ta, ga, gda = tb, gb, gdb
+    return math.inf
