@@ -8,16 +8,11 @@ import sys
 import time
 
 from . import analysis
+from .params import DEFAULTS, build
 from .presets import PRESETS, get_preset
-from .simulate import initial_state, simulate
+from .simulate import simulate
 from .solvers import warmup
-from .springs import FORMULATIONS, SPRING_MODELS, make_spring
-from .system import System
-
-#: defaults when no preset is given: the article's standard case
-DEFAULTS = {"model": "bilinear", "m": 1000.0, "J": 2500.0, "L": 1.0, "u0": 0.0,
-            "theta0": 0.0, "u_dot0": 0.0, "theta_dot0": 1.0, "formulation": "paper",
-            "t_end": 1.0, "damping": 0.0}
+from .springs import FORMULATIONS, SPRING_MODELS
 
 
 class _Parser(argparse.ArgumentParser):
@@ -87,21 +82,9 @@ def resolve_parameters(args) -> dict:
     if zeta is not None:
         if getattr(args, "damping", None) is not None:
             raise ValueError("give --damping or --damping-ratio, not both")
-        coeffs = {k: params[k] for k in "abc" if k in params}
-        s = System(params["m"], params["J"], params["L"],
-                   make_spring(params["model"], **coeffs), params["formulation"])
+        s, _ = build({**params, "damping": 0.0})
         params["damping"] = s.damping_for_ratio(zeta)
     return params
-
-
-def build(params: dict):
-    coeffs = {k: params[k] for k in "abc" if k in params}
-    system = System(params["m"], params["J"], params["L"],
-                    make_spring(params["model"], **coeffs), params["formulation"],
-                    damping=params.get("damping", 0.0))
-    state = initial_state(system, u0=params["u0"], theta0=params["theta0"],
-                          u_dot0=params["u_dot0"], theta_dot0=params["theta_dot0"])
-    return system, state
 
 
 def _cmd_simulate(args) -> int:

@@ -452,8 +452,9 @@ class DOP853(Solver):
         (status, k, nsw, t_stop, nsteps, nrej), sw_t, sw_f, sw_to = grow_until_fits(
             kernel, switch_capacity(p, w_max), p.max_switches, SWITCH_CAPACITY)
         seconds = time.perf_counter() - t0
-        outs = (*s.to_delta(out[:, 0], out[:, 1]), *s.to_delta(out[:, 2], out[:, 3]))
-        d1, d2, v1, v2 = (o[:k] for o in outs)
+        done_ = out[:k]   # the rows past k were never written
+        outs = (*s.to_delta(done_[:, 0], done_[:, 1]), *s.to_delta(done_[:, 2], done_[:, 3]))
+        d1, d2, v1, v2 = outs
         zone = s.zone(d1, d2, v1, v2).astype(np.int8) if k else np.empty(0, np.int8)
         sw = switches(sw_t, sw_f, sw_to, nsw)
         stats = dict(steps=nsteps, rejected=nrej, rtol=p.rtol)
