@@ -11,21 +11,21 @@ from __future__ import annotations
 import numpy as np
 import panel as pn
 import param
-from bokeh.models import ColumnDataSource, DataRange1d, Legend
+from bokeh.models import ColumnDataSource
 
 from flangedyn.compare import compare_laws, difference_from_linear
 
+from .plotting import MODEL_COLORS, FollowRange, following, legend, make_figure
 from .state import FlangeState
-from .views import _fig
 
-#: label -> (colour, dash): one hue per law (Okabe–Ito), dashed for load-curve
+#: label -> (colour, dash): one hue per law, dashed for load-curve
 STYLE = {
-    "linear": ("#000000", "solid"),
-    "bilinear": ("#0072B2", "solid"),
-    "quadratic (paper)": ("#E69F00", "solid"),
-    "quadratic (load-curve)": ("#E69F00", "dashed"),
-    "cubic (paper)": ("#009E73", "solid"),
-    "cubic (load-curve)": ("#009E73", "dashed"),
+    "linear": (MODEL_COLORS["linear"], "solid"),
+    "bilinear": (MODEL_COLORS["bilinear"], "solid"),
+    "quadratic (paper)": (MODEL_COLORS["quadratic"], "solid"),
+    "quadratic (load-curve)": (MODEL_COLORS["quadratic"], "dashed"),
+    "cubic (paper)": (MODEL_COLORS["cubic"], "solid"),
+    "cubic (load-curve)": (MODEL_COLORS["cubic"], "dashed"),
 }
 MAX_POINTS = 4001  # per case: six cases share one transfer
 
@@ -42,27 +42,38 @@ class CompareView(pn.viewable.Viewer):
             for c in ("u", "Lth", "du", "dLth"):
                 cols[f"{c}{i}"] = np.zeros(0)
         self.src = ColumnDataSource(name="fd-src-compare", data=cols)
-        x = DataRange1d(range_padding=0)
-        self.f_u = _fig("fd-compare-u", height=220, x_range=x, title="axial displacement u(t)")
-        self.f_th = _fig("fd-compare-theta", height=220, x_range=x,
-                         title="rotation, drawn as L·θ(t)")
-        self.f_du = _fig("fd-compare-du", height=220, x_range=x,
-                         title="difference from the linear case: u − u_linear, L·(θ − θ_linear)")
-        self.f_plane = _fig("fd-compare-plane", height=440, title="u–θ plane (drawn as u vs L·θ)")
+        self.f_u = make_figure("fd-compare-u", height=220, title="axial displacement u(t)")
+        self.f_th = make_figure("fd-compare-theta", height=220,
+                                title="rotation, drawn as L·θ(t)")
+        self.f_du = make_figure(
+            "fd-compare-du", height=220,
+            title="difference from the linear case: u − u_linear, L·(θ − θ_linear)")
+        self.f_plane = make_figure("fd-compare-plane", height=440,
+                                   title="u–θ plane (drawn as u vs L·θ)")
+        t_range = FollowRange(padding=0.0)
+
+        def cols(*kinds):
+            return [f"{k}{i}" for k in kinds for i in range(len(self.keys))]
+        #: (range, the columns it follows)
+        self.follow = [(t_range, ["t"])]
+        for f, kinds in ((self.f_u, ("u",)), (self.f_th, ("Lth",)),
+                         (self.f_du, ("du", "dLth"))):
+            self.follow.append((following(f, x=t_range)[1], cols(*kinds)))
+        plane_x, plane_y = following(self.f_plane)
+        self.follow += [(plane_x, cols("Lth")), (plane_y, cols("u"))]
         legends = {f: [] for f in (self.f_u, self.f_th, self.f_du, self.f_plane)}
         for i, key in enumerate(self.keys):
             color, dash = STYLE[key]
             kw = dict(source=self.src, color=color, line_dash=dash, line_width=1.5)
-            legends[self.f_u].append((key, [self.f_u.line("t", f"u{i}", **kw)]))
-            legends[self.f_th].append((key, [self.f_th.line("t", f"Lth{i}", **kw)]))
-            legends[self.f_plane].append((key, [self.f_plane.line(f"Lth{i}", f"u{i}", **kw)]))
+            legends[self.f_u].append((key, self.f_u.line("t", f"u{i}", **kw)))
+            legends[self.f_th].append((key, self.f_th.line("t", f"Lth{i}", **kw)))
+            legends[self.f_plane].append((key, self.f_plane.line(f"Lth{i}", f"u{i}", **kw)))
             if key != "linear":
                 r1 = self.f_du.line("t", f"du{i}", **kw)
                 r2 = self.f_du.line("t", f"dLth{i}", **{**kw, "line_width": 0.8, "alpha": 0.6})
                 legends[self.f_du].append((key, [r1, r2]))
         for f, items in legends.items():
-            f.add_layout(Legend(items=items, click_policy="hide", label_text_font_size="9pt"),
-                         "right")
+            legend(f, items, "right", label_text_font_size="9pt")
         for f in (self.f_u, self.f_th, self.f_du):
             f.xaxis.axis_label = "t [s]"
         self.f_u.yaxis.axis_label = "u [m]"
@@ -122,6 +133,8 @@ class CompareView(pn.viewable.Viewer):
             if not r.ok:
                 notes.append(f"{key}: {r.status} at t = {r.t_stop:.4g} s")
         self.src.data = data
+        for r, columns in self.follow:
+            r.follow(*(data[c] for c in columns))
         rows = "".join(
             f"<tr><td>{c.label}</td><td>{np.max(np.abs(c.result.u), initial=0):.3e}</td>"
             f"<td>{np.max(np.abs(c.result.theta), initial=0):.3e}</td>"

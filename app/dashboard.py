@@ -19,7 +19,7 @@ from app.compare import CompareView
 from app.flange_view import FlangeView
 from app.state import CUSTOM, FlangeState, coefficient_label, free_session_memory
 from app.studies import StudiesView
-from app.views import DeltaView, SummaryView, TimeView, UThetaView, response_source
+from app.response import PLANES, PhaseView, SummaryView, TimeView, response_source
 from flangedyn.presets import PRESETS
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -75,8 +75,9 @@ class FlangeApp(pn.viewable.Viewer):
         if self._doc is not None and self._doc.session_context is not None:
             st.scheduler = self._schedule
         src = response_source()
-        self.views = [TimeView(state=st, source=src), UThetaView(state=st, source=src),
-                      DeltaView(state=st, source=src), SummaryView(state=st)]
+        self.views = [TimeView(state=st, source=src),
+                      *[PhaseView(state=st, source=src, **PLANES[k]) for k in ("u-theta", "delta")],
+                      SummaryView(state=st)]
         self._build_controls()
         st.param.watch(self._redraw, "generation")
         st.param.watch(self._model_changed, "model")

@@ -12,17 +12,21 @@ import numpy as np
 import panel as pn
 import param
 from bokeh.core.properties import value
-from bokeh.models import ColumnDataSource, Legend, LegendItem
+from bokeh.models import ColumnDataSource
 
 from flangedyn import SPRING_MODELS
 from flangedyn.fit import fit_spring, parse_curve_csv
 from flangedyn.flange import PARAMETERS, RECONSTRUCTION_NOTE, Flange
 
+from .plotting import MODEL_COLORS, SECOND, following, legend, make_figure
 from .state import CUSTOM, FlangeState
-from .views import _fig
 
-FIT_COLORS = {"linear": "#000000", "bilinear": "#0072B2", "quadratic": "#E69F00",
-              "cubic": "#009E73"}
+#: a fit is of the load curve F(δ): simulating it with f = F(δ) simulates that law
+#: (the paper formulation, ½·k(δ)·δ², would simulate a different one)
+FIT_FORMULATION = "load-curve"
+USE_NOTE = (f"Simulated with the <b>{FIT_FORMULATION}</b> formulation, f = F(δ): the fit "
+            "is of the load curve F(δ), and the paper formulation (½·k(δ)·δ²) would "
+            "simulate a different law.")
 
 
 class FlangeView(pn.viewable.Viewer):
@@ -58,19 +62,21 @@ class FlangeView(pn.viewable.Viewer):
         self.use_btn = pn.widgets.Button(name="Simulate with this fit", button_type="primary",
                                          css_classes=["fd-flange-use"])
         self.use_btn.on_click(lambda e: self.use_fit())
+        self.use_note = pn.pane.HTML(USE_NOTE, css_classes=["fd-flange-use-note"],
+                                     sizing_mode="stretch_width")
         self.info = pn.pane.HTML("", css_classes=["fd-flange-info"], sizing_mode="stretch_width")
         self.curve_src = ColumnDataSource(name="fd-src-flange", data=dict(x=[], y=[]))
         self.fit_src = ColumnDataSource(name="fd-src-flange-fits",
                                         data={"x": [], **{m: [] for m in SPRING_MODELS}})
-        p = _fig("fd-flange-fig", height=420,
-                 title="load–displacement (+ = tension); fitted spring laws (Eq. 10)")
-        pts = p.scatter("x", "y", source=self.curve_src, size=4, color="#D55E00")
-        self.legend_items = {"curve": LegendItem(label=value("curve"), renderers=[pts])}
-        for m, color in FIT_COLORS.items():
-            r = p.line("x", m, source=self.fit_src, color=color, line_width=1.6)
-            self.legend_items[m] = LegendItem(label=value(m), renderers=[r])
-        p.add_layout(Legend(items=list(self.legend_items.values()), click_policy="hide",
-                            location="top_left"))
+        p = make_figure("fd-flange-fig", height=420,
+                        title="load–displacement (+ = tension); fitted spring laws (Eq. 10)")
+        pts = p.scatter("x", "y", source=self.curve_src, size=4, color=SECOND)
+        fits = [p.line("x", m, source=self.fit_src, color=MODEL_COLORS[m], line_width=1.6)
+                for m in SPRING_MODELS]
+        leg = legend(p, [("curve", pts), *zip(SPRING_MODELS, fits)], location="top_left")
+        #: "curve" and each law -> its legend entry (a fit's label carries its R²)
+        self.legend_items = dict(zip(["curve", *SPRING_MODELS], leg.items))
+        self.x_follow, self.y_follow = following(p)
         p.xaxis.axis_label = "displacement δ [m]"
         p.yaxis.axis_label = "load F [N]"
         self.fig = p
@@ -82,7 +88,8 @@ class FlangeView(pn.viewable.Viewer):
                                  "`displacement_m,load_N` (SI units, ≤ 100 000 rows)."),
                 pn.Row(self.upload, self.reset_btn),
                 pn.pane.Bokeh(p, sizing_mode="stretch_width"), self.info,
-                pn.Row(self.w_use_model, self.use_btn), sizing_mode="stretch_width"),
+                pn.Row(self.w_use_model, self.use_btn, self.use_note),
+                sizing_mode="stretch_width"),
             css_classes=["fd-flange"], sizing_mode="stretch_width")
         self._recompute()
 
@@ -135,6 +142,8 @@ class FlangeView(pn.viewable.Viewer):
             rows.append(f"<tr class='fd-fit-{m}'><td>{m}</td><td>{coeffs}</td>"
                         f"<td>{fit.r2:.5f}</td><td>{fit.max_residual_N:.4g}</td><td>{warn}</td></tr>")
         self.fit_src.data = fits_data
+        self.x_follow.follow(d)
+        self.y_follow.follow(f, *(fits_data[m] for m in self.fits))
         self.info.object = (
             f"<p>{html.escape(header)}</p><table class='fd-fit-table' border=1 cellpadding=3 "
             "style='border-collapse:collapse'><tr><th>law</th><th>coefficients (SI; "
@@ -143,11 +152,16 @@ class FlangeView(pn.viewable.Viewer):
 
     # ---- to the simulation ----------------------------------------------------
     def use_fit(self):
+        """Simulate the chosen fit: its law and coefficients, in the formulation that
+        makes the simulated force the fitted F(δ)."""
         fit = self.fits.get(self.use_model)
         if fit is None:
-            self.info.object += "<p><b>no fit of that law to send</b></p>"
+            self.use_note.object = "<b>no fit of that law to send</b>"
             return
-        self.state.param.update(preset=CUSTOM, model=fit.model, **fit.coefficients)
+        self.state.param.update(preset=CUSTOM, model=fit.model, formulation=FIT_FORMULATION,
+                                **fit.coefficients)
+        self.use_note.object = (f"<span class='fd-flange-sent'>Simulating the {fit.model} fit"
+                                f"</span>. {USE_NOTE}")
         if self.on_use is not None:
             self.on_use()
 

@@ -10,33 +10,51 @@ from __future__ import annotations
 import io
 import threading
 import time
+from typing import NamedTuple
 
 import numpy as np
 import panel as pn
 import param
 from bokeh.models import (CategoricalColorMapper, ColorBar, ColumnDataSource, FactorRange,
-                          Legend,
-                          LegendItem, LinearColorMapper)
+                          Legend, LegendItem, LinearColorMapper)
 from bokeh.palettes import Viridis256
-from bokeh.plotting import figure
 
 from flangedyn.sweep import NUMERIC, UNITS, Vary, sweep
 
+from .plotting import (CATEGORY_COLORS, FIRST, SECOND, TOOLS, ZONE_COLORS, FollowRange,
+                       following, legend, make_figure)
 from .state import FlangeState
 
 NONE = "(none)"
-#: what a curve or a map can show: metric -> (label with unit, numeric?)
+
+
+class Shown(NamedTuple):
+    """How a study shows a metric: its label, whether it is a category, and the plot
+    that draws it against one varied parameter (besides the frequency curves, which
+    are always drawn; None: they show it) and against two."""
+
+    label: str
+    categorical: bool
+    one: str | None
+    two: str
+
+
+#: what a study can show: metric -> how (plots: "scatter", "sequence", "heat", "zone map")
 SHOWN = {
-    "f_theta_hz": ("transverse dominant frequency f_θ [Hz]", True),
-    "f_u_hz": ("axial dominant frequency f_u [Hz]", True),
-    "axial_ratio": ("axial-to-transverse ratio max|u| / max|Lθ| [-]", True),
-    "switches": ("number of zone switches [-]", True),
-    "energy_drift": ("energy drift [-]", True),
-    "zones_visited": ("zones visited, in order", False),
+    "f_theta_hz": Shown("transverse dominant frequency f_θ [Hz]", False, None, "heat"),
+    "f_u_hz": Shown("axial dominant frequency f_u [Hz]", False, None, "heat"),
+    "axial_ratio": Shown("axial-to-transverse ratio max|u| / max|Lθ| [-]", False, "scatter",
+                         "heat"),
+    "switches": Shown("number of zone switches [-]", False, "scatter", "heat"),
+    "energy_drift": Shown("energy drift [-]", False, "scatter", "heat"),
+    "zones_visited": Shown("zones visited, in order", True, "sequence", "zone map"),
 }
-#: colours of the categorical zones map (Okabe–Ito, then greys)
-CATEGORY_COLORS = ["#0072B2", "#E69F00", "#009E73", "#CC79A7", "#56B4E9", "#D55E00",
-                   "#F0E442", "#000000", "#999999", "#666666", "#BBBBBB", "#333333"]
+STUDY_TOOLS = TOOLS + ",tap"
+
+
+def _sequences(values) -> list[str]:
+    """The distinct zone sequences, shortest first."""
+    return sorted(set(values), key=lambda v: (len(v), v))
 
 
 class StudyState(param.Parameterized):
@@ -54,7 +72,6 @@ class StudyState(param.Parameterized):
     metric = param.Selector(default="f_theta_hz", objects=list(SHOWN),
                             doc="what the second curve and the map show")
     table = param.Parameter(default=None, precedence=-1)
-    message = param.String(default="", precedence=-1)
 
     def vary(self) -> list[Vary]:
         out = [Vary(self.p1, tuple(np.linspace(self.start1, self.stop1, self.count1)))]
@@ -97,7 +114,7 @@ class StudiesView(pn.viewable.Viewer):
              for k in ("p1", "start1", "stop1", "count1", "p2", "start2", "stop2", "count2",
                        "workers", "metric")}
         w["metric"].name = "Show (second curve, map)"
-        w["metric"].options = {label: k for k, (label, _) in SHOWN.items()}
+        w["metric"].options = {how.label: k for k, how in SHOWN.items()}
         self.run_btn = pn.widgets.Button(name="Run study", button_type="primary",
                                          css_classes=["fd-study-run"])
         self.cancel_btn = pn.widgets.Button(name="Cancel", disabled=True,
@@ -111,54 +128,7 @@ class StudiesView(pn.viewable.Viewer):
                                                 css_classes=["fd-study-download"])
         self.run_btn.on_click(lambda e: self._start())
         self.cancel_btn.on_click(lambda e: self._cancel.set())
-        self.src = ColumnDataSource(name="fd-src-study", data=dict(x=[], y=[], fu=[], ft=[]))
-        self.curves = figure(height=320, sizing_mode="stretch_width", tools="pan,wheel_zoom,box_zoom,reset,save,tap",
-                             title="dominant frequencies (click a point to load that case)")
-        self.curves.scatter("x", "fu", source=self.src, size=7, color="#000000", legend_label="axial f_u")
-        self.curves.scatter("x", "ft", source=self.src, size=7, color="#D55E00", legend_label="transverse f_θ")
-        self.fit_src = ColumnDataSource(data=dict(x=[], y=[]))
-        self.curves.line("x", "y", source=self.fit_src, color="#D55E00", line_dash="dashed",
-                         legend_label="fit f_θ = s·L")
-        self.curves.yaxis.axis_label = "frequency [Hz]"
-        # the chosen metric against the varied parameter (zones: one row per set)
-        self.metric_src = ColumnDataSource(name="fd-src-study-metric", data=dict(x=[], v=[]))
-        self.metric_fig = figure(height=260, sizing_mode="stretch_width",
-                                 tools="pan,wheel_zoom,box_zoom,reset,save,tap", title="")
-        self.metric_fig.scatter("x", "v", source=self.metric_src, size=7, color="#0072B2")
-        self.zone_seq_src = ColumnDataSource(name="fd-src-study-zone-seq", data=dict(x=[], v=[]))
-        self.zone_seq_fig = figure(height=260, sizing_mode="stretch_width",
-                                   tools="pan,wheel_zoom,box_zoom,reset,save,tap",
-                                   title="zones visited, in order (click a point to load that case)",
-                                   y_range=FactorRange(factors=["-"]))
-        self.zone_seq_fig.scatter("x", "v", source=self.zone_seq_src, size=8, color="#CC79A7")
-        self.zone_seq_fig.yaxis.axis_label = "zones visited"
-        self.metric_fig.visible = self.zone_seq_fig.visible = False
-        self.mapper = LinearColorMapper(palette=Viridis256)
-        self.map_src = ColumnDataSource(name="fd-src-study-map",
-                                        data=dict(x=[], y=[], v=[], w=[], h=[]))
-        self.heat = figure(height=380, sizing_mode="stretch_width",
-                           tools="pan,wheel_zoom,box_zoom,reset,save,tap,hover",
-                           tooltips=[("value", "@v")], title="(click to load)")
-        self.heat.rect("x", "y", "w", "h", source=self.map_src,
-                       fill_color={"field": "v", "transform": self.mapper}, line_color=None)
-        self.colorbar = ColorBar(color_mapper=self.mapper, title="")
-        self.heat.add_layout(self.colorbar, "right")
-        # zones visited: a categorical map with a legend of the zone sequences
-        self.cat_src = ColumnDataSource(name="fd-src-study-zones",
-                                        data=dict(x=[], y=[], v=[], w=[], h=[]))
-        self.cat_mapper = CategoricalColorMapper(factors=["-"], palette=CATEGORY_COLORS[:1])
-        self.zones_map = figure(height=380, sizing_mode="stretch_width",
-                                tools="pan,wheel_zoom,box_zoom,reset,save,tap,hover",
-                                tooltips=[("zones visited", "@v")],
-                                title="zones visited, in order (click to load)")
-        self.cat_renderer = self.zones_map.rect(
-            "x", "y", "w", "h", source=self.cat_src, line_color=None,
-            fill_color={"field": "v", "transform": self.cat_mapper})
-        self.zones_legend = Legend(items=[], title="zones visited")
-        self.zones_map.add_layout(self.zones_legend, "right")
-        for s in (self.src, self.map_src, self.cat_src, self.metric_src, self.zone_seq_src):
-            s.selected.on_change("indices", self._load_point)
-        self.heat.visible = self.zones_map.visible = False
+        self._build_plots()
         self.study.param.watch(lambda e: self._show(self.study.table)
                                if self.study.table is not None else None, "metric")
         self._controls = pn.Column(
@@ -167,11 +137,79 @@ class StudiesView(pn.viewable.Viewer):
             pn.Row(w["p2"], w["start2"], w["stop2"], w["count2"]),
             pn.Row(w["workers"], w["metric"], self.run_btn, self.cancel_btn, self.download),
             self.progress, self.info, sizing_mode="stretch_width")
-        self._layout = pn.Column(self._controls, self.curves, self.metric_fig,
-                                 self.zone_seq_fig, self.heat,
-                                 self.zones_map,
+        self._layout = pn.Column(self._controls, *self.plots.values(),
                                  css_classes=["fd-studies"], sizing_mode="stretch_width")
-        self._rows_x = []
+
+    # ---- the plots ---------------------------------------------------------
+    def _build_plots(self):
+        """The frequency curves, and one plot per way of showing a metric (`Shown`);
+        a click on a point or a cell loads that case."""
+        self.src = ColumnDataSource(name="fd-src-study", data=dict(x=[], fu=[], ft=[]))
+        self.curves = make_figure("fd-study-curves", height=320, tools=STUDY_TOOLS,
+                                  title="dominant frequencies (click a point to load that case)")
+        fu = self.curves.scatter("x", "fu", source=self.src, size=7, color=FIRST)
+        ft = self.curves.scatter("x", "ft", source=self.src, size=7, color=SECOND)
+        self.fit_src = ColumnDataSource(data=dict(x=[], y=[]))
+        fit = self.curves.line("x", "y", source=self.fit_src, color=SECOND, line_dash="dashed")
+        legend(self.curves, [("axial f_u", fu), ("transverse f_θ", ft), ("fit f_θ = s·L", fit)])
+        self.curves.yaxis.axis_label = "frequency [Hz]"
+        self.curves_range = following(self.curves)
+        # a numeric metric against the varied parameter
+        self.metric_src = ColumnDataSource(name="fd-src-study-metric", data=dict(x=[], v=[]))
+        self.metric_fig = make_figure("fd-study-metric", height=260, tools=STUDY_TOOLS, title="")
+        self.metric_fig.scatter("x", "v", source=self.metric_src, size=7, color=ZONE_COLORS[1])
+        self.metric_range = following(self.metric_fig)
+        # the zone sequences met, on a categorical axis
+        self.zone_seq_src = ColumnDataSource(name="fd-src-study-zone-seq", data=dict(x=[], v=[]))
+        self.zone_seq_fig = make_figure(
+            "fd-study-zone-seq", height=260, tools=STUDY_TOOLS, y_range=FactorRange(factors=["-"]),
+            title="zones visited, in order (click a point to load that case)")
+        self.zone_seq_fig.scatter("x", "v", source=self.zone_seq_src, size=8,
+                                  color=ZONE_COLORS[4])
+        self.zone_seq_fig.yaxis.axis_label = "zones visited"
+        self.zone_seq_x = FollowRange()
+        self.zone_seq_fig.x_range = self.zone_seq_x.range
+        # two parameters: a heatmap of a number
+        self.mapper = LinearColorMapper(palette=Viridis256)
+        self.map_src = ColumnDataSource(name="fd-src-study-map",
+                                        data=dict(x=[], y=[], v=[], w=[], h=[]))
+        self.heat = make_figure("fd-study-heat", height=380, tools=STUDY_TOOLS + ",hover",
+                                tooltips=[("value", "@v")], title="(click to load)")
+        self.heat.rect("x", "y", "w", "h", source=self.map_src,
+                       fill_color={"field": "v", "transform": self.mapper}, line_color=None)
+        self.colorbar = ColorBar(color_mapper=self.mapper, title="")
+        self.heat.add_layout(self.colorbar, "right")
+        self.heat_range = following(self.heat, padding=0.0)
+        # ... or a map of the zone sequences, with a legend of them
+        self.cat_src = ColumnDataSource(name="fd-src-study-zones",
+                                        data=dict(x=[], y=[], v=[], w=[], h=[]))
+        self.cat_mapper = CategoricalColorMapper(factors=["-"], palette=CATEGORY_COLORS[:1])
+        self.zones_map = make_figure("fd-study-zones", height=380, tools=STUDY_TOOLS + ",hover",
+                                     tooltips=[("zones visited", "@v")],
+                                     title="zones visited, in order (click to load)")
+        self.zones_map.rect("x", "y", "w", "h", source=self.cat_src, line_color=None,
+                            fill_color={"field": "v", "transform": self.cat_mapper})
+        # the legend's swatches: one NaN row per sequence, coloured by the same mapper
+        # (a legend on the map's own renderer would be rebuilt with its data)
+        self.zone_keys = ColumnDataSource(data=dict(x=[], y=[], v=[]))
+        self.zone_keys_renderer = self.zones_map.scatter(
+            "x", "y", source=self.zone_keys, marker="square", size=11, line_color=None,
+            fill_color={"field": "v", "transform": self.cat_mapper})
+        self.zones_legend = Legend(items=[], title="zones visited")
+        self.zones_map.add_layout(self.zones_legend, "right")
+        self.zones_range = following(self.zones_map, padding=0.0)
+        for src in (self.src, self.map_src, self.cat_src, self.metric_src, self.zone_seq_src):
+            src.selected.on_change("indices", self._load_point)
+        #: each plot by the name `Shown` gives it
+        self.plots = {"curves": self.curves, "scatter": self.metric_fig,
+                      "sequence": self.zone_seq_fig, "heat": self.heat,
+                      "zone map": self.zones_map}
+        for f in self.plots.values():
+            f.visible = f is self.curves
+        #: how each plot is drawn: (x, values, label, x label) for one varied
+        #: parameter, (x, y, values, label, x label, y label) for two
+        self._draw = {"scatter": self._draw_scatter, "sequence": self._draw_sequence,
+                      "heat": self._draw_heat, "zone map": self._draw_zone_map}
 
     # ---- running ---------------------------------------------------------
     def _start(self):
@@ -225,70 +263,93 @@ class StudiesView(pn.viewable.Viewer):
 
     def _show(self, table):
         names = table.varied
-        metric = self.study.metric
-        label, numeric = SHOWN[metric]
+        how = SHOWN[self.study.metric]
+        col = table.column(self.study.metric)
+        values = [str(v) or NONE for v in col] if how.categorical else col.astype(float)
         x = table.column(names[0]).astype(float)
-        fu, ft = table.column("f_u_hz"), table.column("f_theta_hz")
-        values = table.column(metric)
-        values = values.astype(float) if numeric else [str(v) or "(none)" for v in values]
+        labels = [f"{n} [{UNITS.get(n, '')}]" for n in names]
         cancelled = sum(r["status"] == "cancelled" for r in table.rows)
         bad = sum(r["status"] not in ("ok", "cancelled") for r in table.rows)
-        unit = UNITS.get(names[0], "")
-        xlabel = f"{names[0]} [{unit}]"
         text = f"{len(table.rows) - cancelled} runs, {bad} not ok."
         if cancelled:
             text = f"cancelled: {cancelled} of {len(table.rows)} runs not done. " + text
+        shown = ["curves", how.one] if len(names) == 1 else [how.two]
+        for name, f in self.plots.items():
+            f.visible = name in shown
         if len(names) == 1:
-            self.curves.visible, self.heat.visible, self.zones_map.visible = True, False, False
-            self.src.data = dict(x=x, y=ft, fu=fu, ft=ft)
-            self.curves.xaxis.axis_label = xlabel
-            if names[0] == "L":
-                s, r2 = proportional_fit(x, ft)
-                self.fit_src.data = dict(x=[0, float(np.nanmax(x))], y=[0, s * float(np.nanmax(x))])
-                text += f" Fit f_θ = s·L: s = {s:.4g} Hz/m, R² = {r2:.5f} (the article's Fig. 25 claim)."
-            else:
-                self.fit_src.data = dict(x=[], y=[])
-            show_metric = metric not in ("f_u_hz", "f_theta_hz")
-            self.metric_fig.visible = show_metric and numeric
-            self.zone_seq_fig.visible = not numeric
-            if not numeric:  # a categorical axis of the zone sequences met
-                self.zone_seq_fig.y_range.factors = sorted(set(values), key=lambda v: (len(v), v))
-                self.zone_seq_src.data = dict(x=x, v=values)
-                self.zone_seq_fig.xaxis.axis_label = xlabel
-            elif show_metric:
-                self.metric_src.data = dict(x=x, v=values)
-                self.metric_fig.title.text = f"{label} (click a point to load that case)"
-                self.metric_fig.xaxis.axis_label = xlabel
-                self.metric_fig.yaxis.axis_label = label
+            text += self._draw_curves(table, x, labels[0])
+            if how.one is not None:
+                self._draw[how.one](x, values, how.label, labels[0])
         else:
             y = table.column(names[1]).astype(float)
-            ux, uy = np.unique(x), np.unique(y)
-            wx = float(np.diff(ux).min()) if ux.size > 1 else 1.0
-            wy = float(np.diff(uy).min()) if uy.size > 1 else 1.0
-            cells = dict(x=x, y=y, v=values, w=[wx] * x.size, h=[wy] * x.size)
-            ylabel = f"{names[1]} [{UNITS.get(names[1], '')}]"
-            self.curves.visible = self.metric_fig.visible = self.zone_seq_fig.visible = False
-            self.heat.visible, self.zones_map.visible = numeric, not numeric
-            fig = self.heat if numeric else self.zones_map
-            if numeric:
-                finite = np.isfinite(values)
-                lo = float(np.min(values[finite])) if finite.any() else 0.0
-                hi = float(np.max(values[finite])) if finite.any() else 1.0
-                self.mapper.low, self.mapper.high = lo, hi if hi > lo else lo + 1.0
-                self.colorbar.title = label
-                self.heat.title.text = f"{label} (click a cell to load that case)"
-                self.map_src.data = cells
-            else:
-                factors = sorted(set(values), key=lambda v: (len(v), v))
-                palette = [CATEGORY_COLORS[i % len(CATEGORY_COLORS)] for i in range(len(factors))]
-                self.cat_mapper.factors, self.cat_mapper.palette = factors, palette
-                self.cat_src.data = cells
-                self.zones_legend.items = [
-                    LegendItem(label=f, renderers=[self.cat_renderer], index=values.index(f))
-                    for f in factors]
-            fig.xaxis.axis_label = xlabel
-            fig.yaxis.axis_label = ylabel
+            self._draw[how.two](x, y, values, how.label, *labels)
         self.info.object = text
+
+    def _draw_curves(self, table, x, xlabel) -> str:
+        """The dominant frequencies; for L, the fit f_θ = s·L. Returns a note on the fit."""
+        fu, ft = table.column("f_u_hz"), table.column("f_theta_hz")
+        self.src.data = dict(x=x, fu=fu, ft=ft)
+        self.curves.xaxis.axis_label = xlabel
+        note = ""
+        if table.varied[0] == "L":
+            s, r2 = proportional_fit(x, ft)
+            xmax = float(np.nanmax(x))
+            self.fit_src.data = dict(x=[0, xmax], y=[0, s * xmax])
+            note = f" Fit f_θ = s·L: s = {s:.4g} Hz/m, R² = {r2:.5f} (the article's Fig. 25 claim)."
+        else:
+            self.fit_src.data = dict(x=[], y=[])
+        cx, cy = self.curves_range
+        cx.follow(x, self.fit_src.data["x"])
+        cy.follow(fu, ft, self.fit_src.data["y"])
+        return note
+
+    def _draw_scatter(self, x, values, label, xlabel):
+        self.metric_src.data = dict(x=x, v=values)
+        f = self.metric_fig
+        f.title.text = f"{label} (click a point to load that case)"
+        f.xaxis.axis_label, f.yaxis.axis_label = xlabel, label
+        mx, my = self.metric_range
+        mx.follow(x)
+        my.follow(values)
+
+    def _draw_sequence(self, x, values, label, xlabel):
+        self.zone_seq_fig.y_range.factors = _sequences(values)
+        self.zone_seq_src.data = dict(x=x, v=values)
+        self.zone_seq_fig.xaxis.axis_label = xlabel
+        self.zone_seq_x.follow(x)
+
+    @staticmethod
+    def _cells(x, y, values, fig, ranges, xlabel, ylabel):
+        """The map's cells (one per run, as wide as the grid's smallest step)."""
+        ux, uy = np.unique(x), np.unique(y)
+        wx = float(np.diff(ux).min()) if ux.size > 1 else 1.0
+        wy = float(np.diff(uy).min()) if uy.size > 1 else 1.0
+        fig.xaxis.axis_label, fig.yaxis.axis_label = xlabel, ylabel
+        rx, ry = ranges
+        rx.follow(x - wx / 2, x + wx / 2)
+        ry.follow(y - wy / 2, y + wy / 2)
+        return dict(x=x, y=y, v=values, w=[wx] * x.size, h=[wy] * x.size)
+
+    def _draw_heat(self, x, y, values, label, xlabel, ylabel):
+        finite = np.isfinite(values)
+        lo = float(np.min(values[finite])) if finite.any() else 0.0
+        hi = float(np.max(values[finite])) if finite.any() else 1.0
+        self.mapper.low, self.mapper.high = lo, hi if hi > lo else lo + 1.0
+        self.colorbar.title = label
+        self.heat.title.text = f"{label} (click a cell to load that case)"
+        self.map_src.data = self._cells(x, y, values, self.heat, self.heat_range, xlabel, ylabel)
+
+    def _draw_zone_map(self, x, y, values, label, xlabel, ylabel):
+        factors = _sequences(values)
+        self.cat_mapper.factors = factors
+        self.cat_mapper.palette = [CATEGORY_COLORS[i % len(CATEGORY_COLORS)]
+                                   for i in range(len(factors))]
+        self.cat_src.data = self._cells(x, y, values, self.zones_map, self.zones_range,
+                                        xlabel, ylabel)
+        self.zone_keys.data = dict(x=[np.nan] * len(factors), y=[np.nan] * len(factors),
+                                   v=factors)
+        self.zones_legend.items = [LegendItem(label=f, renderers=[self.zone_keys_renderer],
+                                              index=i) for i, f in enumerate(factors)]
 
     def _load_point(self, attr, old, new):
         table = self.study.table

@@ -1,4 +1,5 @@
-"""Measured time histories: read them, and estimate a damping ratio from their decay.
+"""Measured time histories: read them, estimate a damping ratio from their decay,
+and give the simulated quantity to set beside them.
 
 The CSV has a header ``t`` and one of ``u`` [m], ``theta`` [rad], ``u_ddot``
 [m/s²] or ``theta_ddot`` [rad/s²] (an accelerometer), SI units, ≤ 100 000 rows,
@@ -78,3 +79,21 @@ def estimate_damping_ratio(t, x) -> dict:
     zeta = sigma / math.hypot(sigma, wd)
     return {"zeta": float(zeta), "sigma": float(sigma), "f_d_hz": wd / (2 * math.pi),
             "peaks": int(i.size), "reason": ""}
+
+
+def model_acceleration(result, quantity: str) -> np.ndarray:
+    """The simulated counterpart of a measured acceleration: ü [m/s²] for
+    ``quantity == "u_ddot"``, θ̈ [rad/s²] for ``"theta_ddot"``, at ``result.t``.
+
+    From the equations of motion of `flangedyn.System` (its docstring), with each
+    spring's force and its damper's: ``m ü = −(f1 + f2)``, ``J θ̈ = −L (f1 − f2)``,
+    ``fi = f(δi) + c δ̇i``.
+    """
+    if quantity not in ("u_ddot", "theta_ddot"):
+        raise ValueError(f"quantity must be u_ddot or theta_ddot, got {quantity!r}")
+    s = result.system
+    f1 = s.force(result.delta1) + s.damping * result.delta_dot1
+    f2 = s.force(result.delta2) + s.damping * result.delta_dot2
+    if quantity == "u_ddot":
+        return -(f1 + f2) / s.m
+    return -s.L * (f1 - f2) / s.J

@@ -101,3 +101,72 @@ def test_study_view_runs_a_sweep_of_the_current_case_and_loads_a_point():
     view.study.run({**st.parameters(), **st.coefficients()}, t_end=0.3, n_points=301)
     view._show(view.study.table)
     assert len(view.map_src.data["v"]) == 12 and view.heat.visible
+
+
+def test_simulating_a_fit_simulates_the_fitted_load_curve():
+    """A fit is of F(δ): the simulation uses f = F(δ) (load-curve), whatever the
+    formulation was, and the page says so."""
+    from app.flange_view import FlangeView
+    st = FlangeState(preset="fig26")  # a cubic law in the paper formulation
+    assert st.formulation == "paper"
+    view = FlangeView(state=st)
+    view.use_model = "cubic"
+    view.use_fit()
+    fit = view.fits["cubic"]
+    system = st.result.system
+    assert st.formulation == system.formulation == "load-curve"
+    assert st.model == "cubic" and st.coefficients() == fit.coefficients
+    # the simulated spring force is the fitted curve itself
+    d = np.linspace(-2e-5, 2e-5, 41)
+    np.testing.assert_allclose(system.force(d), fit.predict(d), rtol=1e-12, atol=1e-9)
+    assert "load-curve" in view.use_note.object and "simulating the cubic fit" in \
+        view.use_note.object.lower()
+
+
+def test_model_acceleration_is_the_derivative_of_the_velocity():
+    from flangedyn.measured import model_acceleration
+    for damping in (0.0, 3000.0):
+        s = fd.System(1000.0, 2500.0, 1.0, fd.make_spring("cubic"), damping=damping)
+        r = fd.simulate(s, theta_dot0=1.0, t_end=0.2, n_points=20001)
+        for q, v in (("u_ddot", r.u_dot), ("theta_ddot", r.theta_dot)):
+            a = model_acceleration(r, q)
+            fd_ = np.gradient(v, r.t)
+            scale = np.abs(a).max()
+            assert np.abs(a - fd_)[1:-1].max() < 1e-4 * scale, (damping, q)
+    with pytest.raises(ValueError, match="u_ddot or theta_ddot"):
+        model_acceleration(r, "u")
+
+
+def test_summary_shows_the_predictability_horizon_only_when_reported():
+    from app.response import SummaryView
+    st = FlangeState()
+    view = SummaryView(state=st)
+    info = {k: v for k, v in st.info.items() if k != "predictability_horizon_s"}
+    for horizon, shown in ((None, False), (0.4321, True), (float("inf"), False)):
+        st.info = info if horizon is None else {**info, "predictability_horizon_s": horizon}
+        view.update(st.result, st.generation)
+        assert ("predictable for ~0.43 s; after that only statistically meaningful"
+                in view.pane.object) is shown, horizon
+
+
+def test_the_phase_planes_shade_and_label_the_four_zones():
+    from app.response import PLANES, PhaseView, response_source
+    st = FlangeState()
+    res = st.result
+    src = response_source()
+    for key, (xs, ys) in (("u-theta", (res.theta, res.u)), ("delta", (res.delta1, res.delta2))):
+        view = PhaseView(state=st, source=src, **PLANES[key])
+        view.update(res, 1)
+        assert view.labels.data["text"] == ["I", "II", "III", "IV"]
+        # each label lies in its zone: the signs of (δ1, δ2) there are the zone's
+        for (x, y), z in zip(zip(view.labels.data["x"], view.labels.data["y"]), (1, 2, 3, 4)):
+            if key == "u-theta":
+                d1, d2 = res.system.to_delta(y, x)
+            else:
+                d1, d2 = x, y
+            assert res.system.zone(d1, d2) == z, (key, z)
+        assert len(view.zones.data["xs"]) == 4
+        assert view.x_follow.range.start < xs.min() and view.x_follow.range.end > xs.max()
+    uth = PhaseView(state=st, source=src, **PLANES["u-theta"])
+    uth.update(res, 1)
+    assert [b.gradient for b in uth.lines] == [-res.system.L, res.system.L]

@@ -288,6 +288,8 @@ def test_flange_view_upload_fit_and_simulate(page, server, tmp_path, console_err
     expect(page.locator(".fd-flange-info")).to_contain_text("uploaded joint.csv", timeout=20000)
     expect(page.locator(".fd-fit-bilinear")).to_be_visible()
     page.locator(".fd-flange-model select").select_option("bilinear")
+    # a fit is of the load curve F(δ): it is simulated as f = F(δ), and the page says so
+    expect(page.locator(".fd-flange-use-note")).to_contain_text("load-curve")
     page.wait_for_timeout(300)
     page.locator(".fd-flange-use button").click()
     # back on the Response tab, simulating with the fitted law
@@ -300,6 +302,7 @@ def test_flange_view_upload_fit_and_simulate(page, server, tmp_path, console_err
     b = float(page.locator(".fd-b input").input_value())
     assert a == pytest.approx(expected["a"], rel=1e-5)
     assert b == pytest.approx(expected["b"], rel=1e-5)
+    expect(page.locator(".fd-formulation-help")).to_contain_text("the fitted load curve F(δ) itself")
     expect(page.locator(".fd-summary .fd-status")).to_have_text("ok")
     assert real_errors(console_errors) == []
 

@@ -1,0 +1,158 @@
+"""The plotting kit every tab draws with: the figure factory, ranges that follow the
+data until the user zooms, legend stand-ins, the one palette and the hover formats.
+
+Figures are built once per session and updated in place (their sources' data, the
+ranges' ends), so the user's zoom and the legend's state survive each update.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from bokeh.core.properties import value
+from bokeh.models import ColumnDataSource, GlyphRenderer, Legend, LegendItem, Range1d
+from bokeh.plotting import figure
+
+#: Okabe–Ito: the colour-blind-safe palette, and the only colours the dashboard uses
+OKABE_ITO = {"black": "#000000", "orange": "#E69F00", "sky": "#56B4E9", "green": "#009E73",
+             "yellow": "#F0E442", "blue": "#0072B2", "vermillion": "#D55E00",
+             "purple": "#CC79A7"}
+C = OKABE_ITO
+#: zone I, II, III, IV
+ZONE_COLORS = {1: C["blue"], 2: C["orange"], 3: C["green"], 4: C["purple"]}
+#: one hue per spring law, wherever laws are drawn side by side
+MODEL_COLORS = {"linear": C["black"], "bilinear": C["blue"], "quadratic": C["orange"],
+                "cubic": C["green"]}
+#: a response's two curves (u then θ; δ1 then δ2 use SECOND then ZONE_COLORS[1])
+FIRST, SECOND = C["black"], C["vermillion"]
+MEASURED = C["sky"]
+#: categories without a meaning of their own (e.g. zone sequences): Okabe–Ito, then greys
+CATEGORY_COLORS = [C[k] for k in ("blue", "orange", "green", "purple", "sky", "vermillion",
+                                  "yellow", "black")] + ["#999999", "#666666", "#BBBBBB",
+                                                         "#333333"]
+
+#: hover formats: times on a curve to 0.1 ms, switch instants (exact) to 1 µs
+T_FORMAT = "{0.0000}"
+SWITCH_T_FORMAT = "{0.000000}"
+
+TOOLS = "pan,wheel_zoom,box_zoom,reset,save"
+
+
+def make_figure(name: str, **kw):
+    """A figure in the house style: the standard tools, full width, no logo."""
+    kw.setdefault("tools", TOOLS)
+    kw.setdefault("sizing_mode", "stretch_width")
+    p = figure(name=name, **kw)
+    p.toolbar.logo = None
+    p.title.text_font_size = "12pt"
+    return p
+
+
+def lean(p):
+    """No selection or mute styles on ``p``'s renderers (for plots without selection
+    tools): two glyph models fewer per renderer, for every session."""
+    for r in p.renderers:
+        if isinstance(r, GlyphRenderer):
+            r.nonselection_glyph = None
+            r.muted_glyph = None
+    return p
+
+
+class FollowRange:
+    """A Range1d that the server sets to the data's extent at each update, until the
+    user zooms or pans it; the reset tool brings it back to the current extent
+    (reset_start/reset_end always hold it) and from then on it follows again.
+
+    Server-set, rather than a DataRange1d computed in the browser: a DataRange1d
+    changes while the plot paints and so makes every plot paint twice per update."""
+
+    def __init__(self, padding: float = 0.1):
+        self.padding = padding
+        self.range = Range1d(start=-1.0, end=1.0, reset_start=-1.0, reset_end=1.0)
+        self._set = (-1.0, 1.0)  # what the server last put there
+
+    @property
+    def user_moved(self) -> bool:
+        r = self.range
+        return (r.start, r.end) != self._set
+
+    def follow(self, *arrays) -> None:
+        lo = hi = None
+        for a in arrays:
+            a = np.asarray(a, dtype=float)
+            a = a[np.isfinite(a)]
+            if a.size:
+                lo = a.min() if lo is None else min(lo, a.min())
+                hi = a.max() if hi is None else max(hi, a.max())
+        if lo is None:  # nothing finite to show: leave the view as it is
+            return
+        span = hi - lo
+        pad = self.padding * span if span > 0 else max(abs(lo), 1e-12)
+        start, end = float(lo - pad), float(hi + pad)
+        moved = self.user_moved
+        self.range.update(reset_start=start, reset_end=end)
+        if not moved:
+            self.range.update(start=start, end=end)
+        self._set = (start, end)
+
+
+def following(p, x: FollowRange | None = None, y: FollowRange | None = None,
+              padding: float = 0.1) -> tuple[FollowRange, FollowRange]:
+    """Give ``p`` following x and y ranges (new ones unless given); returns them."""
+    x = x or FollowRange(padding)
+    y = y or FollowRange(padding)
+    p.x_range, p.y_range = x.range, y.range
+    return x, y
+
+
+# ---- legends ------------------------------------------------------------------
+# A Bokeh legend redraws itself whenever anything its renderers reference changes,
+# the data source included, so a legend pointing at the real curves is rebuilt at
+# every update. Its entries point at stand-ins instead: the same look, one NaN row
+# of data (nothing drawn) that never changes. Hiding a stand-in (a legend click)
+# hides the real renderers.
+
+def nan_row() -> ColumnDataSource:
+    """One NaN point: nothing drawn, but a row for a legend swatch."""
+    return ColumnDataSource(data={"x": [np.nan], "y": [np.nan]})
+
+
+def stand_in(p, renderer, *also, source: ColumnDataSource | None = None):
+    """A renderer that looks like ``renderer`` (a line or a marker), draws nothing,
+    and hides ``renderer`` and ``also`` with itself."""
+    g = renderer.glyph
+    src = source or nan_row()
+    if g.__view_model__ == "Line":
+        proxy = p.line("x", "y", source=src, line_color=g.line_color,
+                       line_width=g.line_width, line_dash=g.line_dash,
+                       line_alpha=g.line_alpha)
+    else:
+        proxy = p.scatter("x", "y", source=src, marker=g.marker, size=g.size,
+                          fill_color=g.fill_color, line_color=g.line_color)
+    for r in (renderer, *also):
+        proxy.js_link("visible", r, "visible")
+    return proxy
+
+
+def swatch(p, color, *, marker: str = "square", size: int = 11, source=None):
+    """A legend marker of one colour for something that is not a renderer (a zone)."""
+    return p.scatter("x", "y", source=source or nan_row(), marker=marker, size=size,
+                     color=color)
+
+
+def legend(p, items, place: str | None = None, **kw) -> Legend:
+    """A legend of ``(label, renderer or [renderers])`` items on stand-ins; clicking an
+    entry hides its curves. ``place``: "right" etc. for a legend outside the frame."""
+    shared = nan_row()
+    entries = []
+    for label, rs in items:
+        rs = rs if isinstance(rs, (list, tuple)) else [rs]
+        # value(): a label is text, never a column of the stand-ins' source
+        entries.append(LegendItem(label=value(label) if isinstance(label, str) else label,
+                                  renderers=[stand_in(p, *rs, source=shared)]))
+    kw.setdefault("click_policy", "hide")
+    leg = Legend(items=entries, **kw)
+    if place is None:
+        p.add_layout(leg)
+    else:
+        p.add_layout(leg, place)
+    return leg
