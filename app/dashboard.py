@@ -8,7 +8,6 @@ Serve from the repository root with ``python -m panel serve app/dashboard.py``
 from __future__ import annotations
 
 import io
-import logging
 import pathlib
 import time
 
@@ -25,7 +24,6 @@ from flangedyn.presets import PRESETS
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 ASSETS = ROOT / "assets"
 MIN_INTERVAL = 0.04  # s: at most ~25 recomputations a second while a slider is dragged
-log = logging.getLogger("flangedyn.app")
 
 MODEL_TEXT = """
 ### The model (article sections 4–5)
@@ -260,14 +258,15 @@ class FlangeApp(pn.viewable.Viewer):
         # Bootstrap's template pulls nothing from a CDN: the page works offline
         tpl = pn.template.BootstrapTemplate(
             title="flangedyn — bolted flange joint vibration",
-            # one root for the whole sidebar: each root added to a document makes Bokeh
-            # walk every model again (a root per widget cost ~0.4 s per new session)
+            # one root for the whole sidebar: each root added to a document makes
+            # Bokeh walk every model again, so a root per widget makes every new
+            # session slow to build
             sidebar=[pn.Column(*self.sidebar, sizing_mode="stretch_width")],
             main=[self], sidebar_width=380,
             header_background="#0b3d5c",
-            # no header spinner: a step answers in ~0.1 s, and toggling it twice per
-            # step cost the server ~13 % of its time and the page extra frames;
-            # anything slow (a study) shows its own progress bar
+            # no header spinner: a slider step would toggle it twice, each time a
+            # message to the page and a repaint, for a step that is done before it
+            # shows; anything slow (a study) shows its own progress bar
             busy_indicator=None)
         return tpl
 

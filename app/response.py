@@ -16,7 +16,7 @@ import param
 from bokeh.models import ColumnDataSource, HoverTool, LabelSet, Legend, LegendItem, Range1d, Slope
 
 from flangedyn.analysis import zone_modes
-from flangedyn.system import ZONE_NAMES
+from flangedyn.system import ZONE_NAMES, ZONE_SPRINGS
 
 from .measured import MeasuredOverlay
 from .plotting import (FIRST, SECOND, SWITCH_T_FORMAT, T_FORMAT, ZONE_COLORS, FollowRange,
@@ -24,8 +24,9 @@ from .plotting import (FIRST, SECOND, SWITCH_T_FORMAT, T_FORMAT, ZONE_COLORS, Fo
 from .state import FlangeState
 
 MAX_PLOT_POINTS = 4000
-#: the zones as signs of (δ1, δ2): I both in tension, II spring 1 only, III none, IV spring 2
-ZONE_SIGNS = {1: (1, 1), 2: (1, -1), 3: (-1, -1), 4: (-1, 1)}
+#: each zone as the signs of (δ1, δ2) in it
+ZONE_SIGNS = {z: tuple(1 if tension else -1 for tension in springs)
+              for z, springs in ZONE_SPRINGS.items()}
 
 
 def response_source() -> ColumnDataSource:

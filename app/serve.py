@@ -2,15 +2,15 @@
 
     python app/serve.py   ->  python -m panel serve app/dashboard.py --address ... --port ...
 
-run in the repository: ``-m`` puts the working directory on the import path, and
-that is where the (not installed) ``app`` package is found.
+The server runs in the repository: ``-m`` puts the working directory on the import
+path, and that is where the ``app`` package (not installed) is found.
 
 Environment: FLANGEDYN_ALLOWED_ORIGIN (default ``localhost:5006``; a comma-separated
 list of host[:port] allowed to open the websocket, never ``*``), FLANGEDYN_ADDRESS
 (default ``0.0.0.0``), FLANGEDYN_PORT (default 5006).
 
-Memory: a server that has held 20 sessions keeps the memory they used after they
-close (the sessions are freed; CPython's and glibc's allocators keep the pages).
+Memory: a server keeps the memory its closed sessions used (the sessions are
+freed; CPython's and glibc's allocators keep the pages).
 Where jemalloc is installed (Debian's ``libjemalloc2``, installed by the image and
 by scripts/test.sh), the server runs on it, with CPython's small-object allocator
 handing everything to it and freed pages returned to the system within a second or

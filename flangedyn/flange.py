@@ -24,7 +24,7 @@ gasket contact width and the segment width. All are assumptions: edit them.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass, fields
 
 import numpy as np
 from scipy.optimize import brentq
@@ -147,6 +147,3 @@ class Flange:
     def stiffness(self, F: float) -> tuple[float, float]:
         """(k+, k−) = F/δ0 of each branch at load magnitude F (Eq. 12) [N/m]."""
         return F / self.tension(F)["delta0"], self.compression_stiffness
-
-    def as_dict(self) -> dict:
-        return asdict(self)

@@ -54,8 +54,8 @@ def test_image_is_small_non_root_and_healthchecked(podman):
     assert user == "flangedyn"
     assert cmd == "[python app/serve.py]"
     assert "liveness" in health
-    # measured 1.007 GB: llvmlite 173 MB + scipy 143 MB + panel 119 MB + pandas (a
-    # panel dependency) 85 MB + numpy 73 MB + the Debian base's python3; no test tools
+    # the runtime itself is most of it (llvmlite, scipy, panel and its pandas, numpy,
+    # the base's python3): the limit catches test tools or build caches left inside
     assert int(size) < 1_100_000_000, size
     # no test dependencies inside
     r = podman("run", "--rm", TAG, "python", "-c",

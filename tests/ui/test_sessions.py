@@ -70,8 +70,8 @@ def test_closed_sessions_free_every_session_object(playwright):
 
 def test_server_memory_returns_after_sessions_close(playwright, tmp_path):
     """Twelve sessions at once, each stepping the impact slider, then closed: the
-    server's RSS comes back within 10 % of its warm level (it ran on jemalloc,
-    which scripts/test.sh installs; on glibc's allocator it stayed ~30 % up)."""
+    server's RSS comes back within 10 % of its warm level (it runs on jemalloc,
+    which scripts/test.sh installs: glibc's allocator keeps freed pages)."""
     assert ctypes.util.find_library("jemalloc"), "libjemalloc2 missing (scripts/test.sh installs it)"
     port = free_port()
     with open(tmp_path / "server.log", "w") as log:
