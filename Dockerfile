@@ -1,4 +1,5 @@
 # flangedyn dashboard. Build: docker build -t flangedyn .   Run: docker run -p 5006:5006 flangedyn
+# and open http://localhost:5006/dashboard
 # On machines without a registry: podman build --build-arg BASE=localhost/debian:bookworm
 # (scripts/container.sh makes that base with debootstrap).
 ARG BASE=python:3.12-slim
