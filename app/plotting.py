@@ -22,8 +22,8 @@ ZONE_COLORS = {1: C["blue"], 2: C["orange"], 3: C["green"], 4: C["purple"]}
 #: one hue per spring law, wherever laws are drawn side by side
 MODEL_COLORS = {"linear": C["black"], "bilinear": C["blue"], "quadratic": C["orange"],
                 "cubic": C["green"]}
-#: a response's two curves (u then θ; δ1 then δ2 use SECOND then ZONE_COLORS[1])
-FIRST, SECOND = C["black"], C["vermillion"]
+#: the curves of one plot, in order (u, θ; a study's f_u, f_θ; δ1, δ2 take the last two)
+FIRST, SECOND, THIRD = C["black"], C["vermillion"], C["blue"]
 MEASURED = C["sky"]
 #: categories without a meaning of their own (e.g. zone sequences): Okabe–Ito, then greys
 CATEGORY_COLORS = [C[k] for k in ("blue", "orange", "green", "purple", "sky", "vermillion",

@@ -13,14 +13,15 @@ import math
 import numpy as np
 import panel as pn
 import param
-from bokeh.models import ColumnDataSource, HoverTool, LabelSet, Legend, LegendItem, Range1d, Slope
+from bokeh.models import (ColumnDataSource, HoverTool, LabelSet, Legend, LegendItem, Range1d,
+                          Slope)
 
 from flangedyn.analysis import zone_modes
 from flangedyn.system import ZONE_NAMES, ZONE_SPRINGS
 
 from .measured import MeasuredOverlay
-from .plotting import (FIRST, SECOND, SWITCH_T_FORMAT, T_FORMAT, ZONE_COLORS, FollowRange,
-                       following, lean, legend, make_figure, nan_row, swatch)
+from .plotting import (FIRST, SECOND, SWITCH_T_FORMAT, T_FORMAT, THIRD, ZONE_COLORS,
+                       FollowRange, following, lean, legend, make_figure, nan_row, swatch)
 from .state import FlangeState
 
 MAX_PLOT_POINTS = 4000
@@ -50,13 +51,13 @@ def update_response(src: ColumnDataSource, res, generation: int) -> None:
     src.tags = [generation]
 
 
-#: the time histories: name, the two curves (column, label, colour), y label
+#: the time histories: name, the two curves (column, label, colour), y label, title
 TIME_PLOTS = [
     ("displacement", [("u", "u [m]", FIRST), ("Ltheta", "L·θ [m]", SECOND)], "u, L·θ [m]",
      "displacement (θ drawn as L·θ so both share a scale)"),
     ("velocity", [("u_dot", "u̇ [m/s]", FIRST), ("Ltheta_dot", "L·θ̇ [m/s]", SECOND)],
      "u̇, L·θ̇ [m/s]", "velocity (θ drawn as L·θ so both share a scale)"),
-    ("springs", [("delta1", "δ1 [m]", SECOND), ("delta2", "δ2 [m]", ZONE_COLORS[1])],
+    ("springs", [("delta1", "δ1 [m]", SECOND), ("delta2", "δ2 [m]", THIRD)],
      "δ1, δ2 [m]", "spring deformations (+ = tension); strip: the zone, edges at the switches"),
 ]
 
@@ -111,9 +112,9 @@ class TimeView(pn.viewable.Viewer):
         strip = p.quad(left="left", right="right", bottom=0, top=0.07, color="color",
                        source=self.zone_src, y_range_name="band", line_alpha=0)
         row = nan_row()
-        p.add_layout(Legend(items=[LegendItem(label=ZONE_NAMES[z],
-                                              renderers=[swatch(p, ZONE_COLORS[z], source=row)])
-                                   for z in ZONE_COLORS],
+        swatches = [LegendItem(label=ZONE_NAMES[z], renderers=[swatch(p, c, source=row)])
+                    for z, c in ZONE_COLORS.items()]
+        p.add_layout(Legend(items=swatches,
                             location="bottom_left", orientation="horizontal", title="zone",
                             background_fill_alpha=0.7))
         p.add_tools(HoverTool(renderers=[strip], tooltips=[
@@ -147,8 +148,9 @@ class PhaseView(pn.viewable.Viewer):
 
     state = param.ClassSelector(class_=FlangeState)
     source = param.ClassSelector(class_=ColumnDataSource)
-    x = param.Tuple(default=("x", "x", ""), length=3, doc="column, symbol, unit of the horizontal axis")
-    y = param.Tuple(default=("y", "y", ""), length=3, doc="column, symbol, unit of the vertical axis")
+    x = param.Tuple(default=("x", "x", ""), length=3,
+                    doc="column (of the source and the Result), symbol, unit: horizontal")
+    y = param.Tuple(default=("y", "y", ""), length=3, doc="the same, vertical")
     plane = param.Callable(doc="(system, δ1, δ2) -> (x, y)")
     title = param.String()
     axis_labels = param.Tuple(default=("", ""), length=2)
@@ -238,7 +240,8 @@ PLANES = {
     "delta": dict(x=("delta1", "δ1", "m"), y=("delta2", "δ2", "m"),
                   plane=lambda system, d1, d2: (d1, d2),
                   title="δ1–δ2 plane (quadrants = zones)",
-                  axis_labels=("δ1 [m] (spring 1, + = tension)", "δ2 [m] (spring 2, + = tension)"),
+                  axis_labels=("δ1 [m] (spring 1, + = tension)",
+                               "δ2 [m] (spring 2, + = tension)"),
                   css="delta"),
 }
 
@@ -247,6 +250,8 @@ def _fmt(x, unit="", digits=4):
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "—"
     return f"{x:.{digits}g}{(' ' + unit) if unit else ''}"
+
+
 def _predictability(info: dict) -> str:
     """The summary's predictability line, when the library reports a horizon (absent
     or None: not computed, or never lost within the run)."""

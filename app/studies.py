@@ -21,7 +21,7 @@ from bokeh.palettes import Viridis256
 
 from flangedyn.sweep import NUMERIC, UNITS, Vary, sweep
 
-from .plotting import (CATEGORY_COLORS, FIRST, SECOND, TOOLS, ZONE_COLORS, FollowRange,
+from .plotting import (CATEGORY_COLORS, FIRST, OKABE_ITO, SECOND, THIRD, TOOLS, FollowRange,
                        following, legend, make_figure)
 from .state import FlangeState
 
@@ -157,7 +157,7 @@ class StudiesView(pn.viewable.Viewer):
         # a numeric metric against the varied parameter
         self.metric_src = ColumnDataSource(name="fd-src-study-metric", data=dict(x=[], v=[]))
         self.metric_fig = make_figure("fd-study-metric", height=260, tools=STUDY_TOOLS, title="")
-        self.metric_fig.scatter("x", "v", source=self.metric_src, size=7, color=ZONE_COLORS[1])
+        self.metric_fig.scatter("x", "v", source=self.metric_src, size=7, color=THIRD)
         self.metric_range = following(self.metric_fig)
         # the zone sequences met, on a categorical axis
         self.zone_seq_src = ColumnDataSource(name="fd-src-study-zone-seq", data=dict(x=[], v=[]))
@@ -165,7 +165,7 @@ class StudiesView(pn.viewable.Viewer):
             "fd-study-zone-seq", height=260, tools=STUDY_TOOLS, y_range=FactorRange(factors=["-"]),
             title="zones visited, in order (click a point to load that case)")
         self.zone_seq_fig.scatter("x", "v", source=self.zone_seq_src, size=8,
-                                  color=ZONE_COLORS[4])
+                                  color=OKABE_ITO["purple"])
         self.zone_seq_fig.yaxis.axis_label = "zones visited"
         self.zone_seq_x = FollowRange()
         self.zone_seq_fig.x_range = self.zone_seq_x.range
@@ -295,7 +295,8 @@ class StudiesView(pn.viewable.Viewer):
             s, r2 = proportional_fit(x, ft)
             xmax = float(np.nanmax(x))
             self.fit_src.data = dict(x=[0, xmax], y=[0, s * xmax])
-            note = f" Fit f_θ = s·L: s = {s:.4g} Hz/m, R² = {r2:.5f} (the article's Fig. 25 claim)."
+            note = (f" Fit f_θ = s·L: s = {s:.4g} Hz/m, R² = {r2:.5f} "
+                    "(the article's Fig. 25 claim).")
         else:
             self.fit_src.data = dict(x=[], y=[])
         cx, cy = self.curves_range

@@ -302,7 +302,8 @@ def test_flange_view_upload_fit_and_simulate(page, server, tmp_path, console_err
     b = float(page.locator(".fd-b input").input_value())
     assert a == pytest.approx(expected["a"], rel=1e-5)
     assert b == pytest.approx(expected["b"], rel=1e-5)
-    expect(page.locator(".fd-formulation-help")).to_contain_text("the fitted load curve F(δ) itself")
+    expect(page.locator(".fd-formulation-help")).to_contain_text(
+        "the fitted load curve F(δ) itself")
     expect(page.locator(".fd-summary .fd-status")).to_have_text("ok")
     assert real_errors(console_errors) == []
 

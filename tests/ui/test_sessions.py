@@ -33,7 +33,8 @@ def live(name: str) -> int:
 
 def test_closed_sessions_free_every_session_object(playwright):
     port = free_port()
-    server = pn.serve({"dashboard": str(ROOT / "app" / "dashboard.py")}, port=port, address="127.0.0.1",
+    server = pn.serve({"dashboard": str(ROOT / "app" / "dashboard.py")}, port=port,
+                      address="127.0.0.1",
                       threaded=True, show=False, websocket_origin=[f"127.0.0.1:{port}"],
                       check_unused_sessions_milliseconds=500,
                       unused_session_lifetime_milliseconds=500)
