@@ -84,6 +84,24 @@ def main():
         print(f"{name:7} {p.model:9} {t_ours * 1e3:10.3f} {t_base * 1e3:11.1f} {ratio:7.0f}x "
               f"{ours_err:>9} {e_base:9.1e}  {label}")
     print(f"minimum ratio over presets: {min(ratios):.0f}x (goal >= 100x)")
+    # the kernels release the GIL: two threads solve at once on two cores
+    from concurrent.futures import ThreadPoolExecutor
+    p = PRESETS["fig26"]
+    s, st = p.system(), p.initial()
+
+    def one():
+        return fd.simulate(s, st, t_end=20.0, n_points=2001)
+    one()
+    t1 = time.perf_counter()
+    one()
+    one()
+    serial = time.perf_counter() - t1
+    with ThreadPoolExecutor(2) as ex:
+        t1 = time.perf_counter()
+        list(ex.map(lambda _: one(), range(2)))
+        threaded = time.perf_counter() - t1
+    print(f"two 20 s fig26 solves: serial {serial * 1e3:.1f} ms, two threads "
+          f"{threaded * 1e3:.1f} ms (speed-up {serial / threaded:.2f}x; 2 cores: <= 2x)")
     code = ("import time; t = time.perf_counter(); import flangedyn as fd; "
             "from flangedyn.presets import PRESETS; p = PRESETS['fig26']; "
             "fd.simulate(p.system(), p.initial()); print(time.perf_counter() - t)")

@@ -4,13 +4,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import sys
 import time
 
 from . import analysis
 from .params import DEFAULTS, build
 from .presets import PRESETS, get_preset
-from .simulate import simulate
+from .limits import CLI_SECONDS, MAX_POINTS, check_budget
+from .simulate import estimate_cost, simulate
 from .solvers import warmup
 from .springs import FORMULATIONS, SPRING_MODELS
 
@@ -87,12 +90,21 @@ def resolve_parameters(args) -> dict:
     return params
 
 
+def _budget(args):
+    if not (args.max_seconds > 0 and math.isfinite(args.max_seconds)):
+        raise ValueError(f"--max-seconds must be > 0, got {args.max_seconds}")
+    return args.max_seconds
+
+
 def _cmd_simulate(args) -> int:
     params = resolve_parameters(args)
-    if not 2 <= args.points <= 10_000_000:
-        raise ValueError(f"--points must be from 2 to 10000000, got {args.points}")
+    if not 2 <= args.points <= MAX_POINTS:
+        raise ValueError(f"--points must be from 2 to {MAX_POINTS}, got {args.points}")
     params["points"] = args.points
     system, state = build(params)
+    # bounded before it starts: the estimate, against --max-seconds
+    check_budget(estimate_cost(system, params["t_end"], args.points, state),
+                 params["t_end"], seconds=_budget(args), knob="--max-seconds")
     warmup()  # so that solve_seconds is the solve alone
     result = simulate(system, state, t_end=params["t_end"], n_points=args.points)
     if args.out:
@@ -185,7 +197,17 @@ def _cmd_sweep(args) -> int:
     vary = [Vary.parse(v) for v in args.vary]
     if args.workers is not None and args.workers < 0:
         raise ValueError(f"--workers must be >= 0, got {args.workers}")
-    build(params)  # the base case itself must be valid
+    system, state = build(params)  # the base case itself must be valid
+    _check_writable(args.out)
+    cost = estimate_cost(system, params["t_end"], args.points, state)
+    runs = 1
+    for v in vary:
+        runs *= len(v.values)
+    # the base case's cost times the runs, against --max-seconds per worker
+    per_run = cost.seconds
+    check_budget(cost._replace(seconds=per_run * runs / max(1, args.workers or
+                                                             (os.cpu_count() or 1))),
+                 params["t_end"], seconds=_budget(args), knob="--max-seconds")
     table = sweep(params, vary, t_end=params["t_end"], n_points=args.points,
                   workers=args.workers, client=args.scheduler, progress=_Progress())
     try:
@@ -195,6 +217,18 @@ def _cmd_sweep(args) -> int:
     bad = sum(1 for r in table.rows if r["status"] != "ok")
     sys.stderr.write(f"wrote {args.out}: {len(table.rows)} runs, {bad} not ok\n")
     return 0
+
+
+def _check_writable(path) -> None:
+    """Fail now, not after a long run, when the output cannot be written."""
+    existed = os.path.exists(path)
+    try:
+        with open(path, "a"):
+            pass
+    except OSError as e:
+        _fail(f"--out: cannot write {path}: {e.strerror}")
+    if not existed:
+        os.remove(path)
 
 
 def _cmd_fit(args) -> int:
@@ -236,6 +270,12 @@ def _cmd_flange(args) -> int:
     return 0
 
 
+def _add_budget(p) -> None:
+    p.add_argument("--max-seconds", dest="max_seconds", type=float, default=CLI_SECONDS,
+                   help=f"refuse a run estimated to need more solver time [s] than this "
+                        f"(default {CLI_SECONDS:g}; sweep: per worker)")
+
+
 def make_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="flangedyn", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
@@ -245,6 +285,7 @@ def make_parser() -> argparse.ArgumentParser:
                      help="output instants, evenly spaced from 0 to --t-end inclusive")
     sim.add_argument("--out", help="write the response as CSV")
     sim.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_budget(sim)
     sim.set_defaults(func=_cmd_simulate)
     sw = sub.add_parser("sweep", help="a parameter study: vary one or two parameters")
     add_model_arguments(sw)
@@ -254,6 +295,7 @@ def make_parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", required=True, help="CSV file for the table")
     sw.add_argument("--workers", type=int, help="local processes (default: all cores)")
     sw.add_argument("--scheduler", help="a dask.distributed scheduler address")
+    _add_budget(sw)
     sw.set_defaults(func=_cmd_sweep)
     fit = sub.add_parser("fit", help="fit a spring law to a load–displacement CSV")
     fit.add_argument("file", help="CSV with the header displacement_m,load_N")

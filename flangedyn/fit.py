@@ -24,10 +24,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .limits import MAX_BYTES, MAX_ROWS
 from .springs import SPRING_MODELS, make_spring
 
 HEADER = ("displacement_m", "load_N")
-MAX_ROWS = 100_000
 #: model -> coefficient names, highest power first (the Eq. 10 columns)
 _TERMS = {"linear": ("a",), "quadratic": ("a", "b"), "cubic": ("a", "b", "c")}
 
@@ -133,9 +133,13 @@ def read_curve_csv(path) -> tuple[np.ndarray, np.ndarray]:
     unusable (see `parse_curve_csv`)."""
     try:
         with open(path, "rb") as fh:
-            data = fh.read()
+            # a size cap before parsing: /dev/zero or a huge file must not be read
+            data = fh.read(MAX_BYTES + 1)
     except OSError as e:
         raise ValueError(f"cannot read {path}: {e.strerror}") from None
+    if len(data) > MAX_BYTES:
+        raise ValueError(f"{path} is larger than {MAX_BYTES // 1_000_000} MB: not a "
+                         f"load–displacement CSV of at most {MAX_ROWS} rows")
     return parse_curve_csv(data)
 
 
@@ -143,7 +147,10 @@ def parse_curve_csv(text: str | bytes) -> tuple[np.ndarray, np.ndarray]:
     """Parse the text (or bytes, e.g. an upload) of a ``displacement_m,load_N`` CSV."""
     if isinstance(text, bytes):
         text = text.decode("utf-8-sig", errors="replace")
-    rows = list(csv.reader(io.StringIO(text)))
+    try:
+        rows = list(csv.reader(io.StringIO(text)))
+    except csv.Error as e:   # binary or malformed: one message, never the bytes
+        raise ValueError(f"not a CSV file ({e.__class__.__name__}: {str(e)[:60]})") from None
     rows = [r for r in rows if any(c.strip() for c in r)]
     if not rows:
         raise ValueError("empty file: expected the header displacement_m,load_N")

@@ -15,3 +15,98 @@ MAX_STEPS = 20_000_000
 MAX_SWITCHES = 10_000_000
 #: data rows of an uploaded or read CSV (fit, measured response)
 MAX_ROWS = 100_000
+#: bytes of such a file, checked before parsing (100 000 rows of two numbers fit in 5 MB)
+MAX_BYTES = 8_000_000
+
+#: plausible ranges (SI) of what a user sets from the page, a URL or the command line
+#: (`check_parameters`); the library itself takes any finite positive values
+RANGES = {
+    "m": (1e-3, 1e7, "kg"),
+    "J": (1e-6, 1e9, "kg·m²"),
+    "L": (1e-3, 1e2, "m"),
+    "stiffness": (1.0, 1e13, "N/m"),      # a linear/bilinear coefficient, or k(0)
+    "coefficient": (0.0, 1e20, "SI"),     # |a|, |b| of the δ², δ³ terms
+    "displacement": (0.0, 1.0, "m"),      # |u0|, |L θ0|
+    "speed": (0.0, 1e3, "m/s"),           # |u̇0|, |L θ̇0|
+    "t_end": (1e-6, 1e5, "s"),
+    "damping": (0.0, 1e9, "N·s/m"),
+}
+
+#: the page's budget: estimated solver seconds and plotted points of one run
+PAGE_SECONDS = 1.0
+PAGE_POINTS = 100_000
+#: the command line's default budget (``--max-seconds`` raises it)
+CLI_SECONDS = 60.0
+
+
+def _check(name: str, value: float, key: str, label: str | None = None) -> None:
+    lo, hi, unit = RANGES[key]
+    label = label or name
+    if not (lo <= value <= hi):
+        raise ValueError(f"{label} must be from {lo:g} to {hi:g} {unit} here, got {value:g}")
+
+
+def check_parameters(params) -> None:
+    """Refuse flat parameters (`flangedyn.params.build`'s) outside `RANGES`, with the
+    range (ValueError). Checked on the numbers themselves, before any product of
+    them can overflow."""
+    from .springs import SPRING_MODELS
+
+    def num(name):
+        v = params.get(name)
+        try:
+            v = float(v)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name} must be a number, got {v!r}") from None
+        if v != v or v in (float("inf"), float("-inf")):
+            raise ValueError(f"{name} must be finite, got {v!r}")
+        return v
+
+    for name in ("m", "J", "L", "t_end"):
+        # a value <= 0 is refused where it is used, as not positive
+        if name in params and num(name) > 0:
+            _check(name, num(name), name)
+    if params.get("damping"):
+        _check("damping", num("damping"), "damping")
+    L = num("L") if "L" in params else 1.0
+    cls = SPRING_MODELS.get(params.get("model"))
+    if cls is not None:
+        for name, (unit, _doc) in cls.coefficient_info.items():
+            if params.get(name) is None:
+                continue
+            v = num(name)
+            if name in cls.stiff_coefficients:
+                _check(name, v, "stiffness")
+            elif abs(v) > RANGES["coefficient"][1]:
+                raise ValueError(f"|{name}| must be at most {RANGES['coefficient'][1]:g} "
+                                 f"{unit} here, got {v:g}")
+    for name, key, label, scale in (("u0", "displacement", "|u0|", 1.0),
+                                    ("theta0", "displacement", "|L·θ0|", L),
+                                    ("u_dot0", "speed", "|u̇0|", 1.0),
+                                    ("theta_dot0", "speed", "|L·θ̇0|", L)):
+        if params.get(name) is not None:
+            _check(name, abs(num(name)) * scale, key, label)
+    if params.get("delta_dot0") is not None:
+        for v in params["delta_dot0"]:
+            _check("delta_dot0", abs(float(v)), "speed", "|δ̇0|")
+
+
+def check_budget(cost, t_end: float, *, seconds: float, points: int | None = None,
+                 knob: str = "") -> None:
+    """Refuse a run whose `estimate_cost` is over the budget, saying what to lower
+    (ValueError). ``knob`` names how the caller raises the budget, if it can."""
+    raise_it = f", or raise {knob}" if knob else ""
+    if points is not None and cost.points > points:
+        raise ValueError(f"{cost.points} output points is over this limit of {points}: "
+                         f"lower n_points{raise_it}")
+    if cost.seconds > seconds:
+        fixed = cost.points * 6e-8
+        t_ok = t_end * max(seconds - fixed, 0.0) / max(cost.seconds - fixed, 1e-300)
+        work = f"{cost.switches:.2g} zone switches"
+        if cost.steps:
+            work += f", {cost.steps:.2g} integrator steps"
+        raise ValueError(
+            f"this run needs about {cost.seconds:.2g} s of solver work ({work}; motion up "
+            f"to {cost.frequency_hz:.3g} Hz over {t_end:g} s), over this limit of "
+            f"{seconds:g} s: lower t_end to about {t_ok:.3g} s, or the stiffness or "
+            f"impact{raise_it}")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
+from .limits import check_parameters
 from .simulate import initial_state
 from .springs import SPRING_MODELS, make_spring
 from .system import State, System
@@ -18,7 +19,7 @@ DEFAULTS = {"model": "bilinear", "m": 1000.0, "J": 2500.0, "L": 1.0, "u0": 0.0,
             "t_end": 1.0, "damping": 0.0}
 
 
-def build(params: Mapping) -> tuple[System, State]:
+def build(params: Mapping, *, plausible: bool = True) -> tuple[System, State]:
     """System and initial state from ``params``.
 
     Keys: ``model`` and the coefficients its law takes (``a``, ``b``, ``c``; absent
@@ -26,9 +27,13 @@ def build(params: Mapping) -> tuple[System, State]:
     ``J`` [kg·m²], ``L`` [m], ``formulation``, ``damping`` [N·s/m] (default 0),
     ``u0`` [m], ``theta0`` [rad], and the initial speeds: ``u_dot0`` [m/s] and
     ``theta_dot0`` [rad/s], or ``delta_dot0 = (δ̇1, δ̇2)`` [m/s] instead. Missing
-    keys take `DEFAULTS`. ValueError names a bad one.
+    keys take `DEFAULTS`. ValueError names a bad one; with ``plausible`` (what a
+    person sets: the page, a URL, the command line, a sweep) values outside
+    `flangedyn.limits.RANGES` too.
     """
     p = {**DEFAULTS, **{k: v for k, v in params.items() if v is not None}}
+    if plausible:
+        check_parameters(p)
     model = p["model"]
     if model not in SPRING_MODELS:
         raise ValueError(f"model must be one of {', '.join(SPRING_MODELS)}, got {model!r}")

@@ -102,9 +102,38 @@ def simulate(system: System, initial: State | None = None, *, u0=0.0, theta0=0.0
         if isinstance(v, bool) or not isinstance(v, Integral) or v < 1:
             raise ValueError(f"{name} must be a positive integer, got {v!r}")
     solver = choose(system, method)
+    _check_precision(system, initial, t_end)
     warmup()
     return solver.solve(_problem(system, initial, t_end, int(n_points), rtol, fixed_step,
                                  int(max_steps), int(max_switches)))
+
+
+#: ω·t_end beyond which the phase at t_end is known to less than ~1e-3 rad
+_MAX_PHASE = 1e13
+
+
+def _check_precision(s: System, initial: State, t_end: float) -> None:
+    """Refuse what double precision cannot compute (ValueError, never a wrong "ok")."""
+    d1, d2 = s.to_delta(initial.u, initial.theta)
+    v1, v2 = s.to_delta(initial.u_dot, initial.theta_dot)
+    with np.errstate(all="ignore"):
+        e0 = float(s.energy(d1, d2, v1, v2))
+        sp = s.spring
+        k = max(abs(float(sp.tangent(0.0, s.formulation))),
+                *(abs(getattr(sp, c)) for c in sp.stiff_coefficients))
+        g = float(sum(abs(x) for x in s.inverse_mass_delta))
+        w = math.sqrt(k * g) if math.isfinite(k * g) else math.inf
+    moving = any(x != 0 for x in (initial.u, initial.theta, initial.u_dot, initial.theta_dot))
+    if not math.isfinite(e0) or not all(map(math.isfinite, (d1, d2, v1, v2))):
+        raise ValueError("the initial energy overflows double precision: lower the initial "
+                         "speeds or displacements, or the stiffness")
+    if moving and abs(e0) < 1e-290:
+        raise ValueError("the motion is so small that its energy underflows double "
+                         "precision: raise the initial speeds or displacements")
+    if not math.isfinite(w) or w * t_end > _MAX_PHASE:
+        raise ValueError(f"t_end × the highest natural frequency is {w * t_end:.3g} rad, "
+                         f"beyond {_MAX_PHASE:g}: the phase of the motion at t_end would "
+                         "be lost to round-off; lower t_end or the stiffness/mass ratio")
 
 
 def _problem(s, initial, t_end, n_points, rtol, fixed_step, max_steps, max_switches):

@@ -28,6 +28,8 @@ from .system import ZONE_NAMES
 
 NUMERIC = ("m", "J", "L", "u0", "theta0", "u_dot0", "theta_dot0", "a", "b", "c", "damping")
 VARIABLE = NUMERIC + ("formulation", "model")
+#: how long to wait for a dask scheduler before giving up with a message
+SCHEDULER_TIMEOUT = "5s"
 METRICS = ("f_u_hz", "f_theta_hz", "zones_visited", "axial_ratio", "switches",
            "energy_drift", "status")
 UNITS = {"m": "kg", "J": "kg·m²", "L": "m", "u0": "m", "theta0": "rad", "u_dot0": "m/s",
@@ -270,7 +272,12 @@ def _run_dask(client, cases, chunks, t_end, n_points, record, cancel):
 
     own = False
     if isinstance(client, str):
-        client = Client(client)
+        address = client
+        try:
+            client = Client(address, timeout=SCHEDULER_TIMEOUT)
+        except (OSError, TimeoutError) as e:
+            raise ValueError(f"cannot reach the dask scheduler at {address} within "
+                             f"{SCHEDULER_TIMEOUT}: {type(e).__name__}") from None
         own = True
     try:
         futures = {}

@@ -123,7 +123,8 @@ def polynomial_cases(draw):
     s = fd.System(draw(st.floats(1e-2, 1e4)), draw(st.floats(1e-2, 1e4)),
                   draw(st.floats(0.05, 5.0)), fd.make_spring(model, **coeffs),
                   draw(st.sampled_from(fd.FORMULATIONS)))
-    speed = st.floats(-5.0, 5.0, allow_nan=False)
+    # at rest, or 1 µm/s … 5 m/s either way (simulate refuses energies that underflow)
+    speed = st.one_of(st.just(0.0), st.floats(1e-6, 5.0), st.floats(-5.0, -1e-6))
     k0 = float(s.spring.tangent(0.0, s.formulation))
     g = sum(abs(x) for x in s.inverse_mass_delta)
     period = 2 * math.pi / math.sqrt(k0 * g)

@@ -110,3 +110,39 @@ def test_the_cost_estimate_grows_with_the_impact_of_a_hardening_law():
     r = fd.simulate(s, theta_dot0=10.0)
     assert fast.frequency_hz > slow.frequency_hz
     assert r.stats["steps"] <= fast.steps and len(r.switches) <= fast.switches
+
+
+def test_every_kernel_releases_the_gil():
+    """Two sessions' solves run on two cores (the server solves off its event loop
+    in a thread pool)."""
+    import inspect
+
+    from numba.core.registry import CPUDispatcher
+
+    from flangedyn.solvers import damped, dop853, modal, roots
+    kernels = [obj for mod in (damped, dop853, modal, roots)
+               for _, obj in inspect.getmembers(mod) if isinstance(obj, CPUDispatcher)
+               and obj.__module__ == mod.__name__]
+    assert len(kernels) >= 8
+    assert all(k.targetoptions.get("nogil") for k in kernels), [
+        k.__name__ for k in kernels if not k.targetoptions.get("nogil")]
+
+
+@pytest.mark.parametrize("kw, msg", [
+    (dict(theta_dot0=1e200), "initial energy overflows"),
+    (dict(u_dot0=1e-200), "energy underflows"),
+    (dict(t_end=1e15), "phase of the motion at t_end would be lost"),
+])
+def test_what_double_precision_cannot_compute_is_refused(kw, msg):
+    for model in fd.SPRING_MODELS:
+        with pytest.raises(ValueError, match=msg):
+            fd.simulate(article_system(model), **kw)
+
+
+def test_a_huge_but_computable_impact_is_exact_and_scaled():
+    # bilinear laws are positively homogeneous: a 1e150 impact is the 1 rad/s motion
+    # scaled by 1e150, switches at the same instants
+    s = article_system("bilinear")
+    big, one = fd.simulate(s, theta_dot0=1e150), fd.simulate(s, theta_dot0=1.0)
+    assert big.ok and len(big.switches) == len(one.switches) > 50
+    np.testing.assert_allclose(big.delta1 / 1e150, one.delta1, rtol=0, atol=1e-12)

@@ -50,8 +50,10 @@ def simultaneous_tolerance(period_min: float, rtol: float = 0.0) -> float:
 
 
 def switch_capacity(p: Problem, omega_max: float) -> int:
-    """A first guess of the switch arrays' length: 8 per shortest period."""
-    return min(int(8 * p.t_end * omega_max / (2 * math.pi)) + 64, p.max_switches + 1)
+    """A first guess of the switch arrays' length (8 per shortest period, at most
+    65 536 to start: `grow_until_fits` grows them when the motion needs more)."""
+    guess = 8 * p.t_end * omega_max / (2 * math.pi) + 64
+    return int(min(guess, 65_536, p.max_switches + 1))
 
 
 def grow_until_fits(run, capacity: int, limit: int, full_status):

@@ -53,7 +53,7 @@ def zone_exponentials(system, k_tension: float, k_compression: float):
     return lam, V, W
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def propagate(lam, V, W, L, y0, zone0, t_out, t_end, scale, same, sw_t, sw_from, sw_to,
               capacity, max_switches, out_d1, out_d2, out_v1, out_v2, out_zone):
     """Propagate y0 = (u, θ, u̇, θ̇) from zone ``zone0`` (0-3) to ``t_end``; fills the

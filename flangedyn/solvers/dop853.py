@@ -53,7 +53,7 @@ _MAX_FACTOR = 10.0
 _ERR_EXP = -1.0 / 8.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _rhs(y, out, L, inv_m, l_over_j, p1, p2, p3, damp):
     d1 = y[0] + L * y[1]
     d2 = y[0] - L * y[1]
@@ -66,7 +66,7 @@ def _rhs(y, out, L, inv_m, l_over_j, p1, p2, p3, damp):
     out[3] = -(f1 - f2) * l_over_j
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _dense(F, y_old, x, i):
     """Component i of the 7th-order interpolant at x in [0, 1]."""
     r = 0.0
@@ -79,7 +79,7 @@ def _dense(F, y_old, x, i):
     return r + y_old[i]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _spring_poly(F, y_old, L, sign, c):
     """Monomial coefficients ``c[0..7]`` of δ(x) = u(x) + sign·L·θ(x) on the step's
     7th-order interpolant, x in [0, 1] (``_dense`` expanded)."""
@@ -103,7 +103,7 @@ def _spring_poly(F, y_old, L, sign, c):
     c[0] += y_old[0] + sign * L * y_old[1]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _horner(c, x):
     r = c[7]
     for j in range(6, -1, -1):
@@ -111,7 +111,7 @@ def _horner(c, x):
     return r
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _horner_d(c, x):
     r = 7.0 * c[7]
     for j in range(6, 0, -1):
@@ -119,13 +119,13 @@ def _horner_d(c, x):
     return r
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, nogil=True, inline="always")
 def _beyond(v, level, above):
     """Has the value left the side it is on (strictly; equality stays)?"""
     return v < level if above else v > level
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _level_crossings(c, level, above, xs, nmax):
     """Every crossing of δ(x) = level in (0, 1] by the polynomial ``c``, starting on
     the side ``above`` (δ ≥ level) at x = 0. Writes the x of each crossing (the
@@ -194,7 +194,7 @@ def _level_crossings(c, level, above, xs, nmax):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def integrate(y0, t_out, t_end, L, inv_m, l_over_j, p1, p2, p3, damp, rtol, atol, h0, fixed,
               esc_lo, esc_hi, bar_lo, bar_hi, tension0, same, sw_t, sw_from, sw_to,
               max_switches, max_steps, out, bar_info):

@@ -62,7 +62,7 @@ def zone_modes_delta(system, k_tension: float, k_compression: float):
     return omega, phi, proj
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def propagate(omega, phi, proj, y0, v0, zone0, t_out, t_end, scale, same,
               sw_t, sw_from, sw_to, capacity, max_switches,
               out_d1, out_d2, out_v1, out_v2, out_zone):

@@ -21,7 +21,7 @@ EPS = 2.220446049250313e-16
 SAMPLES_PER_PERIOD = 32.0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def evaluate(g, lam, tau):
     """δ, δ̇, δ̈ at τ: ``Re Σ g e^{λτ}`` and its first two derivatives."""
     d = 0.0
@@ -37,7 +37,7 @@ def evaluate(g, lam, tau):
     return d, v, a
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def polish(g, lam, sgn, lo, hi, on_derivative):
     """Safeguarded Newton for the root of h in [lo, hi], h(lo) > 0 >= h(hi), where
     h = sgn·δ, or h = −sgn·δ̇ (locating a minimum of sgn·δ). Returns hi once the
@@ -64,7 +64,7 @@ def polish(g, lam, sgn, lo, hi, on_derivative):
     return hi
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def first_exit(g, lam, sgn, tau_max, scale, h):
     """First τ in (0, tau_max] where g = sgn·δ becomes <= 0 (beyond round-off when
     it starts on the boundary), or inf."""
