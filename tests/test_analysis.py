@@ -47,9 +47,10 @@ def test_zone_modes_closed_forms_eqs_34_40():
 def test_summary_fields_and_zones_visited():
     r = fd.simulate(article_system("bilinear"), theta_dot0=1.0)
     info = summary(r)
-    assert info["zones_visited"][0] == "II"
-    assert set(info["zones_visited"]) <= {"I", "II", "III", "IV"}
-    assert len(info["switches"]) == len(r.switches)
+    # the zones in order of first visit, recomputed from the sampled zone
+    first_seen = list(dict.fromkeys(r.zone.tolist()))
+    assert info["zones_visited"] == [fd.ZONE_NAMES[z] for z in first_seen]
+    assert info["switches"] == [sw.as_dict() for sw in r.switches]
     assert info["max_abs"]["delta1"] == pytest.approx(np.abs(r.delta1).max())
     assert set(info["natural_frequencies_hz"]) == {"I", "II", "III", "IV"}
     assert info["dominant_frequency_hz"]["theta"] == pytest.approx(

@@ -118,5 +118,7 @@ def test_cli_damping_ratio_sets_the_damper(capsys):
     assert info["damping_Ns_per_m"] == pytest.approx(s.damping_for_ratio(0.02), rel=1e-15)
     assert "damped" in info["message"] and info["energy_drift"] is None
     assert info["energy_balance_error"] < 1e-4
-    with pytest.raises(SystemExit):
+    with pytest.raises(SystemExit) as e:
         cli.main(["simulate", "--damping", "1", "--damping-ratio", "0.1"])
+    assert e.value.code == 2
+    assert "give --damping or --damping-ratio, not both" in capsys.readouterr().err
