@@ -24,7 +24,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .roots import SAMPLES_PER_PERIOD, evaluate, first_exit
+from .roots import SAMPLES_PER_PERIOD, segment, switch
 
 OK, SWITCH_CAPACITY, SWITCH_LIMIT = 0, 1, 2
 
@@ -59,7 +59,6 @@ def propagate(lam, V, W, L, y0, zone0, t_out, t_end, scale, same, sw_t, sw_from,
     """Propagate y0 = (u, θ, u̇, θ̇) from zone ``zone0`` (0-3) to ``t_end``; fills the
     outputs (spring deformations and velocities) and the switch arrays. Crossings
     of the two springs closer than ``same`` [s] are one switch. Returns (status, switches, segments)."""
-    n = t_out.shape[0]
     y = y0.copy()
     z = zone0
     t0 = 0.0
@@ -82,49 +81,19 @@ def propagate(lam, V, W, L, y0, zone0, t_out, t_end, scale, same, sw_t, sw_from,
             s = 1.0 if i == 0 else -1.0
             for j in range(4):
                 g[i, j] = (V[z, 0, j] + s * L * V[z, 1, j]) * q[j]
-        lz = lam[z]
-        tau_max = t_end - t0
-        tau1 = first_exit(g[0], lz, 1.0 if tension[0] else -1.0, tau_max, scale, h)
-        tau2 = first_exit(g[1], lz, 1.0 if tension[1] else -1.0, tau_max, scale, h)
-        tau = min(tau1, tau2)
-        t_next = t0 + tau
-        while k < n and t_out[k] < t_next:
-            tk = t_out[k] - t0
-            d1, w1, a1 = evaluate(g[0], lz, tk)
-            d2, w2, a2 = evaluate(g[1], lz, tk)
-            out_d1[k] = d1
-            out_d2[k] = d2
-            out_v1[k] = w1
-            out_v2[k] = w2
-            out_zone[k] = z + 1
-            k += 1
+        tau, flip1, flip2, k, d1, w1, d2, w2 = segment(
+            g, lam[z], tension, z, t0, t_end, scale, h, same, t_out, k,
+            out_d1, out_d2, out_v1, out_v2, out_zone)
         if tau == math.inf:
             return OK, nsw, nseg
         if nsw >= max_switches:
             return SWITCH_LIMIT, nsw, nseg
         if nsw >= capacity:
             return SWITCH_CAPACITY, nsw, nseg
-        flip1 = tau1 - tau <= same
-        flip2 = tau2 - tau <= same
-        d1, w1, a1 = evaluate(g[0], lz, tau)
-        d2, w2, a2 = evaluate(g[1], lz, tau)
-        if flip1:
-            d1 = 0.0
-            tension[0] = not tension[0]
-        if flip2:
-            d2 = 0.0
-            tension[1] = not tension[1]
         y[0] = 0.5 * (d1 + d2)
         y[1] = 0.5 * (d1 - d2) / L
         y[2] = 0.5 * (w1 + w2)
         y[3] = 0.5 * (w1 - w2) / L
-        if tension[0]:
-            znew = 0 if tension[1] else 1
-        else:
-            znew = 3 if tension[1] else 2
-        sw_t[nsw] = t_next
-        sw_from[nsw] = z + 1
-        sw_to[nsw] = znew + 1
+        z = switch(tension, flip1, flip2, z, t0 + tau, sw_t, sw_from, sw_to, nsw)
         nsw += 1
-        z = znew
-        t0 = t_next
+        t0 = t0 + tau

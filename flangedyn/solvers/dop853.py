@@ -66,6 +66,18 @@ def _rhs(y, out, L, inv_m, l_over_j, p1, p2, p3, damp):
     out[3] = -(f1 - f2) * l_over_j
 
 
+@njit(cache=True, nogil=True, inline="always")
+def _stages(K, y, h, tmp, first, last, L, inv_m, l_over_j, p1, p2, p3, damp):
+    """Runge–Kutta stages ``first`` … ``last − 1`` into the rows of K."""
+    for s in range(first, last):
+        for c in range(4):
+            acc = 0.0
+            for j in range(s):
+                acc += _A[s, j] * K[j, c]
+            tmp[c] = y[c] + h * acc
+        _rhs(tmp, K[s], L, inv_m, l_over_j, p1, p2, p3, damp)
+
+
 @njit(cache=True, nogil=True)
 def _dense(F, y_old, x, i):
     """Component i of the 7th-order interpolant at x in [0, 1]."""
@@ -261,13 +273,7 @@ def integrate(y0, t_out, t_end, L, inv_m, l_over_j, p1, p2, p3, damp, rtol, atol
             # Runge–Kutta stages (K[0] = f(t, y), FSAL in K[12])
             for c in range(4):
                 K[0, c] = f[c]
-            for s in range(1, _NS):
-                for c in range(4):
-                    acc = 0.0
-                    for j in range(s):
-                        acc += _A[s, j] * K[j, c]
-                    tmp[c] = y[c] + h * acc
-                _rhs(tmp, K[s], L, inv_m, l_over_j, p1, p2, p3, damp)
+            _stages(K, y, h, tmp, 1, _NS, L, inv_m, l_over_j, p1, p2, p3, damp)
             for c in range(4):
                 acc = 0.0
                 for j in range(_NS):
@@ -316,13 +322,7 @@ def integrate(y0, t_out, t_end, L, inv_m, l_over_j, p1, p2, p3, damp, rtol, atol
         if not finite:
             return NON_FINITE, k, nsw, t, nsteps, nrej
         # the step's 7th-order interpolant (every step: events are found on it)
-        for s in range(_NS + 1, 16):
-            for c in range(4):
-                acc = 0.0
-                for j in range(s):
-                    acc += _A[s, j] * K[j, c]
-                tmp[c] = y[c] + h * acc
-            _rhs(tmp, K[s], L, inv_m, l_over_j, p1, p2, p3, damp)
+        _stages(K, y, h, tmp, _NS + 1, 16, L, inv_m, l_over_j, p1, p2, p3, damp)
         for c in range(4):
             dy = y_new[c] - y[c]
             F[0, c] = dy

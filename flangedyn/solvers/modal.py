@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .roots import SAMPLES_PER_PERIOD, evaluate, first_exit
+from .roots import SAMPLES_PER_PERIOD, segment, switch
 
 # kernel status codes
 OK, SWITCH_CAPACITY, SWITCH_LIMIT = 0, 1, 2
@@ -73,7 +73,6 @@ def propagate(omega, phi, proj, y0, v0, zone0, t_out, t_end, scale, same,
     (`flangedyn.solvers.simultaneous_tolerance`).
     Returns (status, number of switches, number of segments).
     """
-    n = t_out.shape[0]
     y = y0.copy()
     v = v0.copy()
     z = zone0
@@ -105,46 +104,19 @@ def propagate(omega, phi, proj, y0, v0, zone0, t_out, t_end, scale, same,
             for i in range(2):
                 # φ (q cos ωτ + q̇/ω sin ωτ) = Re φ (q − i q̇/ω) e^{iωτ}
                 g[i, j] = F[i, j] * complex(q[j], -qd[j] / om[j])
-        tau_max = t_end - t0
-        tau1 = first_exit(g[0], lam, 1.0 if tension[0] else -1.0, tau_max, scale, h)
-        tau2 = first_exit(g[1], lam, 1.0 if tension[1] else -1.0, tau_max, scale, h)
-        tau = min(tau1, tau2)
-        t_next = t0 + tau
-        while k < n and t_out[k] < t_next:
-            tau_k = t_out[k] - t0
-            d1, w1, a1 = evaluate(g[0], lam, tau_k)
-            d2, w2, a2 = evaluate(g[1], lam, tau_k)
-            out_d1[k] = d1
-            out_d2[k] = d2
-            out_v1[k] = w1
-            out_v2[k] = w2
-            out_zone[k] = z + 1
-            k += 1
+        tau, flip1, flip2, k, d1, w1, d2, w2 = segment(
+            g, lam, tension, z, t0, t_end, scale, h, same, t_out, k,
+            out_d1, out_d2, out_v1, out_v2, out_zone)
         if tau == math.inf:
             return OK, nsw, nseg
         if nsw >= max_switches:
             return SWITCH_LIMIT, nsw, nseg
         if nsw >= capacity:
             return SWITCH_CAPACITY, nsw, nseg
-        flip1 = tau1 - tau <= same
-        flip2 = tau2 - tau <= same
-        d1, w1, a1 = evaluate(g[0], lam, tau)
-        d2, w2, a2 = evaluate(g[1], lam, tau)
-        y[0] = 0.0 if flip1 else d1
-        y[1] = 0.0 if flip2 else d2
+        y[0] = d1
+        y[1] = d2
         v[0] = w1
         v[1] = w2
-        if flip1:
-            tension[0] = not tension[0]
-        if flip2:
-            tension[1] = not tension[1]
-        if tension[0]:
-            znew = 0 if tension[1] else 1
-        else:
-            znew = 3 if tension[1] else 2
-        sw_t[nsw] = t_next
-        sw_from[nsw] = z + 1
-        sw_to[nsw] = znew + 1
+        z = switch(tension, flip1, flip2, z, t0 + tau, sw_t, sw_from, sw_to, nsw)
         nsw += 1
-        z = znew
-        t0 = t_next
+        t0 = t0 + tau

@@ -122,3 +122,55 @@ def first_exit(g, lam, sgn, tau_max, scale, h):
             return math.inf
         ta, ga, gda = tb, gb, gdb
     return math.inf
+
+
+@njit(cache=True, nogil=True)
+def segment(g, lam, tension, z, t0, t_end, scale, h, same, t_out, k,
+            out_d1, out_d2, out_v1, out_v2, out_zone):
+    """One zone segment of a piecewise-linear motion, ``δi(τ) = Re Σ g[i] e^{λτ}``
+    from ``t0``: writes the outputs before the first crossing of either spring and
+    returns ``(tau, flip1, flip2, k, d1, v1, d2, v2)`` — the segment's length
+    (inf: no crossing before ``t_end``), which springs cross (both when their
+    crossings are closer than ``same`` [s]), the next output index, and the
+    springs' state at the crossing (a crossing spring exactly at 0)."""
+    n = t_out.shape[0]
+    tau_max = t_end - t0
+    tau1 = first_exit(g[0], lam, 1.0 if tension[0] else -1.0, tau_max, scale, h)
+    tau2 = first_exit(g[1], lam, 1.0 if tension[1] else -1.0, tau_max, scale, h)
+    tau = min(tau1, tau2)
+    t_next = t0 + tau
+    while k < n and t_out[k] < t_next:
+        tk = t_out[k] - t0
+        d1, w1, a1 = evaluate(g[0], lam, tk)
+        d2, w2, a2 = evaluate(g[1], lam, tk)
+        out_d1[k] = d1
+        out_d2[k] = d2
+        out_v1[k] = w1
+        out_v2[k] = w2
+        out_zone[k] = z + 1
+        k += 1
+    if tau == math.inf:
+        return tau, False, False, k, 0.0, 0.0, 0.0, 0.0
+    flip1 = tau1 - tau <= same
+    flip2 = tau2 - tau <= same
+    d1, w1, a1 = evaluate(g[0], lam, tau)
+    d2, w2, a2 = evaluate(g[1], lam, tau)
+    return tau, flip1, flip2, k, 0.0 if flip1 else d1, w1, 0.0 if flip2 else d2, w2
+
+
+@njit(cache=True, nogil=True)
+def switch(tension, flip1, flip2, z, t, sw_t, sw_from, sw_to, nsw):
+    """Flip the crossing springs, record the switch from zone ``z`` (0-3) at ``t``;
+    returns the new zone (0-3)."""
+    if flip1:
+        tension[0] = not tension[0]
+    if flip2:
+        tension[1] = not tension[1]
+    if tension[0]:
+        znew = 0 if tension[1] else 1
+    else:
+        znew = 3 if tension[1] else 2
+    sw_t[nsw] = t
+    sw_from[nsw] = z + 1
+    sw_to[nsw] = znew + 1
+    return znew
