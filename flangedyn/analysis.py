@@ -1,8 +1,8 @@
 """What the article reads off a response (model.md §5).
 
 Natural frequencies and mode shapes of each zone, zones visited, dominant axial
-and transverse frequencies, maximum amplitudes, the energy error and the
-predictability horizon (`flangedyn.dynamics`).
+and transverse frequencies, the amplitude spectrum, maximum amplitudes, the
+energy error and the predictability horizon (`flangedyn.dynamics`).
 """
 
 from __future__ import annotations
@@ -62,6 +62,8 @@ def zone_modes(system: System) -> dict[int, ZoneModes]:
 
 
 def natural_frequencies_hz(system: System) -> dict[str, list[float]]:
+    """Zone name ("I" … "IV") -> its two natural frequencies [Hz], ascending
+    (`zone_modes`; for polynomial springs those of the small motion about δ = 0)."""
     return {ZONE_NAMES[z]: list(m.frequencies_hz) for z, m in zone_modes(system).items()}
 
 
@@ -106,6 +108,78 @@ def dominant_frequency(t: np.ndarray, x: np.ndarray, *, min_cycles: float = 2.0,
     if f * span < min_cycles:
         return Peak(None, f"record too short: {f * span:.2g} cycles of the peak")
     return Peak(float(f), "")
+
+
+@dataclass(frozen=True)
+class Spectrum:
+    """Single-sided amplitude spectrum of u and θ (`spectrum`).
+
+    Attributes
+    ----------
+    frequency_hz : ndarray, shape (k,)
+        Bin frequencies [Hz], 0 … the Nyquist frequency.
+    u_m, theta_rad : ndarray, shape (k,)
+        Amplitude at each bin [m], [rad]: a sinusoid ``A sin(2πft)`` with f on a
+        bin shows as A there (between bins as up to 15 % less: the Hann window's
+        scalloping). The mean is removed first (bin 0 is 0).
+    u_mean_m, theta_mean_rad : float
+        The means [m], [rad] (a polynomial law's drift toward compression).
+    resolution_hz : float
+        ``1 / (n Δt)``, the record's own resolution (the bins are ``pad`` times
+        closer).
+    natural_frequencies_hz : dict
+        Zone name -> its two natural frequencies [Hz] (`natural_frequencies_hz`),
+        to mark on the plot.
+    """
+
+    frequency_hz: np.ndarray
+    u_m: np.ndarray
+    theta_rad: np.ndarray
+    u_mean_m: float
+    theta_mean_rad: float
+    resolution_hz: float
+    natural_frequencies_hz: dict
+
+    def as_dict(self) -> dict:
+        return {"frequency_hz": self.frequency_hz.tolist(), "u_m": self.u_m.tolist(),
+                "theta_rad": self.theta_rad.tolist(), "u_mean_m": self.u_mean_m,
+                "theta_mean_rad": self.theta_mean_rad, "resolution_hz": self.resolution_hz,
+                "natural_frequencies_hz": self.natural_frequencies_hz}
+
+
+def spectrum(result: Result, *, pad: int = 1) -> Spectrum:
+    """Amplitude spectrum of u and θ, with the zones' natural frequencies.
+
+    A Hann-windowed FFT of the mean-removed output, scaled by ``2 / Σw`` so that
+    a sinusoid's amplitude reads directly [m], [rad]; ``pad`` (1-16) zero-pads
+    the record that many times for a smoother curve (the resolution stays
+    ``1/(n Δt)``). The output must be the even grid `flangedyn.simulate` gives,
+    with at least 8 instants.
+    """
+    from numbers import Integral
+    if isinstance(pad, bool) or not isinstance(pad, Integral) or not 1 <= pad <= 16:
+        raise ValueError(f"pad must be an integer from 1 to 16, got {pad!r}")
+    t = np.asarray(result.t, dtype=float)
+    n = t.size
+    if n < 8:
+        raise ValueError(f"a spectrum needs at least 8 output instants, got {n}")
+    dt = (t[-1] - t[0]) / (n - 1)
+    if not np.allclose(np.diff(t), dt, rtol=1e-6, atol=0):
+        raise ValueError("a spectrum needs evenly spaced output instants")
+    w = np.hanning(n)
+    nfft = int(pad) * n
+    freq = np.fft.rfftfreq(nfft, dt)
+
+    def amp(x):
+        x = np.asarray(x, dtype=float)
+        mean = float(np.mean(x))
+        a = np.abs(np.fft.rfft((x - mean) * w, nfft)) * (2.0 / w.sum())
+        a[0] = 0.0
+        return a, mean
+
+    au, mu = amp(result.u)
+    at, mt = amp(result.theta)
+    return Spectrum(freq, au, at, mu, mt, 1.0 / (n * dt), natural_frequencies_hz(result.system))
 
 
 def json_safe(x):
