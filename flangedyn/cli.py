@@ -270,6 +270,193 @@ def _cmd_flange(args) -> int:
     return 0
 
 
+#: default simulated time [s] of the commands that study a long motion
+POINCARE_T_END = 200.0
+LYAPUNOV_T_END = 100.0
+
+
+def _long_run(args, default: float):
+    """Parameters and (System, State), with ``default`` as the simulated time
+    unless --t-end was given (a preset's t_end is for one response plot)."""
+    params = resolve_parameters(args)
+    if args.t_end is None:
+        params["t_end"] = default
+    system, state = build(params)
+    return params, system, state
+
+
+def _total(*costs):
+    """One `estimate_cost` for work done one after the other."""
+    first = costs[0]
+    return first._replace(seconds=sum(c.seconds for c in costs),
+                          switches=sum(c.switches for c in costs),
+                          steps=sum(c.steps for c in costs),
+                          points=sum(c.points for c in costs),
+                          frequency_hz=max(c.frequency_hz for c in costs))
+
+
+def _write(out, write) -> None:
+    try:
+        write(out)
+    except OSError as e:
+        _fail(f"--out: cannot write {out}: {e.strerror}")
+
+
+def _cmd_poincare(args) -> int:
+    from . import dynamics
+
+    params, system, state = _long_run(args, POINCARE_T_END)
+    t_end = params["t_end"]
+    # bounded before it starts: the section and, when the points do not decide,
+    # the Lyapunov exponent that classifies them
+    check_budget(_total(dynamics.poincare_cost(system, state, t_end, args.section),
+                        dynamics.lyapunov_cost(system, state, t_end)),
+                 t_end, seconds=_budget(args), knob="--max-seconds")
+    if args.out:
+        _check_writable(args.out)
+    warmup()
+    sec = dynamics.poincare(system, state, t_end, args.section)
+    lyap = dynamics.lyapunov(system, state, t_end) if dynamics.needs_lyapunov(sec) else None
+    cls = dynamics.classify(sec, lyap)
+    if args.out:
+        _write(args.out, sec.to_csv)
+    info = {
+        "section": sec.section,
+        "coordinates": list(sec.coordinates),
+        "points": sec.points.tolist(),
+        "times": sec.times.tolist(),
+        "n_returns": sec.n_returns,
+        "n_distinct": sec.n_distinct(),
+        "distinct_rtol": dynamics.DISTINCT_RTOL,
+        "classification": cls.kind,
+        "classification_reason": cls.reason,
+        "lambda_per_s": None if lyap is None else lyap.lambda_per_s,
+        "spread": None if lyap is None else lyap.spread_per_s,
+        "method": sec.method,
+        "status": sec.result.status,
+        "seconds": sec.seconds,
+        "lyapunov_seconds": None if lyap is None else lyap.seconds,
+        "parameters": params,
+    }
+    if args.json:
+        print(json.dumps(analysis.json_safe(info)))
+        return 0
+    a, b = sec.coordinates
+    print(f"Poincaré section {sec.section} (upward crossings) over {t_end:g} s: "
+          f"{info['n_returns']} returns, {info['n_distinct']} distinct "
+          f"(to {dynamics.DISTINCT_RTOL:g} of the amplitude); points ({a}, {b})")
+    print(f"classification: {cls.kind} — {cls.reason}")
+    print(f"located by: {sec.method}; {sec.seconds * 1e3:.1f} ms"
+          + ("" if lyap is None else f", Lyapunov exponent {lyap.seconds:.2f} s"))
+    if args.out:
+        print(f"wrote {args.out}")
+    return 0
+
+
+def _horizon_points(system, state, t_end) -> int:
+    """Output instants of the predictability runs: 8 per period of the fastest
+    motion (the horizon's resolution), 2001 to 200 001."""
+    f = estimate_cost(system, t_end, 2, state).frequency_hz
+    return int(min(max(8 * f * t_end + 1, 2001), 200_001))
+
+
+def _cmd_lyapunov(args) -> int:
+    from . import dynamics
+
+    params, system, state = _long_run(args, LYAPUNOV_T_END)
+    t_end = params["t_end"]
+    n = _horizon_points(system, state, t_end)
+    one = estimate_cost(system, t_end, n, state)
+    check_budget(_total(dynamics.lyapunov_cost(system, state, t_end), one, one),
+                 t_end, seconds=_budget(args), knob="--max-seconds")
+    warmup()
+    lyap = dynamics.lyapunov(system, state, t_end)
+    horizon = dynamics.predictability_horizon(system, state, t_end, n_points=n)
+    info = {
+        "lambda_per_s": lyap.lambda_per_s,
+        "spread": lyap.spread_per_s,
+        "predictability_horizon_s": horizon,
+        "regular_bound_per_s": lyap.regular_bound_per_s,
+        "segments": int(lyap.t.size),
+        "tau_s": {"min": float(lyap.tau_s.min()) if lyap.tau_s.size else None,
+                  "max": float(lyap.tau_s.max()) if lyap.tau_s.size else None},
+        "rel_perturbation": lyap.rel_perturbation,
+        "t_reached": lyap.t_reached,
+        "status": lyap.status,
+        "message": lyap.message,
+        "seconds": lyap.seconds,
+        "parameters": params,
+    }
+    if args.json:
+        print(json.dumps(analysis.json_safe(info)))
+        return 0
+    lam = info["lambda_per_s"]
+    print(f"largest Lyapunov exponent: {lam:.4g} 1/s (spread over the last half "
+          f"{info['spread']:.2g} 1/s; a regular motion shows at most "
+          f"{info['regular_bound_per_s']:.2g} 1/s over {lyap.t_reached:g} s)")
+    print(f"{info['segments']} renormalisations every {info['tau_s']['min']:.3g}–"
+          f"{info['tau_s']['max']:.3g} s, perturbation {lyap.rel_perturbation:g}; "
+          f"{lyap.seconds:.2f} s")
+    print("predictability horizon: " + ("none within the run" if horizon is None
+                                        else f"{horizon:.3g} s"))
+    if lyap.message:
+        print(f"note: {lyap.message}")
+    return 0
+
+
+def parse_range(text: str, name: str = "--theta-dot0") -> list[float]:
+    """``START:STOP:COUNT`` (COUNT values, both ends included) or ``v1,v2,...``."""
+    from .dynamics import MAX_BACKBONE
+    try:
+        if ":" in text:
+            parts = text.split(":")
+            if len(parts) != 3:
+                raise ValueError
+            start, stop, count = float(parts[0]), float(parts[1]), int(parts[2])
+            if not 1 <= count <= MAX_BACKBONE:
+                raise ValueError(f"{name}: COUNT must be from 1 to {MAX_BACKBONE}, got {count}")
+            values = [start] if count == 1 else [start + (stop - start) * i / (count - 1)
+                                                 for i in range(count)]
+        else:
+            values = [float(v) for v in text.split(",")]
+    except ValueError as e:
+        if str(e).startswith(name):
+            raise
+        raise ValueError(f"{name} must look like START:STOP:COUNT or v1,v2,...; "
+                         f"got {text!r}") from None
+    if not all(math.isfinite(v) for v in values):
+        raise ValueError(f"{name}: values must be finite, got {text!r}")
+    return values
+
+
+def _cmd_backbone(args) -> int:
+    from . import dynamics
+
+    values = parse_range(args.theta_dot0_range)
+    params = resolve_parameters(args)
+    t_end = dynamics.BACKBONE_T_END if args.t_end is None else params["t_end"]
+    params["t_end"] = t_end
+    params.pop("theta_dot0", None)
+    system, state = build(params)
+    for v in values:   # each impact in the plausible range, before anything runs
+        build({**params, "theta_dot0": v})
+    check_budget(dynamics.backbone_cost(system, state, values, t_end=t_end), t_end,
+                 seconds=_budget(args), knob="--max-seconds")
+    warmup()
+    bb = dynamics.backbone(system, state, values, t_end=t_end)
+    info = {**bb.as_dict(), "parameters": params}
+    if args.json:
+        print(json.dumps(analysis.json_safe(info)))
+        return 0
+    fmt = lambda f: "—" if f is None else f"{f:.5g}"  # noqa: E731
+    print(f"backbone: dominant frequencies over {t_end:g} s runs")
+    print(f"{'θ̇0 [rad/s]':>12} {'E0 [J]':>11} {'f_u [Hz]':>10} {'f_θ [Hz]':>10}  status")
+    for v, e, fu, ft, st in zip(info["theta_dot0"], info["energy_J"], info["f_u_hz"],
+                                info["f_theta_hz"], info["status"]):
+        print(f"{v:>12.5g} {e:>11.5g} {fmt(fu):>10} {fmt(ft):>10}  {st}")
+    return 0
+
+
 def _add_budget(p) -> None:
     p.add_argument("--max-seconds", dest="max_seconds", type=float, default=CLI_SECONDS,
                    help=f"refuse a run estimated to need more solver time [s] than this "
@@ -313,6 +500,36 @@ def make_parser() -> argparse.ArgumentParser:
     fl.add_argument("--points", type=int, default=201)
     fl.add_argument("--out", required=True, help="CSV file: displacement_m,load_N")
     fl.set_defaults(func=_cmd_flange)
+    from .dynamics import SECTIONS
+    pc = sub.add_parser("poincare", conflict_handler="resolve",
+                        help="Poincaré section of a long motion, classified")
+    add_model_arguments(pc)
+    pc.add_argument("--t-end", dest="t_end", type=float,
+                    help=f"simulated time [s] (default {POINCARE_T_END:g})")
+    pc.add_argument("--section", choices=list(SECTIONS), default="delta2",
+                    help="delta2: δ2 = 0 with δ̇2 > 0 (default); delta1; theta: θ = 0, θ̇ > 0")
+    pc.add_argument("--json", action="store_true", help="print one JSON object")
+    pc.add_argument("--out", help="write the crossing states as CSV")
+    _add_budget(pc)
+    pc.set_defaults(func=_cmd_poincare)
+    ly = sub.add_parser("lyapunov", conflict_handler="resolve",
+                        help="largest Lyapunov exponent and the predictability horizon")
+    add_model_arguments(ly)
+    ly.add_argument("--t-end", dest="t_end", type=float,
+                    help=f"simulated time [s] (default {LYAPUNOV_T_END:g})")
+    ly.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_budget(ly)
+    ly.set_defaults(func=_cmd_lyapunov)
+    bb = sub.add_parser("backbone", conflict_handler="resolve",
+                        help="dominant frequencies of u and θ against the impact θ̇0")
+    add_model_arguments(bb)
+    bb.add_argument("--theta-dot0", dest="theta_dot0_range", required=True,
+                    help="the impacts [rad/s]: START:STOP:COUNT or v1,v2,...")
+    bb.add_argument("--t-end", dest="t_end", type=float,
+                    help="simulated time of each run [s] (default 2)")
+    bb.add_argument("--json", action="store_true", help="print one JSON object")
+    _add_budget(bb)
+    bb.set_defaults(func=_cmd_backbone)
     pre = sub.add_parser("presets", help="list the article's parameter sets")
     pre.add_argument("--json", action="store_true")
     pre.set_defaults(func=_cmd_presets)

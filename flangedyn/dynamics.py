@@ -1052,9 +1052,10 @@ class Classification:
 def needs_lyapunov(section: PoincareSection) -> bool:
     """Whether `classify` needs a Lyapunov exponent for this section: enough returns,
     too many distinct points for a periodic motion."""
-    n, k = section.n_returns, section.n_distinct()
-    return (section.result.ok and n >= MIN_RETURNS
-            and not k <= min(PERIODIC_MAX_POINTS, n // 2))
+    n = section.n_returns
+    if not section.result.ok or section.system.damping > 0 or n < MIN_RETURNS:
+        return False
+    return not section.n_distinct() <= min(PERIODIC_MAX_POINTS, n // 2)
 
 
 def classify(section: PoincareSection, lyap: Lyapunov | None = None) -> Classification:
@@ -1062,8 +1063,9 @@ def classify(section: PoincareSection, lyap: Lyapunov | None = None) -> Classifi
 
     The rule, in order:
 
-    1. **undetermined** if the motion escaped or failed, or returned fewer than
-       `MIN_RETURNS` (16) times;
+    1. **undetermined** if the motion escaped or failed, is damped (it decays to
+       rest: nothing to classify), or returned fewer than `MIN_RETURNS` (16)
+       times;
     2. **periodic** if the returns fall on at most ``min(16, n/2)`` distinct points
        (to `DISTINCT_RTOL` = 1e-9 of the amplitude): each is revisited;
     3. otherwise the largest Lyapunov exponent ``lyap`` of the same motion
@@ -1079,6 +1081,9 @@ def classify(section: PoincareSection, lyap: Lyapunov | None = None) -> Classifi
     if not r.ok:
         return Classification("undetermined", f"the motion did not run its course ({r.status}: "
                               f"{r.message})")
+    if section.system.damping > 0:
+        return Classification("undetermined", "a damped motion decays to rest: the "
+                              "classification is for the undamped model")
     if n < MIN_RETURNS:
         return Classification("undetermined", f"{n} returns to the {section.section} section, "
                               f"fewer than {MIN_RETURNS}: lengthen t_end"
