@@ -130,3 +130,108 @@ def test_generic_direction_is_generic():
     n = np.asarray(GENERIC_DIRECTION)
     assert n.shape == (4,) and np.all(n != 0)
     assert len({abs(v) for v in n}) == 4
+
+
+# ---------------------------------------------------------------------------
+# The largest Lyapunov exponent
+
+from flangedyn.dynamics import lyapunov, lyapunov_cost, regular_bound  # noqa: E402
+from flangedyn.presets import PRESETS  # noqa: E402
+
+
+def test_chaotic_bilinear_has_a_clearly_positive_exponent():
+    s = stiff_bilinear()
+    lyap = lyapunov(s, IMPACT, 10.0)
+    assert lyap.status == "ok" and lyap.saturated == 0
+    lam = lyap.lambda_per_s
+    assert lam > 10.0 and lyap.spread_per_s < 0.5 * lam
+    assert lam > 10 * lyap.regular_bound_per_s
+    # the exponent and the horizon are two views of the same growth: a 1e-9
+    # perturbation reaches 10 % after about ln(1e8)/λ
+    h = predictability_horizon(s, IMPACT, 2.0, n_points=8001)
+    assert 0.4 < h * lam / math.log(1e8) < 2.5
+    # another generic direction, the same exponent (within its spread)
+    other = lyapunov(s, IMPACT, 10.0, direction=(0.3, 0.7, -0.5, 0.2))
+    assert abs(other.lambda_per_s - lam) < 0.25 * lam
+
+
+@pytest.mark.parametrize("name", ["fig13", "fig26"])
+def test_uncoupled_presets_have_a_zero_exponent(name):
+    p = PRESETS[name]
+    lyap = lyapunov(p.system(), p.initial(), 100.0)
+    assert lyap.status == "ok"
+    assert abs(lyap.lambda_per_s) < 0.05 and lyap.lambda_per_s < lyap.regular_bound_per_s
+    # a linear (phase-drift) separation: the total growth over 100 s is modest
+    assert lyap.lambda_per_s * lyap.t_reached < math.log(1e3)
+
+
+def test_linear_springs_have_a_zero_exponent():
+    s = fd.System(1000.0, 2500.0, 1.0, fd.make_spring("linear"))
+    lyap = lyapunov(s, fd.State(0.001, 0.0, 0.0, 1.0), 50.0)
+    assert abs(lyap.lambda_per_s) < 0.02
+
+
+def test_renormalisation_keeps_the_perturbation_linear():
+    s = stiff_bilinear()
+    lyap = lyapunov(s, IMPACT, 5.0)
+    assert lyap.t[-1] == pytest.approx(5.0)
+    np.testing.assert_allclose(np.cumsum(lyap.tau_s), lyap.t)
+    # each accepted segment grew by less than 1e5 (the linear regime)
+    grow = np.diff(np.concatenate(([0.0], lyap.running * lyap.t)))
+    assert np.all(grow < math.log(1e5))
+    fixed = lyapunov(s, IMPACT, 5.0, tau=0.05)
+    np.testing.assert_allclose(fixed.tau_s[:-1], 0.05)
+    assert abs(fixed.lambda_per_s - lyap.lambda_per_s) < 0.25 * lyap.lambda_per_s
+
+
+def test_escape_stops_the_exponent():
+    s = PRESETS["fig13"].system()
+    lyap = lyapunov(s, fd.State(theta_dot=200.0), 1.0)
+    assert lyap.status == "escaped" and "escaped" in lyap.message
+
+
+def test_regular_bound():
+    assert regular_bound(10.0, 100.0) == pytest.approx(math.log1p(2 * math.pi * 1000) / 100)
+    assert regular_bound(10.0, 0.0) == math.inf
+
+
+@pytest.mark.parametrize("kw, needle", [
+    ({"tau": 1e-9}, "tau"),
+    ({"max_segments": 1}, "max_segments"),
+    ({"rel_perturbation": 1.0}, "rel_perturbation"),
+    ({"direction": (0, 0, 0, 0)}, "direction"),
+])
+def test_lyapunov_bad_arguments(kw, needle):
+    with pytest.raises(ValueError, match=needle):
+        lyapunov(stiff_bilinear(), IMPACT, 1.0, **kw)
+
+
+def test_lyapunov_at_rest_is_refused():
+    with pytest.raises(ValueError, match="rest"):
+        lyapunov(stiff_bilinear(), fd.State(), 1.0)
+
+
+def test_lyapunov_cost_bounds_the_segments():
+    s = stiff_bilinear()
+    c = lyapunov_cost(s, IMPACT, 100.0)
+    one = fd.estimate_cost(s, 100.0, 2, IMPACT)
+    assert c.seconds > 2 * one.seconds and c.switches == 2 * one.switches
+
+
+def test_lyapunov_cli_json():
+    import json
+    import subprocess
+    import sys
+    proc = subprocess.run([sys.executable, "-m", "flangedyn.cli", "lyapunov", "--preset", "fig22",
+                           "--b", str(19_045e3 * 1000), "--t-end", "5", "--json"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    info = json.loads(proc.stdout)
+    for key in ("lambda_per_s", "spread", "predictability_horizon_s", "regular_bound_per_s",
+                "segments", "status", "parameters"):
+        assert key in info
+    assert info["lambda_per_s"] > 10 and 0 < info["predictability_horizon_s"] < 2
+    assert info["parameters"]["b"] == 19_045e3 * 1000
+    bad = subprocess.run([sys.executable, "-m", "flangedyn.cli", "lyapunov", "--preset", "fig22",
+                          "--t-end", "nan"], capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1
