@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 from bokeh.core.properties import value
-from bokeh.models import ColumnDataSource, GlyphRenderer, Legend, LegendItem, Range1d
+from bokeh.models import (ColumnDataSource, CustomJSHover, CustomJSTickFormatter, GlyphRenderer,
+                          Legend, LegendItem, Range1d, Span)
 from bokeh.plotting import figure
 
 #: Okabe–Ito: the colour-blind-safe palette, and the only colours the dashboard uses
@@ -25,6 +26,10 @@ MODEL_COLORS = {"linear": C["black"], "bilinear": C["blue"], "quadratic": C["ora
 #: the curves of one plot, in order (u, θ; a study's f_u, f_θ; δ1, δ2 take the last two)
 FIRST, SECOND, THIRD = C["black"], C["vermillion"], C["blue"]
 MEASURED = C["sky"]
+#: a spring drawn in tension / in compression (the mechanism, the zone pictures)
+TENSION, COMPRESSION = C["vermillion"], C["sky"]
+#: the instant being shown: the cursor line in the time plots, the dot on the planes
+CURSOR = "#333333"
 #: categories without a meaning of their own (e.g. zone sequences): Okabe–Ito, then greys
 CATEGORY_COLORS = [C[k] for k in ("blue", "orange", "green", "purple", "sky", "vermillion",
                                   "yellow", "black")] + ["#999999", "#666666", "#BBBBBB",
@@ -36,6 +41,68 @@ SWITCH_T_FORMAT = "{0.000000}"
 
 TOOLS = "pan,wheel_zoom,box_zoom,reset,save"
 
+#: display units: the data stay SI (the browser's sources, the CSV and the JSON); an
+#: axis or a tooltip shows a length in mm and an angle in mrad by scaling what it prints
+MM = MRAD = 1e3
+
+#: one tick format for every axis: the decimals the tick spacing needs (all ticks of
+#: an axis with the same number of them), a true minus sign, exponent notation only
+#: for numbers too large or small to read (|x| >= 1e5 or < 1e-3)
+_TICK_JS = """
+const k = scale;
+const step = ticks.length > 1 ? Math.abs(ticks[1] - ticks[0]) * k : Math.abs(tick * k) || 1;
+const big = Math.max(...ticks.map((v) => Math.abs(v * k)));
+let v = tick * k;
+if (Math.abs(v) < step * 1e-6) v = 0;
+let s;
+if (big >= 1e5 || (big > 0 && big < 1e-3)) {
+  const d = Math.max(0, Math.min(6, Math.ceil(Math.log10(big / step) - 1e-9)));
+  s = v === 0 ? "0" : v.toExponential(d);
+} else {
+  s = v.toFixed(Math.max(0, Math.min(9, -Math.floor(Math.log10(step) + 1e-9))));
+}
+return s.replace("-", "\u2212");
+"""
+
+
+def ticks(scale: float = 1.0) -> CustomJSTickFormatter:
+    """The house tick format, printing ``scale`` × the data value (MM, MRAD)."""
+    return CustomJSTickFormatter(args={"scale": scale}, code=_TICK_JS)
+
+
+def scaled_hover(scale: float = 1.0, digits: int = 4) -> CustomJSHover:
+    """A tooltip value printed as ``scale`` × the data value, ``digits`` significant."""
+    return CustomJSHover(args={"scale": scale, "digits": digits},
+                         code="return Number((value * scale).toPrecision(digits)).toString()"
+                              ".replace('-', '\u2212')")
+
+
+def cursor_span(p, name: str) -> Span:
+    """The vertical line at the instant shown (``fd-cursor-…``): the player moves it in
+    the browser, on the overlay layer, so that a frame repaints no curve."""
+    span = Span(location=0.0, dimension="height", line_color=CURSOR, line_width=1.5,
+                line_alpha=0.9, level="overlay", name=name)
+    p.add_layout(span)
+    return span
+
+
+#: font sizes: the standard ones and, for a projector, presentation mode's
+FONTS = {False: dict(ticks="11px", axis="13px", title="12pt", legend="12px"),
+         True: dict(ticks="16px", axis="17px", title="17px", legend="16px")}
+
+
+def set_fonts(p, present: bool) -> None:
+    """The figure's tick, axis label, title and legend fonts for ``present`` mode."""
+    f = FONTS[bool(present)]
+    for ax in (*p.xaxis, *p.yaxis):
+        ax.major_label_text_font_size = f["ticks"]
+        ax.axis_label_text_font_size = f["axis"]
+    if p.title is not None:
+        p.title.text_font_size = f["title"]
+    for leg in p.legend:
+        leg.label_text_font_size = f["legend"]
+        leg.title_text_font_size = f["legend"]
+
 
 def make_figure(name: str, **kw):
     """A figure in the house style: the standard tools, full width, no logo."""
@@ -43,7 +110,14 @@ def make_figure(name: str, **kw):
     kw.setdefault("sizing_mode", "stretch_width")
     p = figure(name=name, **kw)
     p.toolbar.logo = None
-    p.title.text_font_size = "12pt"
+    p.title.text_font_size = FONTS[False]["title"]
+    return p
+
+
+def set_ticks(p, x: float = 1.0, y: float = 1.0):
+    """The house tick format on ``p``'s axes, printing x × and y × the data (MM, MRAD)."""
+    p.xaxis.formatter = ticks(x)
+    p.yaxis.formatter = ticks(y)
     return p
 
 

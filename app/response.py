@@ -20,8 +20,9 @@ from flangedyn.analysis import zone_modes
 from flangedyn.system import ZONE_NAMES, ZONE_SPRINGS
 
 from .measured import MeasuredOverlay
-from .plotting import (FIRST, SECOND, SWITCH_T_FORMAT, T_FORMAT, THIRD, ZONE_COLORS,
-                       FollowRange, following, lean, legend, make_figure, nan_row, swatch)
+from .plotting import (CURSOR, FIRST, MM, MRAD, SECOND, SWITCH_T_FORMAT, T_FORMAT, THIRD,
+                       ZONE_COLORS, FollowRange, cursor_span, following, lean, legend,
+                       make_figure, nan_row, scaled_hover, set_fonts, set_ticks, swatch)
 from .state import FlangeState
 
 MAX_PLOT_POINTS = 4000
@@ -51,14 +52,16 @@ def update_response(src: ColumnDataSource, res, generation: int) -> None:
     src.tags = [generation]
 
 
-#: the time histories: name, the two curves (column, label, colour), y label, title
+#: the time histories: name, the two curves (column, label, colour), y label, title,
+#: the scale the axis prints (the data stay SI: lengths are shown in mm)
 TIME_PLOTS = [
-    ("displacement", [("u", "u [m]", FIRST), ("Ltheta", "L·θ [m]", SECOND)], "u, L·θ [m]",
-     "displacement (θ drawn as L·θ so both share a scale)"),
+    ("displacement", [("u", "u [mm]", FIRST), ("Ltheta", "L·θ [mm]", SECOND)], "u, L·θ [mm]",
+     "displacement (θ drawn as L·θ so both share a scale)", MM),
     ("velocity", [("u_dot", "u̇ [m/s]", FIRST), ("Ltheta_dot", "L·θ̇ [m/s]", SECOND)],
-     "u̇, L·θ̇ [m/s]", "velocity (θ drawn as L·θ so both share a scale)"),
-    ("springs", [("delta1", "δ1 [m]", SECOND), ("delta2", "δ2 [m]", THIRD)],
-     "δ1, δ2 [m]", "spring deformations (+ = tension); strip: the zone, edges at the switches"),
+     "u̇, L·θ̇ [m/s]", "velocity (θ drawn as L·θ so both share a scale)", 1.0),
+    ("springs", [("delta1", "δ1 [mm]", SECOND), ("delta2", "δ2 [mm]", THIRD)],
+     "δ1, δ2 [mm]", "spring deformations (+ = tension); strip: the zone, edges at the switches",
+     MM),
 ]
 
 
@@ -85,8 +88,8 @@ class TimeView(pn.viewable.Viewer):
                                    for f in self.figures], self.measured,
                                  css_classes=["fd-time"], sizing_mode="stretch_width")
 
-    def _plot(self, name, curves, ylabel, title):
-        p = make_figure(f"fd-time-{name}", height=230 if name == "springs" else 190,
+    def _plot(self, name, curves, ylabel, title, scale):
+        p = make_figure(f"fd-time-{name}", height=250 if name == "springs" else 210,
                         x_range=self.x_follow.range, title=title)
         p.extra_y_ranges = {"band": Range1d(0, 1)}
         p.quad(left="left", right="right", bottom=0, top=1, color="color", alpha=0.12,
@@ -97,12 +100,18 @@ class TimeView(pn.viewable.Viewer):
         follow = FollowRange()
         p.y_range = follow.range
         self.y_follow.append((follow, [col for col, _, _ in curves]))
-        legend(p, [(label, r) for (_, label, _), r in zip(curves, lines)],
-               location="top_right")
+        # the legend above the frame, never over the curves
+        legend(p, [(label, r) for (_, label, _), r in zip(curves, lines)], place="above",
+               location="top_left", orientation="horizontal")
         p.yaxis.axis_label = ylabel
+        set_ticks(p, 1.0, scale)
+        hover = scaled_hover(scale)
         p.add_tools(HoverTool(tooltips=[("t", f"@t{T_FORMAT} s"),
-                                        *[(label, f"@{col}") for col, label, _ in curves]],
+                                        *[(label, f"@{col}{{custom}}") for col, label, _ in curves]],
+                              formatters={f"@{col}": hover for col, _, _ in curves},
                               mode="vline", renderers=lines[:1]))
+        # the instant the player shows
+        cursor_span(p, f"fd-cursor-{name}")
         return p
 
     def _zone_strip(self, p):
@@ -114,12 +123,17 @@ class TimeView(pn.viewable.Viewer):
         row = nan_row()
         swatches = [LegendItem(label=ZONE_NAMES[z], renderers=[swatch(p, c, source=row)])
                     for z, c in ZONE_COLORS.items()]
-        p.add_layout(Legend(items=swatches,
-                            location="bottom_left", orientation="horizontal", title="zone",
-                            background_fill_alpha=0.7))
+        # below the frame: a legend inside it covered the curves
+        p.add_layout(Legend(items=swatches, location="top_left", orientation="horizontal",
+                            title="zone", title_location="left"), "below")
         p.add_tools(HoverTool(renderers=[strip], tooltips=[
             ("zone", "@zone"), ("from", f"@left{SWITCH_T_FORMAT} s"),
             ("to", f"@right{SWITCH_T_FORMAT} s")]))
+
+    def present(self, on: bool):
+        """Presentation mode's larger type (or the standard back)."""
+        for p in self.figures:
+            set_fonts(p, on)
 
     def update(self, res, generation):
         update_response(self.source, res, generation)
