@@ -377,6 +377,6 @@ def test_a_legend_click_hides_its_curve(page, server):
                " return p.renderers.filter(r => r.data_source && r.data_source.name === 'fd-src-time')"
                ".map(r => [r.glyph.y.field, r.visible]); }")
     assert page.evaluate(visible) == [["u", True], ["Ltheta", True]]
-    page.locator(".fd-time").get_by_text("L·θ [m]", exact=True).first.click()
+    page.locator(".fd-time").get_by_text("L·θ [mm]", exact=True).first.click()
     page.wait_for_function(f"() => ({visible})()[1][1] === false")
     assert page.evaluate(visible) == [["u", True], ["Ltheta", False]]
