@@ -171,6 +171,10 @@ class PhaseView(pn.viewable.Viewer):
     css = param.String(doc="the css class and the figure's name: fd-{css}, fd-{css}-fig")
     boundaries = param.Boolean(default=False, doc="draw δ1 = 0 and δ2 = 0 as dashed lines")
     start_marker = param.Boolean(default=False, doc="mark the initial state")
+    scales = param.Tuple(default=(1.0, 1.0), length=2,
+                         doc="what the axes and tooltips print per unit of the (SI) data")
+    cursor = param.ClassSelector(class_=ColumnDataSource, default=None,
+                                 doc="the player's instant (app/player.py): a dot on the curve")
 
     def __init__(self, **params):
         super().__init__(**params)
@@ -187,16 +191,28 @@ class PhaseView(pn.viewable.Viewer):
             p.add_layout(line)
         (xc, xs, xu), (yc, ys, yu) = self.x, self.y
         r = p.line(xc, yc, source=self.source, color=FIRST, line_width=1.0)
+        marks = []
         if self.start_marker:
             self.start = ColumnDataSource(data={xc: [0.0], yc: [0.0]})
-            marker = p.scatter(xc, yc, source=self.start, size=9, color=SECOND)
-            legend(p, [("start", marker)], location="bottom_right", click_policy="none")
+            marks.append(("start", p.scatter(xc, yc, source=self.start, size=9, color=SECOND)))
+        if self.cursor is not None:
+            # on the overlay layer: the player moves it without repainting the curve
+            marks.append(("now (the player's instant)", p.scatter(
+                xc, yc, source=self.cursor, size=12, fill_color="#ffffff", line_color=CURSOR,
+                line_width=3, level="overlay")))
+        if marks:  # below the frame, never over the curve
+            legend(p, marks, place="below", orientation="horizontal", click_policy="none",
+                   location="top_left")
         p.add_layout(LabelSet(x="x", y="y", text="text", source=self.labels,
                               text_font_size="16pt", text_font_style="bold",
                               text_align="center", text_baseline="middle"))
         self.x_follow, self.y_follow = following(p, padding=0.15)
         p.xaxis.axis_label, p.yaxis.axis_label = self.axis_labels
-        p.add_tools(HoverTool(tooltips=[(xs, f"@{xc} {xu}"), (ys, f"@{yc} {yu}")],
+        set_ticks(p, *self.scales)
+        p.add_tools(HoverTool(tooltips=[(xs, f"@{xc}{{custom}} {xu}"),
+                                        (ys, f"@{yc}{{custom}} {yu}")],
+                              formatters={f"@{xc}": scaled_hover(self.scales[0]),
+                                          f"@{yc}": scaled_hover(self.scales[1])},
                               renderers=[r]))
         self.fig = lean(p)
         self._layout = pn.Column(pn.pane.Bokeh(p, sizing_mode="stretch_width"),
@@ -205,17 +221,23 @@ class PhaseView(pn.viewable.Viewer):
     def update(self, res, generation):
         s = res.system
         xs, ys = getattr(res, self.x[0]), getattr(res, self.y[0])
+        amp = max(np.abs(res.delta1).max(initial=0.0), np.abs(res.delta2).max(initial=0.0),
+                  1e-12)
+        # each axis spans at least a third of what the motion's spring deformations
+        # give it through the plane: a motion flat on one axis (linear springs, pure
+        # rotation: u = 0) gets an axis that shows the zones, not one of ±1e-12 m
+        box = [self.plane(s, a * amp, b * amp) for a in (-1, 1) for b in (-1, 1)]
+        gx = max(abs(float(x)) for x, _ in box) / 3
+        gy = max(abs(float(y)) for _, y in box) / 3
         if self.start_marker:
             x0, y0 = getattr(res.initial, self.x[0]), getattr(res.initial, self.y[0])
             self.start.data = {self.x[0]: [x0], self.y[0]: [y0]}
-            self.x_follow.follow(xs, [x0])
-            self.y_follow.follow(ys, [y0])
+            self.x_follow.follow(xs, [x0], [-gx, gx])
+            self.y_follow.follow(ys, [y0], [-gy, gy])
         else:
-            self.x_follow.follow(xs)
-            self.y_follow.follow(ys)
+            self.x_follow.follow(xs, [-gx, gx])
+            self.y_follow.follow(ys, [-gy, gy])
         # each zone's quadrant of (δ1, δ2), far beyond the motion, through the plane
-        amp = max(np.abs(res.delta1).max(initial=0.0), np.abs(res.delta2).max(initial=0.0),
-                  1e-12)
         big = 1e3 * amp
         corners = [(0, 0), (1, 0), (1, 1), (0, 1)]
         shapes = [self.plane(s, np.array([big * s1 * a for a, _ in corners]),
@@ -227,18 +249,61 @@ class PhaseView(pn.viewable.Viewer):
         for line, along in zip(self.lines, ((0.0, 1.0), (1.0, 0.0))):  # δ1 = 0, δ2 = 0
             dx, dy = self.plane(s, *along)
             line.gradient = dy / dx  # a plane with boundaries has no vertical one
-        # a label inside each zone, at the scale of the motion on each axis
-        span_x = max(abs(v) for px, _ in shapes for v in px)  # big × the plane's scale
-        span_y = max(abs(v) for _, py in shapes for v in py)
-        ext_x = max(np.abs(xs).max(initial=0.0), 1e-6 * span_x)
-        ext_y = max(np.abs(ys).max(initial=0.0), 1e-6 * span_y)
-        where = [self.plane(s, float(s1), float(s2)) for s1, s2 in ZONE_SIGNS.values()]
-        self.labels.data = {"x": [0.8 * ext_x * np.sign(dx) for dx, _ in where],
-                            "y": [0.8 * ext_y * np.sign(dy) for _, dy in where],
+        # a label inside each zone and inside the visible frame: the centre of the
+        # part of the zone the frame shows (the frame holds the origin, where the
+        # four zones meet, so each zone has a part in it)
+        xr, yr = self.x_follow.range, self.y_follow.range
+        frame = (xr.start, xr.end, yr.start, yr.end)
+        where = [_centre(_clip(list(zip(px, py)), frame)) for px, py in shapes]
+        self.labels.data = {"x": [float(x) for x, _ in where], "y": [float(y) for _, y in where],
                             "text": [ZONE_NAMES[z] for z in ZONE_SIGNS]}
+
+    def present(self, on: bool):
+        set_fonts(self.fig, on)
+        self.fig.height = 330 if on else 380
 
     def __panel__(self):
         return self._layout
+
+
+def _clip(poly, frame):
+    """The convex polygon ``poly`` [(x, y)] cut to the rectangle (x0, x1, y0, y1)
+    (Sutherland–Hodgman)."""
+    x0, x1, y0, y1 = frame
+    edges = [(lambda p: p[0] >= x0, lambda a, b: _cut(a, b, 0, x0)),
+             (lambda p: p[0] <= x1, lambda a, b: _cut(a, b, 0, x1)),
+             (lambda p: p[1] >= y0, lambda a, b: _cut(a, b, 1, y0)),
+             (lambda p: p[1] <= y1, lambda a, b: _cut(a, b, 1, y1))]
+    out = [(float(x), float(y)) for x, y in poly]
+    for inside, cut in edges:
+        pts, out = out, []
+        for k, b in enumerate(pts):
+            a = pts[k - 1]
+            if inside(b):
+                if not inside(a):
+                    out.append(cut(a, b))
+                out.append(b)
+            elif inside(a):
+                out.append(cut(a, b))
+    return out
+
+
+def _cut(a, b, axis, v):
+    w = (v - a[axis]) / (b[axis] - a[axis])
+    return (a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1]))
+
+
+def _centre(poly):
+    """The centroid of a polygon [(x, y)] (its mean point if it has no area)."""
+    if not poly:
+        return (0.0, 0.0)
+    x, y = np.array(poly).T
+    cross = x * np.roll(y, -1) - np.roll(x, -1) * y
+    area = cross.sum() / 2
+    if abs(area) < 1e-300:
+        return (float(x.mean()), float(y.mean()))
+    return (float(((x + np.roll(x, -1)) * cross).sum() / (6 * area)),
+            float(((y + np.roll(y, -1)) * cross).sum() / (6 * area)))
 
 
 def _u_theta(system, delta1, delta2):
@@ -248,15 +313,15 @@ def _u_theta(system, delta1, delta2):
 
 #: the two phase planes: one PhaseView each
 PLANES = {
-    "u-theta": dict(x=("theta", "θ", "rad"), y=("u", "u", "m"), plane=_u_theta,
-                    title="u–θ plane (zones I–IV)", axis_labels=("θ [rad]", "u [m]"),
-                    css="u-theta", boundaries=True, start_marker=True),
-    "delta": dict(x=("delta1", "δ1", "m"), y=("delta2", "δ2", "m"),
+    "u-theta": dict(x=("theta", "θ", "mrad"), y=("u", "u", "mm"), plane=_u_theta,
+                    title="u–θ plane (zones I–IV)", axis_labels=("θ [mrad]", "u [mm]"),
+                    css="u-theta", boundaries=True, start_marker=True, scales=(MRAD, MM)),
+    "delta": dict(x=("delta1", "δ1", "mm"), y=("delta2", "δ2", "mm"),
                   plane=lambda system, d1, d2: (d1, d2),
                   title="δ1–δ2 plane (quadrants = zones)",
-                  axis_labels=("δ1 [m] (spring 1, + = tension)",
-                               "δ2 [m] (spring 2, + = tension)"),
-                  css="delta"),
+                  axis_labels=("δ1 [mm] (spring 1, + = tension)",
+                               "δ2 [mm] (spring 2, + = tension)"),
+                  css="delta", scales=(MM, MM)),
 }
 
 
