@@ -325,6 +325,11 @@ PLANES = {
 }
 
 
+def mm(x):
+    """m → mm (rad → mrad); None stays None."""
+    return None if x is None else 1e3 * x
+
+
 def _fmt(x, unit="", digits=4):
     if x is None or (isinstance(x, float) and not math.isfinite(x)):
         return "—"
@@ -345,10 +350,16 @@ class SummaryView(pn.viewable.Viewer):
     """Status, solver, zones, switches, frequencies, modes, energy, amplitudes."""
 
     state = param.ClassSelector(class_=FlangeState)
+    compact = param.Boolean(default=False, doc="presentation mode: the zones, frequencies and "
+                            "amplitudes only; the solver details and the mode table folded away")
 
     def __init__(self, **params):
         super().__init__(**params)
-        self.pane = pn.pane.HTML("", css_classes=["fd-summary"], sizing_mode="stretch_width")
+        # the details fold away in compact mode (a class on the pane, no new HTML)
+        self.pane = pn.pane.HTML("", css_classes=["fd-summary"], sizing_mode="stretch_width",
+                                 stylesheets=[":host(.fd-compact) .fd-details {display: none}"
+                                              " :host(.fd-compact) .fd-summary-body "
+                                              "{font-size: 17px !important}"])
         # the zones' modes depend on m, J, L and the springs only: a step of the
         # impact leaves this HTML unchanged, and an unchanged string is not re-sent
         self.modes = pn.pane.HTML("", css_classes=["fd-modes-pane"], sizing_mode="stretch_width")
@@ -388,17 +399,17 @@ class SummaryView(pn.viewable.Viewer):
         predictable = _predictability(info)
         self.pane.object = f"""
 <div class="fd-summary-body" data-generation="{generation}" style="font-size:14px">
-<p><b>Status:</b> <span class="fd-status" style="color:{status_color}">{html.escape(res.status)}</span>
+<p><span class="fd-details"><b>Status:</b> <span class="fd-status" style="color:{status_color}">{html.escape(res.status)}</span>
  — {html.escape(res.message)}<br>
 <b>Solver:</b> {html.escape(res.solver)}, solve time {res.solve_seconds * 1e3:.3f} ms;
  {energy}<br>
-<b>mL²/J</b> = {info['coupling_mL2_over_J']:.4g}: {coupled}<br>
+<b>mL²/J</b> = {info['coupling_mL2_over_J']:.4g}: {coupled}<br></span>
 <b>Zones visited:</b> <span class="fd-zones">{' → '.join(info['zones_visited'])}</span>;
- {len(sw)} switches{': ' + sw_text if sw else ''}<br>
-<b>Dominant frequency:</b> axial u {_fmt(fd_['u'], 'Hz')} {html.escape(notes['u'])},
- transverse θ {_fmt(fd_['theta'], 'Hz')} {html.escape(notes['theta'])}<br>
-<b>Max amplitudes:</b> |u| {_fmt(mx['u'], 'm')}, |θ| {_fmt(mx['theta'], 'rad')},
- |δ1| {_fmt(mx['delta1'], 'm')}, |δ2| {_fmt(mx['delta2'], 'm')}{predictable}</p>
+ {len(sw)} switches<span class="fd-details">{': ' + sw_text if sw else ''}</span><br>
+<b>Dominant frequency:</b> axial u {_fmt(fd_['u'], 'Hz')} <span class="fd-details">{html.escape(notes['u'])}</span>,
+ transverse θ {_fmt(fd_['theta'], 'Hz')} <span class="fd-details">{html.escape(notes['theta'])}</span><br>
+<b>Max amplitudes:</b> |u| {_fmt(mm(mx['u']), 'mm')}, |θ| {_fmt(mm(mx['theta']), 'mrad')},
+ |δ1| {_fmt(mm(mx['delta1']), 'mm')}, |δ2| {_fmt(mm(mx['delta2']), 'mm')}<span class="fd-details">{predictable}</span></p>
 </div>"""
         self.modes.object = f"""
 <table class="fd-modes" style="border-collapse:collapse;font-size:14px" border="1" cellpadding="4">
@@ -406,6 +417,14 @@ class SummaryView(pn.viewable.Viewer):
 <th>mode shapes{lin}</th></tr>
 {''.join(rows)}
 </table>"""
+
+    @param.depends("compact", watch=True)
+    def _compact(self):
+        self.pane.css_classes = ["fd-summary", *(["fd-compact"] if self.compact else [])]
+        self.modes.visible = not self.compact
+
+    def present(self, on: bool):
+        self.compact = on
 
     def __panel__(self):
         return self._layout
