@@ -1,0 +1,126 @@
+"""Energy: the kinetic energy and each spring's potential energy over time, their sum,
+and the same four at the player's instant as bars.
+
+T = ½ (m u̇² + J θ̇²) and V(δi) are computed on the server from the full-precision
+result (V with ``system.spring.potential(δ, system.formulation)``); the browser
+gets them, like the response, as float32 at the plotted instants.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import panel as pn
+import param
+from bokeh.models import ColumnDataSource, FactorRange, HoverTool, Range1d
+
+from .plotting import (FIRST, SECOND, THIRD, T_FORMAT, FollowRange, cursor_span, lean, legend,
+                       make_figure, set_fonts, set_ticks, ticks)
+from .state import FlangeState
+
+MAX_PLOT_POINTS = 4000
+TOTAL = "#777777"
+#: the bars, left to right: label, source column, colour
+BARS = [("T", "T", FIRST), ("V(δ1)", "V1", SECOND), ("V(δ2)", "V2", THIRD),
+        ("E", "E", TOTAL)]
+
+
+def energies(res) -> dict[str, np.ndarray]:
+    """T, V(δ1), V(δ2) and E = T + V1 + V2 [J] at the result's instants; for a damped
+    system also E + W, W the dampers' work (constant: the energy balance)."""
+    s = res.system
+    T = 0.5 * (s.m * res.u_dot**2 + s.J * res.theta_dot**2)
+    V1 = s.spring.potential(res.delta1, s.formulation)
+    V2 = s.spring.potential(res.delta2, s.formulation)
+    out = {"T": T, "V1": V1, "V2": V2, "E": T + V1 + V2}
+    if s.damping > 0:
+        out["EW"] = out["E"] + res.damper_work
+    return out
+
+
+class EnergyView(pn.viewable.Viewer):
+    """``fd-time-energy``: T, V(δ1), V(δ2) and E over time on the time plots' axis;
+    ``fd-energy-bars``: the four at the player's instant."""
+
+    state = param.ClassSelector(class_=FlangeState)
+    x_range = param.Parameter(doc="the time plots' shared x range")
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.source = ColumnDataSource(name="fd-src-energy", data={
+            k: np.zeros(0, np.float32) for k in ("t", "T", "V1", "V2", "E", "EW")})
+        p = make_figure("fd-time-energy", height=230, x_range=self.x_range or Range1d(0, 1),
+                        title="energy (E = T + V(δ1) + V(δ2))")
+        self.y_follow = FollowRange()
+        p.y_range = self.y_follow.range
+        lines = [p.line("t", col, source=self.source, color=color, line_width=1.2)
+                 for _, col, color in BARS[:3]]
+        total = p.line("t", "E", source=self.source, color=TOTAL, line_width=2.5,
+                       line_dash="dashed")
+        self.balance = p.line("t", "EW", source=self.source, color=TOTAL, line_width=1.5,
+                              line_dash="dotted", visible=False)
+        legend(p, [("T (kinetic)", lines[0]), ("V(δ1)", lines[1]), ("V(δ2)", lines[2]),
+                   ("E", total)], place="above", orientation="horizontal",
+               location="top_left")
+        p.add_tools(HoverTool(tooltips=[("t", f"@t{T_FORMAT} s"), ("T", "@T J"),
+                                        ("V(δ1)", "@V1 J"), ("V(δ2)", "@V2 J"),
+                                        ("E", "@E J")], mode="vline", renderers=[total]))
+        p.xaxis.axis_label, p.yaxis.axis_label = "t [s]", "energy [J]"
+        set_ticks(p)
+        self.cursor = cursor_span(p, "fd-cursor-energy")
+        self.fig = lean(p)
+        # the bars at the player's instant (the player sets "top" in the browser)
+        self.bars = ColumnDataSource(name="fd-src-energy-bars", data={
+            "x": [b[0] for b in BARS], "top": [0.0] * len(BARS),
+            "color": [b[2] for b in BARS]})
+        b = make_figure("fd-energy-bars", height=230, x_range=FactorRange(*[x[0] for x in BARS]),
+                        y_range=Range1d(0, 1), tools="", toolbar_location=None,
+                        title="at the cursor", sizing_mode="fixed", width=230)
+        b.vbar(x="x", top="top", width=0.7, color="color", source=self.bars, level="overlay")
+        b.yaxis.axis_label = "energy [J]"
+        b.yaxis.formatter = ticks()
+        b.xgrid.visible = False
+        self.bar_fig = lean(b)
+        self.note = pn.pane.HTML("", css_classes=["fd-energy-note"], sizing_mode="stretch_width",
+                                 margin=(0, 10))
+        self._layout = pn.Column(
+            pn.FlexBox(pn.pane.Bokeh(p, sizing_mode="stretch_width",
+                                     styles={"flex": "1 1 420px", "min-width": "300px"}),
+                       pn.pane.Bokeh(b, styles={"flex": "0 0 auto"}),
+                       flex_wrap="wrap", sizing_mode="stretch_width"),
+            self.note, css_classes=["fd-energy"], sizing_mode="stretch_width")
+
+    def update(self, res, generation):
+        k = max(1, math.ceil(res.t.size / MAX_PLOT_POINTS))
+        e = energies(res)
+        f = np.float32
+        data = {"t": res.t[::k].astype(f), **{c: v[::k].astype(f) for c, v in e.items()}}
+        if "EW" not in data:
+            data["EW"] = np.full(data["t"].size, np.nan, f)
+        self.source.data = data
+        self.source.tags = [generation]
+        self.balance.visible = "EW" in e
+        cols = [e[c] for c in ("T", "V1", "V2", "E")] + ([e["EW"]] if "EW" in e else [])
+        self.y_follow.follow(*cols, [0.0])
+        lo = min(0.0, *(float(np.nanmin(c)) for c in cols if c.size))
+        hi = max(1e-300, *(float(np.nanmax(c)) for c in cols if c.size))
+        hi = hi if math.isfinite(hi) else 1.0
+        self.bar_fig.y_range.update(start=lo * 1.05, end=hi * 1.05)
+        drift = res.energy_drift
+        if res.system.damping > 0:
+            text = (f"damped: E falls by the dampers' work W; E + W (dotted) stays at E0 within "
+                    f"{res.energy_balance_error:.1e} of the energy scale")
+        elif math.isfinite(drift):
+            text = (f"E stays flat: max |E − E0| / E_scale = {drift:.1e} (the summary's energy "
+                    f"drift; E0 = {res.energy0:.4g} J)")
+        else:
+            text = ""
+        self.note.object = f"<span style='font-size:13px'>{text}</span>"
+
+    def present(self, on: bool):
+        set_fonts(self.fig, on)
+        set_fonts(self.bar_fig, on)
+
+    def __panel__(self):
+        return self._layout
