@@ -8,14 +8,19 @@ Serve from the repository root with ``python -m panel serve app/dashboard.py``
 from __future__ import annotations
 
 import io
+import math
 import pathlib
 import time
 
 import panel as pn
 import param
+from bokeh.models import CustomJS
 
 from app.compare import CompareView
+from app.energy import EnergyView
 from app.flange_view import FlangeView
+from app.mechanism import MechanismView
+from app.player import PageMode, Player, cursor_source
 from app.state import CUSTOM, FlangeState, coefficient_label, free_session_memory
 from app.studies import StudiesView
 from app.response import PLANES, PhaseView, SummaryView, TimeView, response_source
@@ -73,9 +78,23 @@ class FlangeApp(pn.viewable.Viewer):
         if self._doc is not None and self._doc.session_context is not None:
             st.scheduler = self._schedule
         src = response_source()
-        self.views = [TimeView(state=st, source=src),
-                      *[PhaseView(state=st, source=src, **PLANES[k]) for k in ("u-theta", "delta")],
-                      SummaryView(state=st)]
+        cursor = cursor_source()  # the player's instant, set in the browser
+        self.time_view = TimeView(state=st, source=src)
+        self.planes = [PhaseView(state=st, source=src, cursor=cursor, **PLANES[k])
+                       for k in ("u-theta", "delta")]
+        self.summary = SummaryView(state=st)
+        self.mechanism = MechanismView(state=st)
+        self.energy = EnergyView(state=st, x_range=self.time_view.x_follow.range)
+        self.views = [self.time_view, *self.planes, self.summary, self.mechanism, self.energy]
+        self.player = Player()
+        self.page_mode = PageMode()
+        self.page_mode.param.watch(self._present, "present")
+        # a click in the u–θ plane starts the motion there: the browser tells the
+        # player to play the new run from its start, the server sets (u0, θ0)
+        uth = self.planes[0].fig
+        uth.js_on_event("tap", CustomJS(
+            code="document.dispatchEvent(new CustomEvent('fd-restart'))"))
+        uth.on_event("tap", self._tap)
         self._build_controls()
         st.param.watch(self._redraw, "generation")
         st.param.watch(self._model_changed, "model")
@@ -218,19 +237,52 @@ class FlangeApp(pn.viewable.Viewer):
     def _json(self):
         return io.StringIO(self.state.summary_json())
 
+    def _tap(self, event):
+        """(u0, θ0) = the clicked point, to the resolution of a pixel or so (no float
+        noise in the fields or the URL)."""
+        xr, yr = self.planes[0].x_follow.range, self.planes[0].y_follow.range
+
+        def snap(v, lo, hi):
+            q = 10.0 ** math.floor(math.log10(max(abs(hi - lo), 1e-300) / 500))
+            return float(f"{round(v / q) * q:.12g}")
+        if event.x is None or event.y is None:
+            return
+        self.state.param.update(theta0=snap(event.x, xr.start, xr.end),
+                                u0=snap(event.y, yr.start, yr.end))
+
+    def _present(self, *_):
+        on = self.page_mode.present
+        with pn.io.hold(self._doc):
+            for v in (*self.views, self.player):
+                if hasattr(v, "present"):
+                    v.present(on)
+            self.player.css_classes = ["fd-player", *(["fd-present"] if on else [])]
+            card = getattr(self, "_modes_card", None)
+            if card is not None:
+                card.visible = not on
+
     # ---- layout ---------------------------------------------------------------
     def __panel__(self):
-        time_v, uth, dl, summ = self.views
+        time_v, summ = self.time_view, self.summary
         about = pn.Row(pn.pane.Markdown(MODEL_TEXT, sizing_mode="stretch_width"),
                        pn.pane.SVG(str(ASSETS / "schematic.svg"), width=380,
                                    css_classes=["fd-schematic"]),
                        sizing_mode="stretch_width")
-        response = pn.Column(self.message, summ,
-                             pn.Row(uth, dl, sizing_mode="stretch_width"),
-                             time_v,
+        # the motion first: the mechanism beside the u–θ plane, the δ1–δ2 plane
+        # after them (each moves to a row of its own on a narrow screen)
+        tile = dict(styles={"flex": "1 1 340px", "min-width": "0"}, sizing_mode="stretch_width")
+        planes = pn.FlexBox(pn.Column(self.mechanism, **tile),
+                            *[pn.Column(v, **tile) for v in self.planes],
+                            flex_wrap="wrap", css_classes=["fd-planes"],
+                            sizing_mode="stretch_width")
+        response = pn.Column(self.message, self.player, planes, summ.pane, time_v, self.energy,
+                             pn.Card(summ.modes, title="Each zone's stiffnesses, natural "
+                                     "frequencies and mode shapes", collapsed=False,
+                                     css_classes=["fd-modes-card"], sizing_mode="stretch_width"),
                              pn.Card(about, title="About the model", collapsed=True,
                                      sizing_mode="stretch_width"),
                              sizing_mode="stretch_width")
+        self._modes_card = response[-2]
         # The other tabs are built when first opened (most sessions never open
         # them: less memory per session, a faster first render); dynamic: a tab is
         # only rendered while shown. Compare computes only while it is shown.
@@ -263,7 +315,12 @@ class FlangeApp(pn.viewable.Viewer):
             # session slow to build
             sidebar=[pn.Column(*self.sidebar, sizing_mode="stretch_width")],
             main=[self], sidebar_width=380,
+            header=[self.page_mode],
             header_background="#0b3d5c",
+            # a phone lays the page out at its own width (no zoomed-out desktop page)
+            meta_viewport="width=device-width, initial-scale=1",
+            # the page's own rules (phone layout, presentation mode): inline, no request
+            raw_css=[(ASSETS / "dashboard.css").read_text(encoding="utf-8")],
             # no header spinner: a slider step would toggle it twice, each time a
             # message to the page and a repaint, for a step that is done before it
             # shows; anything slow (a study) shows its own progress bar
@@ -277,6 +334,7 @@ def serve_app():
     app = FlangeApp(state=st)
     if pn.state.location is not None:
         pn.state.location.sync(st, {k: k for k in ("preset", *FlangeState.CONTROLS)})
+        pn.state.location.sync(app.page_mode, {"present": "present"})
     return app.template()
 
 

@@ -64,12 +64,22 @@ class Player(pn.custom.JSComponent):
         super().__init__(**params)
 
 
+class Flag(param.Boolean):
+    """A Boolean that a URL sets with present=1 (or true, yes, on)."""
+
+    @classmethod
+    def deserialize(cls, value):
+        if isinstance(value, bool):
+            return value
+        return str(value).strip().lower() in ("1", "true", "yes", "on")
+
+
 class PageMode(pn.custom.JSComponent):
     """The presentation-mode toggle (``fd-present-toggle``) in the header; it marks
     the page (``body.fd-present``, see assets/dashboard.css) and folds the sidebar
     away. On a phone-sized screen it folds the controls above the plots at load."""
 
-    present = param.Boolean(default=False, doc="presentation mode")
+    present = Flag(default=False, doc="presentation mode (the URL's ?present=1)")
 
     _esm = """
 export function render({model}) {
