@@ -346,7 +346,8 @@ def _zones_claim(name: str, said: set[int], *, scan_L: bool = False):
             computed["L_scan"] = scan
             if scan["zone_III_L"]:
                 why += (f" at L = {p.L:g} m; zone III also appears for some L below "
-                        f"{scan['zone_III_upper_edge_m']:.3g} m ({scan['zone_III_windows']})")
+                        f"{scan['zone_III_upper_edge_m']:.3g} m within {scan['t_end_s']:g} s "
+                        f"({scan['zone_III_windows']})")
         return Outcome(verdict, why + ".", computed)
     return check
 
@@ -452,6 +453,7 @@ def _L_scan(ctx: Context, name: str, zone: int = 3) -> dict:
 
         hit = [float(L) for L in grid if visits(L)]
         out = {"L_grid_m": [_g(float(x), 4) for x in (grid[0], grid[-1])],
+               "t_end_s": ctx.settings.t_end,
                "L_grid_points": int(grid.size),
                "zone_III_L": [_g(x, 3) for x in hit],
                "all_four_zones_L": [_g(float(L), 3) for L in grid if all_four(L)],
@@ -472,7 +474,7 @@ def _L_scan(ctx: Context, name: str, zone: int = 3) -> dict:
                     runs.append((grid[start], grid[j]))
                     start = k
             out["zone_III_windows"] = ", ".join(
-                f"L ≈ {a:.2g} m" if a == b else f"L ≈ {a:.2g}-{b:.2g} m" for a, b in runs)
+                f"L ≈ {a:.3g} m" if a == b else f"L ≈ {a:.3g}-{b:.3g} m" for a, b in runs)
         return out
     return ctx.memo(("Lscan", name, zone), compute)
 
@@ -491,7 +493,8 @@ def _never_zone(name: str, zone: int):
             edge = scan["zone_III_upper_edge_m"]
             return Outcome("holds-partly", f"true at L = {p.L:g} m and for every L above "
                            f"{edge:.3g} m (bisection; none above it on the "
-                           f"{scan['L_grid_points']}-point grid to 4 m), "
+                           f"{scan['L_grid_points']}-point grid to 4 m, runs of "
+                           f"{scan['t_end_s']:g} s), "
                            f"but not a property of the law: zone {ZONE_NAMES[zone]} is entered "
                            f"at {scan['zone_III_windows']}.", computed)
         return Outcome("holds", f"zone {ZONE_NAMES[zone]} is never entered for L from 0.2 "

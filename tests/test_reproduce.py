@@ -6,6 +6,7 @@ import math
 import re
 from dataclasses import replace
 from html.parser import HTMLParser
+from pathlib import Path
 
 import pytest
 
@@ -198,3 +199,14 @@ def test_every_claim_carries_its_cases():
         assert c.preset in PRESETS
         assert set(c.presets) <= set(PRESETS)
     assert len({c.id for c in R.CLAIMS}) == len(R.CLAIMS)
+
+
+def test_committed_claims_are_the_full_report():
+    """docs/claims.json is `flangedyn reproduce` (full) output: every claim, the schema."""
+    path = Path(__file__).resolve().parent.parent / "docs" / "claims.json"
+    data = json.loads(path.read_text(encoding="utf-8"))
+    assert [c["id"] for c in data] == [c.id for c in R.CLAIMS]
+    for c in data:
+        assert set(KEYS) <= set(c) and c["verdict"] in R.VERDICTS
+    periodic = next(c for c in data if c["id"] == "periodic")
+    assert periodic["computed"]["t_long_s"] == R.FULL.t_long
