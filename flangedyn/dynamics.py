@@ -715,8 +715,9 @@ def poincare(system: System, initial: State, t_end: float, section: str = "delta
       same trajectory) evaluates the dense output at those instants, and a
       Taylor step from the equations of motion puts each state on the section.
       As accurate as the integration (rtol 1e-12): against solve_ivp(DOP853,
-      rtol 1e-13) with events, crossing instants agree to ~1e-11 s and states to
-      ~1e-9 of the amplitude over the first seconds (tests/test_poincare.py).
+      rtol 1e-13) with events, crossing instants agree to ~1e-12 s and states to
+      ~1e-11 of the amplitude over 3 s (tests/test_poincare.py asserts 1e-11 s
+      and 1e-9).
 
     Cost: one run (exact solvers) or two, plus O(n) array work.
 
