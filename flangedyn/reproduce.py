@@ -1299,17 +1299,24 @@ FIGURES: list[Figure] = [
            _fig_sections, ""),
 ]
 
-#: the report's sections: group -> (title, the cases whose parameters it shows)
-GROUPS: dict[str, tuple[str, tuple[str, ...]]] = {
-    G_MODEL: ("Sections 5–6 (Figs. 11, 21): the model and its solution", ("fig12", "fig13",
-                                                                          "fig17", "fig22")),
-    G12: ("Fig. 12: linear springs", ("fig12",)),
-    G13: ("Figs. 13–16: quadratic law, uncoupled (mL² = J)", ("fig13", "fig16")),
-    G17: ("Figs. 17–20: quadratic law, inertially coupled (mL² ≠ J)", ("fig17", "fig20")),
-    G22: ("Figs. 21–25: bilinear springs", ("fig22",)),
-    G26: ("Figs. 26–29: cubic law, uncoupled", ("fig26", "fig29")),
-    G30: ("Figs. 30–33: cubic law, coupled", ("fig30", "fig33")),
-    G_ALL: ("Every case (conclusions, §8): periodic, stable, the test", tuple(_presets.PRESETS)),
+#: the report's sections: group -> (title, the cases whose parameters it shows, a note)
+GROUPS: dict[str, tuple[str, tuple[str, ...], str]] = {
+    G_MODEL: ("Sections 5–6 (Figs. 11, 21): the model and its solution",
+              ("fig12", "fig13", "fig17", "fig22"),
+              "Figs. 11 (the two-spring model) and 21 (the article's time-stepping algorithm) "
+              "are diagrams; flangedyn replaces the algorithm by the exact zone-by-zone modal "
+              "solution with exact switch instants (docs/model.md §4)."),
+    G12: ("Fig. 12: linear springs", ("fig12",), ""),
+    G13: ("Figs. 13–16: quadratic law, uncoupled (mL² = J)", ("fig13", "fig16"), ""),
+    G17: ("Figs. 17–20: quadratic law, inertially coupled (mL² ≠ J)", ("fig17", "fig20"), ""),
+    G22: ("Figs. 21–25: bilinear springs", ("fig22",), ""),
+    G26: ("Figs. 26–29: cubic law, uncoupled", ("fig26", "fig29"), ""),
+    G30: ("Figs. 30–33: cubic law, coupled", ("fig30", "fig33"),
+          "The article prints the quadratic a, b for this case (a copy slip); the cubic "
+          "coefficients of Figs. 26–29 are used."),
+    G_ALL: ("Every case (conclusions, §8): periodic, stable, the test", tuple(_presets.PRESETS),
+            "The measured accelerations of the test (§8, Fig. 36) are not in the article's "
+            "text: only the model's side of that comparison can be computed."),
 }
 
 
@@ -1430,9 +1437,11 @@ def render_html(items: list[dict], figures: dict[str, list[str]], ctx: Context,
         "<p>" + ", ".join(f"{_badge(v)} {n}" for v, n in counts.items()) + "</p>",
         f"<details><summary>all claims</summary><table>{summary}</table></details>",
     ]
-    for g, (title, names) in GROUPS.items():
+    for g, (title, names, note) in GROUPS.items():
         items_g = [c for c in items if c["group"] == g]
         parts.append(f'<section id="{g}"><h2>{html.escape(title)}</h2>')
+        if note:
+            parts.append(f'<p class="note">{html.escape(note)}</p>')
         parts.append("<h3>Parameters</h3>" + _params_table(ctx, names))
         for stem in figures.get(g, []):
             cap = next(f.caption for f in FIGURES if f.stem == stem)

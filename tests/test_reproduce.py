@@ -210,3 +210,13 @@ def test_committed_claims_are_the_full_report():
         assert set(KEYS) <= set(c) and c["verdict"] in R.VERDICTS
     periodic = next(c for c in data if c["id"] == "periodic")
     assert periodic["computed"]["t_long_s"] == R.FULL.t_long
+
+
+def test_bad_out_is_one_value_error(tmp_path):
+    """The CLI turns a ValueError into one line and exit 2: --out over a file."""
+    target = tmp_path / "file"
+    target.write_text("x")
+    parser = argparse.ArgumentParser()
+    R.add_arguments(parser)
+    with pytest.raises(ValueError, match="--out"):
+        R.run(parser.parse_args(["--out", str(target), "--quick"]))
