@@ -191,18 +191,20 @@ class PhaseView(pn.viewable.Viewer):
             p.add_layout(line)
         (xc, xs, xu), (yc, ys, yu) = self.x, self.y
         r = p.line(xc, yc, source=self.source, color=FIRST, line_width=1.0)
+        # the start and the player's instant, named in the title (a legend in the
+        # frame would cover the curve)
         marks = []
         if self.start_marker:
             self.start = ColumnDataSource(data={xc: [0.0], yc: [0.0]})
-            marks.append(("start", p.scatter(xc, yc, source=self.start, size=9, color=SECOND)))
+            p.scatter(xc, yc, source=self.start, size=9, color=SECOND)
+            marks.append("● start")
         if self.cursor is not None:
             # on the overlay layer: the player moves it without repainting the curve
-            marks.append(("now (the player's instant)", p.scatter(
-                xc, yc, source=self.cursor, size=12, fill_color="#ffffff", line_color=CURSOR,
-                line_width=3, level="overlay")))
-        if marks:  # below the frame, never over the curve
-            legend(p, marks, place="below", orientation="horizontal", click_policy="none",
-                   location="top_left")
+            p.scatter(xc, yc, source=self.cursor, size=12, fill_color="#ffffff",
+                      line_color=CURSOR, line_width=3, level="overlay")
+            marks.append("○ now")
+        if marks:
+            p.title.text = f"{self.title}  {'  '.join(marks)}"
         p.add_layout(LabelSet(x="x", y="y", text="text", source=self.labels,
                               text_font_size="16pt", text_font_style="bold",
                               text_align="center", text_baseline="middle"))
