@@ -533,6 +533,11 @@ def make_parser() -> argparse.ArgumentParser:
     pre = sub.add_parser("presets", help="list the article's parameter sets")
     pre.add_argument("--json", action="store_true")
     pre.set_defaults(func=_cmd_presets)
+    from . import reproduce
+    rep = sub.add_parser("reproduce", help="recompute the article's figures and claims, "
+                         "judged by the equations; a self-contained HTML report")
+    reproduce.add_arguments(rep)
+    rep.set_defaults(func=reproduce.run)
     return parser
 
 
