@@ -224,6 +224,11 @@ def legend(p, items, place: str | None = None, **kw) -> Legend:
         entries.append(LegendItem(label=value(label) if isinstance(label, str) else label,
                                   renderers=[stand_in(p, *rs, source=shared)]))
     kw.setdefault("click_policy", "hide")
+    if place is not None:  # outside the frame: a slim strip, no box
+        kw.setdefault("margin", 0)
+        kw.setdefault("padding", 2)
+        kw.setdefault("border_line_alpha", 0)
+        kw.setdefault("background_fill_alpha", 0)
     leg = Legend(items=entries, **kw)
     if place is None:
         p.add_layout(leg)

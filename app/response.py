@@ -125,7 +125,8 @@ class TimeView(pn.viewable.Viewer):
                     for z, c in ZONE_COLORS.items()]
         # below the frame: a legend inside it covered the curves
         p.add_layout(Legend(items=swatches, location="top_left", orientation="horizontal",
-                            title="zone", title_location="left"), "below")
+                            title="zone", title_location="left", margin=0, padding=2,
+                            border_line_alpha=0), "below")
         p.add_tools(HoverTool(renderers=[strip], tooltips=[
             ("zone", "@zone"), ("from", f"@left{SWITCH_T_FORMAT} s"),
             ("to", f"@right{SWITCH_T_FORMAT} s")]))

@@ -245,11 +245,9 @@ export function render({model, el, view}) {
     const lines = ends.map(([a, b]) => zigzag(a, b, L, g))
     put(M.springs, {xs: lines.map((l) => l[0]), ys: lines.map((l) => l[1]), color: colors})
     const zcolor = row >= 0 ? col(M.zoneTable, "color")[row] : "#333333"
-    const words = tension.map((x) => x ? "tension" : "compression")
     const text = {
       x: [0, L, -L], y: [(g.rest + 0.8) * L, -0.2 * L, -0.2 * L],
-      text: [name ? `zone ${name}` : "", `δ1 ${fmtLength(d1)} (${words[0]})`,
-             `δ2 ${fmtLength(d2)} (${words[1]})`],
+      text: [name ? `zone ${name}` : "", `δ1 ${fmtLength(d1)}`, `δ2 ${fmtLength(d2)}`],
       color: ["#222222", colors[0], colors[1]], bg: [zcolor, "#ffffff", "#ffffff"],
       align: ["center", "center", "center"],
     }
