@@ -40,6 +40,13 @@ def free_session_memory(session_context):
         _LIBC.malloc_trim(0)
 
 CUSTOM = "custom"
+
+
+def clean(x: float) -> float:
+    """``x`` to 12 significant digits: the float noise of a slider's arithmetic or of
+    m·L² gone (1.2000000000000002 -> 1.2, 1440.0000000000005 -> 1440.0), and more
+    digits than any control sets."""
+    return float(f"{x:.12g}") if math.isfinite(x) else x
 _DEFAULT_COEFFS = {name: cls().coefficients for name, cls in fd.SPRING_MODELS.items()}
 
 
@@ -86,6 +93,8 @@ class FlangeState(param.Parameterized):
     CONTROLS = ("model", "a", "b", "c", "formulation", "m", "J", "L", "theta_dot0", "u0",
                 "theta0", "u_dot0", "spring1_only", "delta_dot1_0", "damping", "t_end",
                 "n_points")
+    #: the controls the dashboard sets with a slider (whose steps add float noise)
+    SLIDER_SET = ("m", "J", "L", "theta_dot0")
     MAX_POINTS = 200_001
     MAX_T_END = 120.0
 
@@ -200,7 +209,7 @@ class FlangeState(param.Parameterized):
 
     def make_uncoupled(self) -> None:
         """J = m L²: the mass matrix in spring coordinates becomes diagonal."""
-        self.J = self.m * self.L**2
+        self.J = clean(self.m * self.L**2)
 
     @param.depends("preset", watch=True)
     def _preset_chosen(self):
@@ -213,6 +222,13 @@ class FlangeState(param.Parameterized):
         names = {e.name for e in events}
         self._applying = True
         try:
+            # 1.2000000000000002 from a slider's steps is 1.2: no float noise in the
+            # fields or the URL (only the sliders' values: a fitted coefficient keeps
+            # every digit)
+            noisy = {e.name: clean(e.new) for e in events if e.name in self.SLIDER_SET
+                     and type(e.new) is float and clean(e.new) != e.new}
+            if noisy:
+                self.param.update(**noisy)
             if "model" in names and not names & {"a", "b", "c"}:
                 # a new law starts from the article's coefficients for it
                 self.param.update(**_DEFAULT_COEFFS[self.model])
