@@ -19,6 +19,7 @@ from bokeh.models import CustomJS
 from app.compare import CompareView
 from app.energy import EnergyView
 from app.flange_view import FlangeView
+from app.intro import Intro, model_notes
 from app.mechanism import MechanismView
 from app.player import PageMode, Player, cursor_source
 from app.state import CUSTOM, FlangeState, coefficient_label, free_session_memory
@@ -50,7 +51,8 @@ spring coordinates is diagonal (uncoupled) exactly when mL² = J.
 Linear: closed form; bilinear: exact zone-by-zone modal solution with exact
 switch instants; quadratic and cubic: compiled DOP853 (rtol 1e-12).
 The full equations and where the article is inconsistent (the app shows what
-the equations give, not the article's figures): `docs/model.md`.
+the equations give, not the article's figures):
+<a href="?tab=notes" target="_blank">docs/model.md</a> (the Notes tab).
 """
 
 SLIDERS = {  # name: (label, start, end, step)
@@ -89,6 +91,10 @@ class FlangeApp(pn.viewable.Viewer):
         self.player = Player()
         self.page_mode = PageMode()
         self.page_mode.param.watch(self._present, "present")
+        self.intro = Intro()
+        self.w_intro = pn.widgets.Button(name="Introduction", css_classes=["fd-intro-show"],
+                                         button_type="light", margin=(0, 10))
+        self.w_intro.on_click(lambda e: self._show_intro())
         # a click in the u–θ plane starts the motion there: the browser tells the
         # player to play the new run from its start, the server sets (u0, θ0)
         uth = self.planes[0].fig
@@ -260,6 +266,14 @@ class FlangeApp(pn.viewable.Viewer):
             card = getattr(self, "_modes_card", None)
             if card is not None:
                 card.visible = not on
+            # the introduction is for reading, not for projecting
+            self.intro.visible = not on and not self.intro.dismissed
+
+    def _show_intro(self):
+        self.intro.show()
+        tabs = getattr(self, "_tabs", None)
+        if tabs is not None:
+            tabs.active = 0
 
     # ---- layout ---------------------------------------------------------------
     def __panel__(self):
@@ -275,7 +289,8 @@ class FlangeApp(pn.viewable.Viewer):
                             *[pn.Column(v, **tile) for v in self.planes],
                             flex_wrap="wrap", css_classes=["fd-planes"],
                             sizing_mode="stretch_width")
-        response = pn.Column(self.message, self.player, planes, summ.pane, time_v, self.energy,
+        response = pn.Column(self.message, self.intro, self.player, planes, summ.pane, time_v,
+                             self.energy,
                              pn.Card(summ.modes, title="Each zone's stiffnesses, natural "
                                      "frequencies and mode shapes", collapsed=False,
                                      css_classes=["fd-modes-card"], sizing_mode="stretch_width"),
@@ -289,12 +304,14 @@ class FlangeApp(pn.viewable.Viewer):
         builders = {1: lambda: StudiesView(state=self.state),
                     2: lambda: CompareView(state=self.state),
                     3: lambda: FlangeView(state=self.state,
-                                          on_use=lambda: setattr(tabs, "active", 0))}
+                                          on_use=lambda: setattr(tabs, "active", 0)),
+                    4: model_notes}
         holders = {i: pn.Column(sizing_mode="stretch_width") for i in builders}
         built = {}
         tabs = pn.Tabs(("Response", response), ("Studies", holders[1]), ("Compare", holders[2]),
-                       ("Flange", holders[3]), dynamic=True, css_classes=["fd-tabs"],
-                       sizing_mode="stretch_width")
+                       ("Flange", holders[3]), ("Notes", holders[4]), dynamic=True,
+                       css_classes=["fd-tabs"], sizing_mode="stretch_width")
+        self._tabs = tabs
 
         def opened(event):
             i = event.new
@@ -304,6 +321,10 @@ class FlangeApp(pn.viewable.Viewer):
             if 2 in built:
                 built[2].active = i == 2
         tabs.param.watch(opened, "active")
+        # the docs/model.md link opens the page on its Notes tab (?tab=notes)
+        args = pn.state.session_args if pn.state.curdoc is not None else {}
+        if (args.get("tab") or [b""])[0] == b"notes":
+            tabs.active = 4
         return tabs
 
     def template(self):
@@ -315,7 +336,7 @@ class FlangeApp(pn.viewable.Viewer):
             # session slow to build
             sidebar=[pn.Column(*self.sidebar, sizing_mode="stretch_width")],
             main=[self], sidebar_width=380,
-            header=[self.page_mode],
+            header=[pn.Row(self.page_mode, self.w_intro, margin=0)],
             header_background="#0b3d5c",
             # a phone lays the page out at its own width (no zoomed-out desktop page)
             meta_viewport="width=device-width, initial-scale=1",

@@ -1,0 +1,156 @@
+"""What a class reads first: a short introduction at the top of the Response tab, and
+docs/model.md rendered as the page's Notes tab.
+
+The introduction is shown on a first visit and can be hidden; the browser remembers
+that in localStorage, so a later visit starts without it (the Introduction button
+brings it back). The equations are typeset with KaTeX, which the Panel server
+serves itself (nothing is fetched from a CDN). The zone pictures are drawn by the
+mechanism's own geometry (app/mechanism.py).
+"""
+
+from __future__ import annotations
+
+import pathlib
+
+import panel as pn
+import param
+from panel.viewable import Child
+
+from flangedyn.system import ZONE_NAMES
+
+from .mechanism import zone_picture
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+ASSETS = ROOT / "assets"
+MODEL_MD = ROOT / "docs" / "model.md"
+#: the Notes tab's place among the tabs and the link that opens it in a new window
+NOTES_QUERY = "?tab=notes"
+
+SENTENCES = """
+**A bolted flange joint, as the article models it:** a rigid body (mass m, rotary
+inertia J) stands on two axial springs at ±L, and a transverse impact θ̇0 sets it
+rocking. The springs pull back differently in tension and in compression, so the
+body also rises and sinks as it rocks, and which springs are stretched (the
+**zone**) decides how it moves next.
+
+▶ **Play** shows the motion slowed down (1/50: a 20 Hz swing takes 2.5 s); drag the
+time bar to step through it; **click in the u–θ plane** to start from there. The full
+equations, and where the article is inconsistent:
+<a href="{notes}" target="_blank" class="fd-model-link">docs/model.md</a>.
+"""
+
+EQUATIONS = r"""
+$$\delta_1 = u + L\theta,\qquad \delta_2 = u - L\theta\qquad(+ = \text{tension})$$
+$$m\ddot u = -\bigl(f(\delta_1) + f(\delta_2)\bigr),\qquad
+J\ddot\theta = -L\bigl(f(\delta_1) - f(\delta_2)\bigr)$$
+$$E = \tfrac12\bigl(m\dot u^2 + J\dot\theta^2\bigr) + V(\delta_1) + V(\delta_2) = E_0$$
+"""
+
+ZONE_CAPTIONS = {
+    1: "both springs in tension: the body lifts",
+    2: "spring 1 tension, spring 2 compression: the spring-1 end up",
+    3: "both springs in compression: the body sinks",
+    4: "spring 1 compression, spring 2 tension: the spring-2 end up",
+}
+
+
+def _zones():
+    cards = []
+    for z, caption in ZONE_CAPTIONS.items():
+        cards.append(pn.Column(
+            pn.pane.HTML(zone_picture(z, size=118), margin=0),
+            pn.pane.HTML(f"<div style='font-size:12px;line-height:1.25;width:118px'>"
+                         f"<b>{ZONE_NAMES[z]}</b>: {caption}</div>", margin=0),
+            width=124, margin=(0, 4, 6, 0), css_classes=[f"fd-zone-card-{ZONE_NAMES[z]}"]))
+    return pn.FlexBox(*cards, flex_wrap="wrap", width=260, css_classes=["fd-zone-pictures"])
+
+
+def intro_content():
+    """The introduction's body: two paragraphs, the equations, the schematic and the
+    four zones."""
+    text = pn.Column(
+        pn.pane.Markdown(SENTENCES.format(notes=NOTES_QUERY), margin=(0, 5),
+                         sizing_mode="stretch_width", styles={"font-size": "14px"}),
+        pn.pane.LaTeX(EQUATIONS, renderer="katex", margin=(0, 5),
+                      sizing_mode="stretch_width", styles={"font-size": "13px"},
+                      css_classes=["fd-equations"]),
+        styles={"flex": "1 1 340px", "min-width": "0"}, sizing_mode="stretch_width")
+    schematic = pn.pane.SVG(str(ASSETS / "schematic.svg"), width=300,
+                            css_classes=["fd-schematic"], margin=(0, 5),
+                            styles={"flex": "0 0 auto"})
+    return pn.FlexBox(text, schematic, _zones(), flex_wrap="wrap", gap="6px",
+                      sizing_mode="stretch_width")
+
+
+class Intro(pn.custom.JSComponent):
+    """The introduction (``fd-intro``): shown until hidden, and remembered as hidden
+    in the browser's localStorage (key ``fd-intro-dismissed``)."""
+
+    content = Child()
+    dismissed = param.Boolean(default=False, doc="hidden (by its button, or remembered)")
+
+    _esm = """
+const KEY = "fd-intro-dismissed"
+export function render({model, view}) {
+  const box = document.createElement("div")
+  box.className = "fd-intro-box"
+  const head = document.createElement("div")
+  head.className = "fd-intro-head"
+  const title = document.createElement("strong")
+  title.textContent = "What you are looking at"
+  const hide = document.createElement("button")
+  hide.type = "button"
+  hide.className = "fd-intro-dismiss"
+  hide.textContent = "Got it \u2014 hide this"
+  head.append(title, hide)
+  box.append(head, model.get_child("content"))
+  const shown = () => { view.el.style.display = model.dismissed ? "none" : "" }
+  let stored = null
+  try { stored = window.localStorage.getItem(KEY) } catch (e) {}
+  if (stored === "1" && !model.dismissed) {
+    // a return visit: hidden at once (no flash), and the server told
+    view.el.style.display = "none"
+    model.dismissed = true
+  }
+  hide.addEventListener("click", () => {
+    try { window.localStorage.setItem(KEY, "1") } catch (e) {}
+    model.dismissed = true
+  })
+  model.on("dismissed", shown)
+  return box
+}
+"""
+    _stylesheets = ["""
+.fd-intro-box { border: 1px solid #c8d3dc; border-left: 5px solid #0b3d5c; border-radius: 6px;
+  padding: 6px 10px 4px 10px; background: #f6f9fb; }
+.fd-intro-head { display: flex; align-items: center; justify-content: space-between;
+  gap: 10px; font-size: 16px; margin-bottom: 2px; }
+.fd-intro-dismiss { font-size: 14px; padding: 3px 10px; border-radius: 4px; cursor: pointer;
+  border: 1px solid #0b3d5c; background: white; color: #0b3d5c; }
+"""]
+
+    def __init__(self, **params):
+        params.setdefault("content", intro_content())
+        params.setdefault("css_classes", ["fd-intro"])
+        params.setdefault("sizing_mode", "stretch_width")
+        super().__init__(**params)
+
+    @param.depends("dismissed", watch=True)
+    def _shown(self):
+        self.visible = not self.dismissed
+
+    def show(self):
+        """Bring the introduction back (this session; the browser still remembers it
+        as hidden for the next visit)."""
+        self.dismissed = False
+
+
+def model_notes():
+    """docs/model.md, rendered (the page's Notes tab): the model written out."""
+    text = MODEL_MD.read_text(encoding="utf-8")
+    return pn.Column(
+        pn.pane.Markdown("*This is docs/model.md from the repository, rendered.*",
+                         sizing_mode="stretch_width"),
+        pn.pane.Markdown(text, sizing_mode="stretch_width", css_classes=["fd-model-notes"],
+                         styles={"max-width": "60em"}),
+        sizing_mode="stretch_width")
