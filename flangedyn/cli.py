@@ -507,7 +507,8 @@ def make_parser() -> argparse.ArgumentParser:
     pc.add_argument("--t-end", dest="t_end", type=float,
                     help=f"simulated time [s] (default {POINCARE_T_END:g})")
     pc.add_argument("--section", choices=list(SECTIONS), default="delta2",
-                    help="delta2: δ2 = 0 with δ̇2 > 0 (default); delta1; theta: θ = 0, θ̇ > 0")
+                    help="delta2: δ2 = 0 with δ̇2 > 0 (default); delta1; "
+                         "theta: θ = 0, θ̇ > 0")
     pc.add_argument("--json", action="store_true", help="print one JSON object")
     pc.add_argument("--out", help="write the crossing states as CSV")
     _add_budget(pc)

@@ -871,6 +871,60 @@ def _segments(value) -> int:
     return int(value)
 
 
+def _benettin(system, x, dz, eps, t_end, h, tau_lo, tau_hi, adaptive, max_segments, kw,
+              ends, logs, taus):
+    """The renormalisation loop of `lyapunov`: fills ``ends``, ``logs`` (ln d/ε)
+    and ``taus``; returns (t reached, status, message, saturated segments)."""
+    L = system.L
+    sc = None
+    t = 0.0
+    status, message, saturated = "ok", "", 0
+
+    def end(r):
+        return np.array([r.u[-1], r.theta[-1], r.u_dot[-1], r.theta_dot[-1]])
+
+    while t < t_end and len(logs) < max_segments:
+        h = min(h, t_end - t)
+        if t_end - t - h < 1e-9 * t_end:
+            h = t_end - t
+        ref = simulate(system, State(*x), t_end=h, n_points=257 if sc is None else 2, **kw)
+        if sc is None:   # the motion's scales, from the first segment
+            X, V = _motion_scales(system, ref)
+            if X == 0 and V == 0:
+                raise ValueError("the motion is at rest: it has no Lyapunov exponent")
+            sc = np.array([X, X / L, V, V / L])
+        pert = simulate(system, State(*(x + dz * sc)), t_end=h, n_points=2, **kw)
+        if not (ref.ok and pert.ok):
+            bad = ref if not ref.ok else pert
+            which = "reference" if bad is ref else "perturbed"
+            status = bad.status
+            message = (f"stopped at t = {t:.6g} s: the {which} run of the next segment "
+                       f"ended '{bad.status}' ({bad.message})")
+            break
+        xe = end(ref)
+        dze = (end(pert) - xe) / sc
+        d = float(np.linalg.norm(dze))
+        if not (d > 0 and math.isfinite(d)):
+            status = "failed"
+            message = f"the separation vanished or overflowed at t = {t + h:.6g} s"
+            break
+        g = math.log(d / eps)
+        if adaptive and g > _LN_SATURATED and h > tau_lo * (1 + 1e-9):
+            h = max(h * _LN_TARGET / g, tau_lo)   # out of the linear regime: redo, shorter
+            continue
+        saturated += g > _LN_SATURATED
+        t += h
+        ends.append(t)
+        logs.append(g)
+        taus.append(h)
+        dz = dze * (eps / d)
+        x = xe
+        if adaptive:
+            # grow slowly (chaotic growth is intermittent), shrink at once
+            h = min(max(h * min(max(_LN_TARGET / max(g, 1e-300), 0.5), 1.5), tau_lo), tau_hi)
+    return t, status, message, saturated
+
+
 def lyapunov(system: System, initial: State, t_end: float, *,
              rel_perturbation: float = DEFAULT_LYAPUNOV_PERTURBATION,
              direction=GENERIC_DIRECTION, tau: float | None = None,
@@ -951,56 +1005,12 @@ def lyapunov(system: System, initial: State, t_end: float, *,
         tau0 = min(tau, t_end)
     from .simulate import estimate_cost
     f_max = estimate_cost(system, t_end, 2, initial, method=method).frequency_hz
-    L = system.L
     x = np.array([initial.u, initial.theta, initial.u_dot, initial.theta_dot])
-    dz = eps * n
-    sc = None
-    t, h = 0.0, tau0
     ends, logs, taus = [], [], []
-    status, message, saturated = "ok", "", 0
     kw = dict(rtol=rtol, method=method)
-
-    def end(r):
-        return np.array([r.u[-1], r.theta[-1], r.u_dot[-1], r.theta_dot[-1]])
-
-    while t < t_end and len(logs) < max_segments:
-        h = min(h, t_end - t)
-        if t_end - t - h < 1e-9 * t_end:
-            h = t_end - t
-        ref = simulate(system, State(*x), t_end=h, n_points=257 if sc is None else 2, **kw)
-        if sc is None:
-            X, V = _motion_scales(system, ref)
-            if X == 0 and V == 0:
-                raise ValueError("the motion is at rest: it has no Lyapunov exponent")
-            sc = np.array([X, X / L, V, V / L])
-        pert = simulate(system, State(*(x + dz * sc)), t_end=h, n_points=2, **kw)
-        if not (ref.ok and pert.ok):
-            bad = ref if not ref.ok else pert
-            which = "reference" if bad is ref else "perturbed"
-            status = bad.status
-            message = (f"stopped at t = {t:.6g} s: the {which} run of the next segment "
-                       f"ended '{bad.status}' ({bad.message})")
-            break
-        xe = end(ref)
-        dze = (end(pert) - xe) / sc
-        d = float(np.linalg.norm(dze))
-        if not (d > 0 and math.isfinite(d)):
-            status, message = "failed", f"the separation vanished or overflowed at t = {t + h:.6g} s"
-            break
-        g = math.log(d / eps)
-        if adaptive and g > _LN_SATURATED and h > tau_lo * (1 + 1e-9):
-            h = max(h * _LN_TARGET / g, tau_lo)   # out of the linear regime: redo, shorter
-            continue
-        saturated += g > _LN_SATURATED
-        t += h
-        ends.append(t)
-        logs.append(g)
-        taus.append(h)
-        dz = dze * (eps / d)
-        x = xe
-        if adaptive:
-            # grow slowly (chaotic growth is intermittent), shrink at once
-            h = min(max(h * min(max(_LN_TARGET / max(g, 1e-300), 0.5), 1.5), tau_lo), tau_hi)
+    t, status, message, saturated = _benettin(
+        system, x, eps * n, eps, t_end, tau0, tau_lo, tau_hi, adaptive, max_segments, kw,
+        ends, logs, taus)
     t_arr = np.array(ends)
     running = np.cumsum(logs) / t_arr if logs else np.empty(0)
     lam = float(running[-1]) if logs else math.nan
@@ -1008,7 +1018,8 @@ def lyapunov(system: System, initial: State, t_end: float, *,
     spread = float(np.ptp(last)) if last.size >= 2 else math.nan
     if status == "ok" and t < t_end:
         status = "failed"
-        message = f"max_segments {max_segments} reached at t = {t:.6g} s; pass max_segments to raise it"
+        message = (f"max_segments {max_segments} reached at t = {t:.6g} s; pass "
+                   "max_segments to raise it")
     if saturated and not message:
         message = (f"the separation left the linear regime in {saturated} segments "
                    "(λ underestimated): pass a smaller tau or rel_perturbation")
