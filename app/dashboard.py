@@ -93,7 +93,8 @@ class FlangeApp(pn.viewable.Viewer):
         self.page_mode.param.watch(self._present, "present")
         self.intro = Intro()
         self.w_intro = pn.widgets.Button(name="Introduction", css_classes=["fd-intro-show"],
-                                         button_type="light", margin=(0, 10))
+                                         button_type="light", margin=(0, 10), width=120,
+                                         sizing_mode="fixed")
         self.w_intro.on_click(lambda e: self._show_intro())
         # a click in the u–θ plane starts the motion there: the browser tells the
         # player to play the new run from its start, the server sets (u0, θ0)
@@ -336,7 +337,7 @@ class FlangeApp(pn.viewable.Viewer):
             # session slow to build
             sidebar=[pn.Column(*self.sidebar, sizing_mode="stretch_width")],
             main=[self], sidebar_width=380,
-            header=[pn.Row(self.page_mode, self.w_intro, margin=0)],
+            header=[pn.Row(self.page_mode, self.w_intro, margin=0, sizing_mode="fixed")],
             header_background="#0b3d5c",
             # a phone lays the page out at its own width (no zoomed-out desktop page)
             meta_viewport="width=device-width, initial-scale=1",

@@ -3,8 +3,9 @@ docs/model.md rendered as the page's Notes tab.
 
 The introduction is shown on a first visit and can be hidden; the browser remembers
 that in localStorage, so a later visit starts without it (the Introduction button
-brings it back). The equations are typeset with KaTeX, which the Panel server
-serves itself (nothing is fetched from a CDN). The zone pictures are drawn by the
+brings it back). The equations are typeset by MathJax, Bokeh's own bundle, which the
+server serves itself (nothing from a CDN; its SVG output needs no web fonts, which
+KaTeX would, and Panel does not bundle them). The zone pictures are drawn by the
 mechanism's own geometry (app/mechanism.py).
 """
 
@@ -27,59 +28,60 @@ MODEL_MD = ROOT / "docs" / "model.md"
 NOTES_QUERY = "?tab=notes"
 
 SENTENCES = """
-**A bolted flange joint, as the article models it:** a rigid body (mass m, rotary
-inertia J) stands on two axial springs at ±L, and a transverse impact θ̇0 sets it
-rocking. The springs pull back differently in tension and in compression, so the
-body also rises and sinks as it rocks, and which springs are stretched (the
-**zone**) decides how it moves next.
+**The model in two sentences.** A rigid body (mass m, rotary inertia J) stands on two
+axial springs at ±L and is set rocking by a transverse impact θ̇0. The springs pull
+back differently in tension and in compression, so the body also rises and sinks as
+it rocks, and which springs are stretched (the **zone**) decides how it moves next.
 
-▶ **Play** shows the motion slowed down (1/50: a 20 Hz swing takes 2.5 s); drag the
-time bar to step through it; **click in the u–θ plane** to start from there. The full
-equations, and where the article is inconsistent:
+▶ **Play** runs it at 1/50 speed (a 20 Hz swing takes 2.5 s), the time bar steps
+through it, a **click in the u–θ plane** starts it there. All the equations:
 <a href="{notes}" target="_blank" class="fd-model-link">docs/model.md</a>.
 """
 
 EQUATIONS = r"""
-$$\delta_1 = u + L\theta,\qquad \delta_2 = u - L\theta\qquad(+ = \text{tension})$$
-$$m\ddot u = -\bigl(f(\delta_1) + f(\delta_2)\bigr),\qquad
-J\ddot\theta = -L\bigl(f(\delta_1) - f(\delta_2)\bigr)$$
-$$E = \tfrac12\bigl(m\dot u^2 + J\dot\theta^2\bigr) + V(\delta_1) + V(\delta_2) = E_0$$
+$$\begin{aligned}
+&\delta_1 = u + L\theta,\quad \delta_2 = u - L\theta\qquad(+ = \text{tension})\\
+&m\ddot u = -\bigl(f(\delta_1) + f(\delta_2)\bigr),\quad
+ J\ddot\theta = -L\bigl(f(\delta_1) - f(\delta_2)\bigr)\\
+&E = \tfrac12\bigl(m\dot u^2 + J\dot\theta^2\bigr) + V(\delta_1) + V(\delta_2) = E_0
+\end{aligned}$$
 """
 
 ZONE_CAPTIONS = {
-    1: "both springs in tension: the body lifts",
-    2: "spring 1 tension, spring 2 compression: the spring-1 end up",
-    3: "both springs in compression: the body sinks",
-    4: "spring 1 compression, spring 2 tension: the spring-2 end up",
+    1: "both springs in tension: the body up",
+    2: "spring 1 tension, spring 2 compression",
+    3: "both in compression: the body down",
+    4: "spring 1 compression, spring 2 tension",
 }
 
 
 def _zones():
+    """The four zones, each a small picture of the body in it and a caption."""
     cards = []
     for z, caption in ZONE_CAPTIONS.items():
-        cards.append(pn.Column(
-            pn.pane.HTML(zone_picture(z, size=118), margin=0),
-            pn.pane.HTML(f"<div style='font-size:12px;line-height:1.25;width:118px'>"
-                         f"<b>{ZONE_NAMES[z]}</b>: {caption}</div>", margin=0),
-            width=124, margin=(0, 4, 6, 0), css_classes=[f"fd-zone-card-{ZONE_NAMES[z]}"]))
-    return pn.FlexBox(*cards, flex_wrap="wrap", width=260, css_classes=["fd-zone-pictures"])
+        cards.append(pn.pane.HTML(
+            f"<div style='display:flex;gap:6px;align-items:center'>{zone_picture(z, size=92)}"
+            f"<div style='font-size:12.5px;line-height:1.25'><b>zone {ZONE_NAMES[z]}</b>"
+            f"<br>{caption}</div></div>",
+            width=205, margin=(2, 6, 2, 0), css_classes=[f"fd-zone-card-{ZONE_NAMES[z]}"]))
+    return pn.FlexBox(*cards, flex_wrap="wrap", css_classes=["fd-zone-pictures"],
+                      sizing_mode="stretch_width")
 
 
 def intro_content():
-    """The introduction's body: two paragraphs, the equations, the schematic and the
-    four zones."""
+    """The introduction's body: the schematic beside the model in two sentences, how
+    to play it and the equations; the four zones below."""
     text = pn.Column(
         pn.pane.Markdown(SENTENCES.format(notes=NOTES_QUERY), margin=(0, 5),
-                         sizing_mode="stretch_width", styles={"font-size": "14px"}),
-        pn.pane.LaTeX(EQUATIONS, renderer="katex", margin=(0, 5),
-                      sizing_mode="stretch_width", styles={"font-size": "13px"},
-                      css_classes=["fd-equations"]),
-        styles={"flex": "1 1 340px", "min-width": "0"}, sizing_mode="stretch_width")
+                         styles={"font-size": "14px"}, sizing_mode="stretch_width"),
+        pn.pane.LaTeX(EQUATIONS, renderer="mathjax", margin=(0, 5), styles={"font-size": "13px"},
+                      css_classes=["fd-equations"], sizing_mode="stretch_width"),
+        styles={"flex": "1 1 360px", "min-width": "0"}, sizing_mode="stretch_width")
     schematic = pn.pane.SVG(str(ASSETS / "schematic.svg"), width=300,
-                            css_classes=["fd-schematic"], margin=(0, 5),
+                            css_classes=["fd-schematic"], margin=(4, 5),
                             styles={"flex": "0 0 auto"})
-    return pn.FlexBox(text, schematic, _zones(), flex_wrap="wrap", gap="6px",
-                      sizing_mode="stretch_width")
+    return pn.Column(pn.FlexBox(schematic, text, flex_wrap="wrap", sizing_mode="stretch_width"),
+                     _zones(), sizing_mode="stretch_width")
 
 
 class Intro(pn.custom.JSComponent):
