@@ -231,18 +231,25 @@ class MechanismView(pn.viewable.Viewer):
                background_fill_color="bg", background_fill_alpha=0.25, level="overlay",
                padding=3)
         p.renderers[-1].glyph.text_font_style = "bold"
+        # the tables the player reads but no glyph draws: referenced here so that
+        # they are in the page
+        p.tags = [self.info, self.zone_table]
         self.fig = p
+        # one slim row under the picture: the factor (the title states it too) and
+        # what the colours mean
         self.w_factor = pn.widgets.Select.from_param(
-            self.param.exaggeration, name="u, θ drawn ×", width=110,
-            css_classes=["fd-exaggeration"], margin=(0, 10))
+            self.param.exaggeration, name="", width=90, sizing_mode="fixed",
+            css_classes=["fd-exaggeration"], margin=(0, 4))
         self.note = pn.pane.HTML("", css_classes=["fd-mechanism-note"],
-                                 sizing_mode="stretch_width", margin=(0, 10))
+                                 sizing_mode="stretch_width", margin=(0, 4))
         self._auto = 1.0
         self._res = None
-        self._layout = pn.Column(pn.pane.Bokeh(p, sizing_mode="stretch_width"),
-                                 pn.Row(self.w_factor, self.note, sizing_mode="stretch_width"),
-                                 css_classes=["fd-mechanism"], name="fd-mechanism",
-                                 sizing_mode="stretch_width")
+        self._layout = pn.Column(
+            pn.pane.Bokeh(p, sizing_mode="stretch_width"),
+            pn.Row(pn.pane.HTML("<span style='font-size:13px;white-space:nowrap'>u, θ drawn ×"
+                                "</span>", margin=(6, 0, 0, 10), sizing_mode="fixed", width=90),
+                   self.w_factor, self.note, sizing_mode="stretch_width"),
+            css_classes=["fd-mechanism"], name="fd-mechanism", sizing_mode="stretch_width")
         self.param.watch(lambda e: self._set_info(), "exaggeration")
 
     @property
@@ -270,11 +277,11 @@ class MechanismView(pn.viewable.Viewer):
         info = self._info(self._res)
         self.info.data = info
         auto = " (auto)" if self.exaggeration == "auto" else ""
-        self.fig.title.text = (f"mechanism — u and θ drawn ×{self.factor:g}{auto}; spring colour: "
-                               "tension / compression")
-        self.note.object = (f"<span style='color:{TENSION};font-weight:bold'>━ tension</span> "
-                            f"<span style='color:{COMPRESSION};font-weight:bold'>━ compression</span>"
-                            f" · dashed: the body at rest")
+        self.fig.title.text = f"mechanism (u and θ drawn ×{self.factor:g}{auto})"
+        self.note.object = ("<span style='font-size:13px;line-height:1.2'>"
+                            f"<span style='color:{TENSION};font-weight:bold'>━ tension</span> "
+                            f"<span style='color:{COMPRESSION};font-weight:bold'>━ compression"
+                            "</span> · dashed: at rest</span>")
 
     def update(self, res, generation):
         self._res = res
@@ -294,7 +301,7 @@ class MechanismView(pn.viewable.Viewer):
 
     def present(self, on: bool):
         set_fonts(self.fig, on)
-        self.fig.height = 330 if on else 380
+        self.fig.height = 300 if on else 380
 
     def __panel__(self):
         return self._layout

@@ -41,7 +41,7 @@ class Player(pn.custom.JSComponent):
     speed = param.Selector(default=0.02, objects=SPEEDS,
                            doc="the playing speed as a fraction of real time")
     loop = param.Boolean(default=True, doc="start again at the end")
-    speeds = param.List(default=SPEEDS, constant=True, precedence=-1)
+    speeds = param.List(default=SPEEDS, doc="the speeds the menu offers")
 
     _esm = ASSETS / "player.js"
     _stylesheets = ["""

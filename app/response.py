@@ -181,7 +181,7 @@ class PhaseView(pn.viewable.Viewer):
         super().__init__(**params)
         self.zones = ColumnDataSource(data=dict(xs=[], ys=[], color=[]))
         self.labels = ColumnDataSource(data=dict(x=[], y=[], text=[]))
-        p = make_figure(f"fd-{self.css}-fig", height=380, title=self.title)
+        p = make_figure(f"fd-{self.css}-fig", height=416, title=self.title)
         p.patches("xs", "ys", color="color", alpha=0.18, source=self.zones, line_alpha=0)
         # the boundaries as lines across the visible frame only, however far the
         # user zooms out (a dashed segment drawn to "far away" is slow to paint)
@@ -263,7 +263,7 @@ class PhaseView(pn.viewable.Viewer):
 
     def present(self, on: bool):
         set_fonts(self.fig, on)
-        self.fig.height = 330 if on else 380
+        self.fig.height = 336 if on else 416  # the mechanism's picture and its row below
 
     def __panel__(self):
         return self._layout
