@@ -264,11 +264,24 @@ class FlangeApp(pn.viewable.Viewer):
                 if hasattr(v, "present"):
                     v.present(on)
             self.player.css_classes = ["fd-player", *(["fd-present"] if on else [])]
-            card = getattr(self, "_modes_card", None)
-            if card is not None:
-                card.visible = not on
             # the introduction is for reading, not for projecting
             self.intro.visible = not on and not self.intro.dismissed
+            self._arrange()
+
+    def _arrange(self):
+        """The Response tab's order: presentation mode puts the (compact) summary after
+        the time plots, so that at 1280×720 the mechanism, the u–θ plane and the first
+        time plot fit on the screen, and folds the mode table away."""
+        parts = getattr(self, "_parts", None)
+        if parts is None:
+            return
+        on = self.page_mode.present
+        summary = [self.summary.pane]
+        parts["modes"].visible = not on
+        self._response.objects = [
+            self.message, self.intro, self.player, parts["planes"],
+            *([] if on else summary), self.time_view, *(summary if on else []), self.energy,
+            parts["modes"], parts["about"]]
 
     def _show_intro(self):
         self.intro.show()
@@ -278,7 +291,7 @@ class FlangeApp(pn.viewable.Viewer):
 
     # ---- layout ---------------------------------------------------------------
     def __panel__(self):
-        time_v, summ = self.time_view, self.summary
+        summ = self.summary
         about = pn.Row(pn.pane.Markdown(MODEL_TEXT, sizing_mode="stretch_width"),
                        pn.pane.SVG(str(ASSETS / "schematic.svg"), width=380,
                                    css_classes=["fd-schematic"]),
@@ -290,15 +303,15 @@ class FlangeApp(pn.viewable.Viewer):
                             *[pn.Column(v, **tile) for v in self.planes],
                             flex_wrap="wrap", css_classes=["fd-planes"],
                             sizing_mode="stretch_width")
-        response = pn.Column(self.message, self.intro, self.player, planes, summ.pane, time_v,
-                             self.energy,
-                             pn.Card(summ.modes, title="Each zone's stiffnesses, natural "
-                                     "frequencies and mode shapes", collapsed=False,
-                                     css_classes=["fd-modes-card"], sizing_mode="stretch_width"),
-                             pn.Card(about, title="About the model", collapsed=True,
-                                     sizing_mode="stretch_width"),
-                             sizing_mode="stretch_width")
-        self._modes_card = response[-2]
+        self._parts = {
+            "planes": planes,
+            "modes": pn.Card(summ.modes, title="Each zone's stiffnesses, natural frequencies "
+                             "and mode shapes", collapsed=False, css_classes=["fd-modes-card"],
+                             sizing_mode="stretch_width"),
+            "about": pn.Card(about, title="About the model", collapsed=True,
+                             sizing_mode="stretch_width")}
+        response = self._response = pn.Column(sizing_mode="stretch_width")
+        self._arrange()
         # The other tabs are built when first opened (most sessions never open
         # them: less memory per session, a faster first render); dynamic: a tab is
         # only rendered while shown. Compare computes only while it is shown.
