@@ -303,6 +303,8 @@ class FlangeApp(pn.viewable.Viewer):
                             *[pn.Column(v, **tile) for v in self.planes],
                             flex_wrap="wrap", css_classes=["fd-planes"],
                             sizing_mode="stretch_width")
+        # a wide table scrolls inside its card on a phone (the page does not)
+        summ.modes.styles = {"overflow-x": "auto"}
         self._parts = {
             "planes": planes,
             "modes": pn.Card(summ.modes, title="Each zone's stiffnesses, natural frequencies "
@@ -324,7 +326,9 @@ class FlangeApp(pn.viewable.Viewer):
         built = {}
         tabs = pn.Tabs(("Response", response), ("Studies", holders[1]), ("Compare", holders[2]),
                        ("Flange", holders[3]), ("Notes", holders[4]), dynamic=True,
-                       css_classes=["fd-tabs"], sizing_mode="stretch_width")
+                       css_classes=["fd-tabs"], sizing_mode="stretch_width",
+                       # on a phone the tab names wrap instead of running off the screen
+                       stylesheets=[".bk-header { flex-wrap: wrap; }"])
         self._tabs = tabs
 
         def opened(event):

@@ -197,7 +197,6 @@ class MechanismView(pn.viewable.Viewer):
             "zone": [ZONE_NAMES[z] for z in zones], "color": [ZONE_COLORS[z] for z in zones],
             "s1": [ZONE_SPRINGS[z][0] for z in zones], "s2": [ZONE_SPRINGS[z][1] for z in zones],
             "text": [ZONE_TEXT[z] for z in zones]})
-        g = GEOMETRY
         # the ranges follow one invisible rectangle only (never the moving glyphs: a
         # DataRange1d that follows them would change, and repaint everything, at
         # every frame); match_aspect keeps a turn a rigid turn at any plot width

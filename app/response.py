@@ -56,12 +56,11 @@ def update_response(src: ColumnDataSource, res, generation: int) -> None:
 #: the scale the axis prints (the data stay SI: lengths are shown in mm)
 TIME_PLOTS = [
     ("displacement", [("u", "u [mm]", FIRST), ("Ltheta", "L·θ [mm]", SECOND)], "u, L·θ [mm]",
-     "displacement (θ drawn as L·θ so both share a scale)", MM),
+     "displacement u and L·θ (one scale)", MM),
     ("velocity", [("u_dot", "u̇ [m/s]", FIRST), ("Ltheta_dot", "L·θ̇ [m/s]", SECOND)],
-     "u̇, L·θ̇ [m/s]", "velocity (θ drawn as L·θ so both share a scale)", 1.0),
+     "u̇, L·θ̇ [m/s]", "velocity u̇ and L·θ̇ (one scale)", 1.0),
     ("springs", [("delta1", "δ1 [mm]", SECOND), ("delta2", "δ2 [mm]", THIRD)],
-     "δ1, δ2 [mm]", "spring deformations (+ = tension); strip: the zone, edges at the switches",
-     MM),
+     "δ1, δ2 [mm]", "springs δ1, δ2 (+ = tension), zone strip", MM),
 ]
 
 
