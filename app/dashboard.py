@@ -328,7 +328,7 @@ class FlangeApp(pn.viewable.Viewer):
                        ("Flange", holders[3]), ("Notes", holders[4]), dynamic=True,
                        css_classes=["fd-tabs"], sizing_mode="stretch_width",
                        # on a phone the tab names wrap instead of running off the screen
-                       stylesheets=[".bk-header { flex-wrap: wrap; }"])
+                       stylesheets=[".bk-headers-wrapper { flex-wrap: wrap; }"])
         self._tabs = tabs
 
         def opened(event):
