@@ -15,7 +15,7 @@ from bokeh.models import ColumnDataSource
 
 from flangedyn.compare import compare_laws, difference_from_linear
 
-from .plotting import MODEL_COLORS, FollowRange, following, legend, make_figure
+from .plotting import MM, MODEL_COLORS, FollowRange, following, legend, make_figure, set_ticks
 from .state import FlangeState
 
 #: label -> (colour, dash): one hue per law, dashed for load-curve
@@ -72,15 +72,19 @@ class CompareView(pn.viewable.Viewer):
                 r1 = self.f_du.line("t", f"du{i}", **kw)
                 r2 = self.f_du.line("t", f"dLth{i}", **{**kw, "line_width": 0.8, "alpha": 0.6})
                 legends[self.f_du].append((key, [r1, r2]))
+        # the legends above the frames, three entries a row: at the right they took
+        # half of a phone's width from the curves
         for f, items in legends.items():
-            legend(f, items, "right", label_text_font_size="9pt")
+            legend(f, items, "above", label_text_font_size="9pt", ncols=3, location="top_left")
         for f in (self.f_u, self.f_th, self.f_du):
             f.xaxis.axis_label = "t [s]"
-        self.f_u.yaxis.axis_label = "u [m]"
-        self.f_th.yaxis.axis_label = "L·θ [m]"
-        self.f_du.yaxis.axis_label = "difference [m] (thick: u, thin: L·θ)"
-        self.f_plane.xaxis.axis_label = "L·θ [m]"
-        self.f_plane.yaxis.axis_label = "u [m]"
+            set_ticks(f, 1.0, MM)
+        set_ticks(self.f_plane, MM, MM)
+        self.f_u.yaxis.axis_label = "u [mm]"
+        self.f_th.yaxis.axis_label = "L·θ [mm]"
+        self.f_du.yaxis.axis_label = "difference [mm] (thick: u, thin: L·θ)"
+        self.f_plane.xaxis.axis_label = "L·θ [mm]"
+        self.f_plane.yaxis.axis_label = "u [mm]"
         self.info = pn.pane.HTML("", css_classes=["fd-compare-info"], sizing_mode="stretch_width")
         self._layout = pn.Column(
             pn.pane.Markdown(
