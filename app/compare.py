@@ -72,10 +72,10 @@ class CompareView(pn.viewable.Viewer):
                 r1 = self.f_du.line("t", f"du{i}", **kw)
                 r2 = self.f_du.line("t", f"dLth{i}", **{**kw, "line_width": 0.8, "alpha": 0.6})
                 legends[self.f_du].append((key, [r1, r2]))
-        # the legends above the frames, three entries a row: at the right they took
+        # the legends above the frames, two entries a row: at the right they took
         # half of a phone's width from the curves
         for f, items in legends.items():
-            legend(f, items, "above", label_text_font_size="9pt", ncols=3, location="top_left")
+            legend(f, items, "above", label_text_font_size="9pt", ncols=2, location="top_left")
         for f in (self.f_u, self.f_th, self.f_du):
             f.xaxis.axis_label = "t [s]"
             set_ticks(f, 1.0, MM)
