@@ -1,8 +1,14 @@
 """The dashboard's state: a param.Parameterized with no Panel widgets.
 
 It holds every control's value, turns them into a flangedyn System and initial
-state, runs the simulation and keeps the last good result. Errors become a
-message; the last good result stays.
+state (`flangedyn.params.build`, the one builder, with the plausible ranges), checks
+the run's estimated work against the page's budget before it starts, runs the
+simulation and keeps the last good result. Errors and refusals become a message; the
+last good result stays, marked stale (`freshness`).
+
+In a served page the solve runs on `SOLVE_POOL`, threads shared by every session of
+the server, never on the session's event loop (`submit`); only the latest request's
+result is stored.
 """
 
 from __future__ import annotations
@@ -12,11 +18,17 @@ import gc
 import json
 import logging
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+from functools import partial
+from typing import NamedTuple
 
 import param
 
 import flangedyn as fd
 from flangedyn.analysis import json_safe, summary
+from flangedyn.limits import PAGE_POINTS, PAGE_SECONDS, check_budget, check_parameters
+from flangedyn.params import build as build_run
 from flangedyn.presets import PRESETS
 from flangedyn.springs import FORMULATION_HELP
 
@@ -40,6 +52,29 @@ def free_session_memory(session_context):
         _LIBC.malloc_trim(0)
 
 CUSTOM = "custom"
+
+#: the server's solver threads, shared by every session: one per core (the kernels
+#: release the GIL, so a solve holds up no event loop, only other solves)
+SOLVE_POOL = ThreadPoolExecutor(max_workers=os.cpu_count() or 1,
+                                thread_name_prefix="flangedyn-solve")
+
+
+class Job(NamedTuple):
+    """One run the controls asked for, checked and within the budget."""
+
+    system: fd.System
+    initial: fd.State
+    t_end: float
+    n_points: int
+    parameters: dict
+
+
+def solve(job: Job) -> tuple:
+    """(result, summary) of a checked run. Touches no state: runs on any thread."""
+    res = fd.simulate(job.system, job.initial, t_end=job.t_end, n_points=job.n_points)
+    info = summary(res)
+    info["parameters"] = job.parameters
+    return res, info
 
 
 def clean(x: float) -> float:
@@ -89,17 +124,24 @@ class FlangeState(param.Parameterized):
     message_kind = param.Selector(default="info", objects=["info", "warning", "danger"],
                                   precedence=-1)
     generation = param.Integer(default=0, precedence=-1)
+    freshness = param.Selector(
+        default="fresh", objects=["fresh", "computing", "stale"], precedence=-1,
+        doc="fresh: the result is of the current controls; computing: a newer request "
+            "is being computed; stale: the controls were refused, the result is of "
+            "earlier values")
 
     CONTROLS = ("model", "a", "b", "c", "formulation", "m", "J", "L", "theta_dot0", "u0",
                 "theta0", "u_dot0", "spring1_only", "delta_dot1_0", "damping", "t_end",
                 "n_points")
     #: the controls the dashboard sets with a slider (whose steps add float noise)
     SLIDER_SET = ("m", "J", "L", "theta_dot0")
-    MAX_POINTS = 200_001
-    MAX_T_END = 120.0
+    #: the page's budget of one run: output points, estimated solver seconds
+    MAX_POINTS = PAGE_POINTS
+    MAX_SECONDS = PAGE_SECONDS
 
     def __init__(self, scheduler=None, **params):
         self._applying = False
+        self._ticket = 0  # requests made; a result is stored only for the latest
         self.scheduler = scheduler
         super().__init__(**params)
         self.param.watch(self._on_controls, list(self.CONTROLS))
@@ -114,12 +156,15 @@ class FlangeState(param.Parameterized):
     # ---- derived --------------------------------------------------------
     @property
     def coupling(self) -> float | None:
-        """mL²/J, or None while the typed values make it meaningless."""
+        """mL²/J from valid m, J and L only (positive, in the plausible ranges);
+        None while any of them is not."""
         try:
-            r = self.m * self.L**2 / self.J
-        except (ZeroDivisionError, TypeError):
+            check_parameters({"m": self.m, "J": self.J, "L": self.L})
+        except ValueError:
             return None
-        return r if math.isfinite(r) else None
+        if not (self.m > 0 and self.J > 0 and self.L > 0):
+            return None
+        return self.m * self.L**2 / self.J
 
     @property
     def formulation_help(self) -> str:
@@ -129,47 +174,112 @@ class FlangeState(param.Parameterized):
         names = fd.SPRING_MODELS[self.model].coefficient_info
         return {k: getattr(self, k) for k in names}
 
-    def build(self):
-        """System and initial state from the controls; ValueError on bad input."""
-        spring = fd.make_spring(self.model, **self.coefficients())
-        system = fd.System(self.m, self.J, self.L, spring, self.formulation,
-                           damping=self.damping)
+    def flat_parameters(self) -> dict:
+        """The controls as `flangedyn.params.build` reads them (flat, SI)."""
+        p = {k: getattr(self, k) for k in ("model", "formulation", "m", "J", "L", "damping",
+                                           "u0", "theta0", "u_dot0", "theta_dot0", "t_end")}
+        p.update(self.coefficients())
         if self.spring1_only:
-            state = fd.initial_state(system, u0=self.u0, theta0=self.theta0,
-                                     delta_dot0=(self.delta_dot1_0, 0.0))
-        else:
-            state = fd.initial_state(system, u0=self.u0, theta0=self.theta0,
-                                     u_dot0=self.u_dot0, theta_dot0=self.theta_dot0)
-        v = self.t_end
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= self.MAX_T_END):
-            raise ValueError(f"t_end must be > 0 and <= {self.MAX_T_END:g} s, got {v!r}")
-        if not (2 <= int(self.n_points) <= self.MAX_POINTS):
-            raise ValueError(f"n_points must be from 2 to {self.MAX_POINTS}, got {self.n_points}")
-        return system, state
+            # δ̇ given: the u̇0 and θ̇0 fields are not used, so not checked either
+            p.update(u_dot0=0.0, theta_dot0=0.0, delta_dot0=(self.delta_dot1_0, 0.0))
+        return p
+
+    def build(self):
+        """System and initial state from the controls (`flangedyn.params.build`,
+        plausible ranges checked); ValueError on bad input."""
+        t = self.t_end
+        if not (isinstance(t, (int, float)) and math.isfinite(t) and t > 0):
+            raise ValueError(f"t_end must be finite and > 0 s, got {t!r}")
+        return build_run(self.flat_parameters(), plausible=True)
+
+    def prepare(self) -> Job:
+        """The run the controls ask for, checked and costed before it starts:
+        ValueError naming what is wrong, or what to lower when the estimated work
+        is over the page's budget (`MAX_SECONDS`, `MAX_POINTS`). Microseconds."""
+        n = self.n_points
+        if not (isinstance(n, int) and 2 <= n <= self.MAX_POINTS):
+            raise ValueError(f"n_points must be from 2 to {self.MAX_POINTS}, got {n!r}")
+        system, initial = self.build()
+        try:
+            cost = fd.estimate_cost(system, self.t_end, n, initial)
+        except (ArithmeticError, OverflowError):  # too large to count: over any budget
+            raise ValueError("this run's work cannot even be estimated: lower t_end, the "
+                             "stiffness or the impact") from None
+        # the summary runs the motion twice (its predictability horizon): both count
+        twice = cost._replace(seconds=2 * cost.seconds)
+        if not math.isfinite(twice.seconds):
+            twice = twice._replace(seconds=float("inf"), frequency_hz=float("inf"))
+        check_budget(twice, self.t_end, seconds=self.MAX_SECONDS, points=self.MAX_POINTS)
+        return Job(system, initial, float(self.t_end), n, self.parameters())
 
     # ---- actions --------------------------------------------------------
     def compute(self) -> bool:
-        """Simulate the current controls. True when a new result was stored."""
+        """Simulate the current controls here and now. True when a new result was
+        stored."""
         try:
-            system, state = self.build()
-            res = fd.simulate(system, state, t_end=self.t_end, n_points=int(self.n_points))
-            info = summary(res)
+            res, info = solve(self.prepare())
         except ValueError as e:
-            self.param.update(message=str(e), message_kind="danger")
+            self.refuse(e)
             return False
         except Exception as e:  # never a traceback in the page or the log
-            log.error("simulation failed: %s: %s", type(e).__name__, e)
-            self.param.update(message=f"internal error: {type(e).__name__}: {e}",
-                              message_kind="danger")
+            self._failed(e)
             return False
-        info["parameters"] = self.parameters()
+        self._store(res, info)
+        return True
+
+    def submit(self, deliver, done=None) -> None:
+        """Compute the current controls off the event loop.
+
+        Checked here at once (a refusal shows at once), solved on `SOLVE_POOL`;
+        ``deliver(fn)`` must run ``fn`` on the session's event loop (it is called
+        from the solve thread), where the result is stored unless a newer request
+        came in meanwhile: only the latest request's result is shown. Then
+        ``done(latest)`` is called there, ``latest`` False when the result was
+        dropped for a newer request."""
+        ticket = self._ticket
+        try:
+            job = self.prepare()
+        except ValueError as e:
+            self.refuse(e)
+            if done is not None:
+                done(True)
+            return
+        future = SOLVE_POOL.submit(solve, job)
+        future.add_done_callback(lambda f: deliver(partial(self._finish, ticket, f, done)))
+
+    def _finish(self, ticket, future, done) -> None:
+        latest = ticket == self._ticket
+        try:
+            if latest:
+                try:
+                    res, info = future.result()
+                except ValueError as e:
+                    self.refuse(e)
+                except Exception as e:
+                    self._failed(e)
+                else:
+                    self._store(res, info)
+        finally:
+            if done is not None:
+                done(latest)
+
+    def refuse(self, error: ValueError) -> None:
+        """The controls cannot be run: say why; the figures shown are stale."""
+        self.param.update(message=str(error), message_kind="danger", freshness="stale")
+
+    def _failed(self, error: Exception) -> None:
+        # a bug, not a value: its type in the log, never a traceback or the page's data
+        log.error("simulation failed: %s", type(error).__name__)
+        self.param.update(message=f"internal error: {type(error).__name__}: {error}",
+                          message_kind="danger", freshness="stale")
+
+    def _store(self, res, info) -> None:
         if res.ok:
             msg, kind = "", "info"
         else:
             msg, kind = f"{res.status}: {res.message} — showing the motion up to then", "warning"
         self.param.update(result=res, info=info, message=msg, message_kind=kind,
-                          generation=self.generation + 1)
-        return True
+                          freshness="fresh", generation=self.generation + 1)
 
     def parameters(self) -> dict:
         return {k: getattr(self, k) for k in ("preset", *self.CONTROLS)}
@@ -239,9 +349,12 @@ class FlangeState(param.Parameterized):
         self.request()
 
     def request(self) -> None:
-        """Ask for a recomputation. Synchronous here; the app replaces
-        `scheduler` to coalesce a burst of changes into one computation."""
+        """Ask for a recomputation. Synchronous here; the app sets `scheduler`,
+        which coalesces a burst of changes into one computation off the event loop
+        (`submit`): until its result is stored the figures are marked computing."""
+        self._ticket += 1
         if self.scheduler is None:
             self.compute()
         else:
+            self.freshness = "computing"
             self.scheduler()

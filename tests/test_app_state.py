@@ -44,7 +44,7 @@ def test_model_change_loads_the_articles_coefficients():
 @pytest.mark.parametrize("change, needle", [
     (dict(J=0.0), "J must be finite and > 0 kg·m²"), (dict(m=-1.0), "m must"),
     (dict(L=float("nan")), "L must"), (dict(t_end=0.0), "t_end must"),
-    (dict(n_points=1), "n_points must"), (dict(b=-5.0), "b must be > 0"),
+    (dict(n_points=1), "n_points must"), (dict(b=-5.0), "b must be from 1 to 1e+13 N/m"),
 ])
 def test_error_path_keeps_the_last_good_result(change, needle):
     st = FlangeState()
