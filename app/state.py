@@ -205,11 +205,9 @@ class FlangeState(param.Parameterized):
         except (ArithmeticError, OverflowError):  # too large to count: over any budget
             raise ValueError("this run's work cannot even be estimated: lower t_end, the "
                              "stiffness or the impact") from None
-        # the summary runs the motion twice (its predictability horizon): both count
-        twice = cost._replace(seconds=2 * cost.seconds)
-        if not math.isfinite(twice.seconds):
-            twice = twice._replace(seconds=float("inf"), frequency_hz=float("inf"))
-        check_budget(twice, self.t_end, seconds=self.MAX_SECONDS, points=self.MAX_POINTS)
+        if not math.isfinite(cost.seconds):
+            cost = cost._replace(seconds=float("inf"))
+        check_budget(cost, self.t_end, seconds=self.MAX_SECONDS, points=self.MAX_POINTS)
         return Job(system, initial, float(self.t_end), n, self.parameters())
 
     # ---- actions --------------------------------------------------------
