@@ -30,6 +30,12 @@ from flangedyn.presets import PRESETS
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 ASSETS = ROOT / "assets"
 MIN_INTERVAL = 0.04  # s: at most ~25 recomputations a second while a slider is dragged
+#: the badge over figures that are not of the current controls (FlangeState.freshness)
+FRESHNESS = {"fresh": "",
+             "computing": "computing… (the figures show the previous result)",
+             "stale": "stale: showing the previous result (the values above were not run)"}
+#: how the figures of a result that is not current are drawn
+DIMMED = {"opacity": "0.45"}
 
 MODEL_TEXT = """
 ### The model (article sections 4–5)
@@ -74,7 +80,9 @@ class FlangeApp(pn.viewable.Viewer):
         params.setdefault("state", FlangeState())
         super().__init__(**params)
         st = self.state
-        self._pending = False
+        self._pending = False  # a computation is scheduled on the session's loop
+        self._busy = False     # ... or under way on the solve threads
+        self._again = False    # ... and another request came in meanwhile
         self._doc = pn.state.curdoc
         self._last_done = 0.0
         if self._doc is not None and self._doc.session_context is not None:
@@ -106,6 +114,7 @@ class FlangeApp(pn.viewable.Viewer):
         st.param.watch(self._redraw, "generation")
         st.param.watch(self._model_changed, "model")
         st.param.watch(self._show_message, ["message", "message_kind"])
+        st.param.watch(self._show_freshness, "freshness")
         self._redraw()
         self._model_changed()
         self._show_message()
@@ -180,6 +189,8 @@ class FlangeApp(pn.viewable.Viewer):
             css_classes=_css("download-json"), sizing_mode="stretch_width")
         self.message = pn.pane.Alert("", alert_type="info", visible=False,
                                      css_classes=["fd-message"], sizing_mode="stretch_width")
+        self.freshness = pn.pane.HTML(self._freshness_html(), css_classes=["fd-freshness"],
+                                      sizing_mode="stretch_width", margin=(0, 10))
         self.sidebar = [self.w_preset, self.w_model, *self.w_coeffs.values(),
                         self.w_formulation, self.formulation_help, *rows, self.w_uncouple,
                         self.coupling, self.init_card, self.dl_csv, self.dl_json]
@@ -187,7 +198,7 @@ class FlangeApp(pn.viewable.Viewer):
     def _coupling_html(self, *_):  # bound to m, J, L so it redraws with them
         ratio = self.state.coupling
         if ratio is None:
-            return "<span>mL²/J undefined</span>"
+            return "<span class='fd-coupling-state'>mL²/J undefined (m, J or L not valid)</span>"
         unc = abs(ratio - 1) <= 1e-12
         color = "#1a7f37" if unc else "#8250df"
         text = "uncoupled" if unc else "inertially coupled"
@@ -208,26 +219,60 @@ class FlangeApp(pn.viewable.Viewer):
         self.message.alert_type = st.message_kind
         self.message.visible = bool(st.message)
 
+    def _freshness_html(self) -> str:
+        f = self.state.freshness
+        return (f"<span class='fd-freshness-badge' data-freshness='{f}' style='color:#6e4b00;"
+                f"font-weight:bold'>{FRESHNESS[f]}</span>")
+
+    def _show_freshness(self, *_):
+        """Figures that are not of the current controls are dimmed and say so."""
+        with pn.io.hold(self._doc):
+            self.freshness.object = self._freshness_html()
+            dim = DIMMED if self.state.freshness != "fresh" else {k: "1" for k in DIMMED}
+            parts = getattr(self, "_parts", {})
+            for view in (parts.get("planes"), self.summary.pane, self.time_view.__panel__(),
+                         self.energy.__panel__()):
+                if view is not None:
+                    view.styles = {**view.styles, **dim}
+
     # ---- computation and drawing --------------------------------------------
     def _schedule(self):
-        # A change that arrives when the session is idle is computed at once (a
-        # keyboard step, a typed value). One that arrives within MIN_INTERVAL of
-        # the last computation (a dragged slider) is coalesced: a single deferred
-        # computation picks up the latest values, so no backlog builds up.
+        # A change that arrives when the session is idle is computed on the next
+        # tick (a keyboard step, a typed value). One that arrives within
+        # MIN_INTERVAL of the last computation (a dragged slider), or while one is
+        # being solved, is coalesced: a single later computation picks up the
+        # latest values, so no backlog builds up. The solve itself runs on the
+        # server's solve threads, never on this session's event loop.
         if self._pending:
             return
-        if time.monotonic() - self._last_done >= MIN_INTERVAL:
-            self._run()
+        self._pending = True
+        wait = MIN_INTERVAL - (time.monotonic() - self._last_done)
+        if wait > 0:
+            self._doc.add_timeout_callback(self._run, int(wait * 1000) + 1)
         else:
-            self._pending = True
-            self._doc.add_timeout_callback(self._run, int(MIN_INTERVAL * 1000))
+            self._doc.add_next_tick_callback(self._run)
 
     def _run(self):
         self._pending = False
+        if self._busy:
+            self._again = True
+            return
+        self._busy = True
+        self.state.submit(self._deliver, done=self._finished)
+
+    def _deliver(self, fn):
+        """Run ``fn`` on this session's loop (called from a solve thread)."""
         try:
-            self.state.compute()
-        finally:
-            self._last_done = time.monotonic()
+            self._doc.add_next_tick_callback(fn)
+        except Exception:  # the session was closed meanwhile: nothing to show it in
+            pass
+
+    def _finished(self, latest):
+        self._busy = False
+        self._last_done = time.monotonic()
+        if self._again or not latest:
+            self._again = False
+            self._schedule()
 
     def _redraw(self, *_):
         res = self.state.result
@@ -279,7 +324,7 @@ class FlangeApp(pn.viewable.Viewer):
         summary = [self.summary.pane]
         parts["modes"].visible = not on
         self._response.objects = [
-            self.message, self.intro, self.player, parts["planes"],
+            self.message, self.freshness, self.intro, self.player, parts["planes"],
             *([] if on else summary), self.time_view, *(summary if on else []), self.energy,
             parts["modes"], parts["about"]]
 
