@@ -366,8 +366,12 @@ class SummaryView(pn.viewable.Viewer):
         # impact leaves this HTML unchanged, and an unchanged string is not re-sent
         self.modes = pn.pane.HTML("", css_classes=["fd-modes-pane"], sizing_mode="stretch_width")
         self._layout = pn.Column(self.pane, self.modes, sizing_mode="stretch_width")
+        self._shown = None  # the (result, generation) on show
+        # a refused or pending request: the status line says the result is stale
+        self.state.param.watch(lambda e: self._shown and self.update(*self._shown), "freshness")
 
     def update(self, res, generation):
+        self._shown = (res, generation)
         info = self.state.info
         s = res.system
         sw = info["switches"]
@@ -388,6 +392,9 @@ class SummaryView(pn.viewable.Viewer):
         lin = " (linearised at δ = 0)" if any(m.linearised for m in modes.values()) else ""
         mx = info["max_abs"]
         status_color = {"ok": "#1a7f37"}.get(res.status, "#b35900")
+        status = res.status
+        if self.state.freshness != "fresh":  # never "ok" for values that were not run
+            status, status_color = f"{self.state.freshness} (last result: {status})", "#6e4b00"
         coupled = "uncoupled (J = mL²)" if info["uncoupled"] else "inertially coupled"
         if s.damping > 0:
             energy = (f"<b>damped</b>, c = {s.damping:.4g} N·s/m per spring: "
@@ -401,7 +408,7 @@ class SummaryView(pn.viewable.Viewer):
         predictable = _predictability(info)
         self.pane.object = f"""
 <div class="fd-summary-body" data-generation="{generation}" style="font-size:14px">
-<p><span class="fd-details"><b>Status:</b> <span class="fd-status" style="color:{status_color}">{html.escape(res.status)}</span>
+<p><span class="fd-details"><b>Status:</b> <span class="fd-status" style="color:{status_color}">{html.escape(status)}</span>
  — {html.escape(res.message)}<br>
 <b>Solver:</b> {html.escape(res.solver)}, solve time {res.solve_seconds * 1e3:.3f} ms;
  {energy}<br>
