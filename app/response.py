@@ -394,7 +394,8 @@ class SummaryView(pn.viewable.Viewer):
         status_color = {"ok": "#1a7f37"}.get(res.status, "#b35900")
         status = res.status
         if self.state.freshness != "fresh":  # never "ok" for values that were not run
-            status, status_color = f"{self.state.freshness} (last result: {status})", "#6e4b00"
+            status, status_color = {"computing": "computing…", "stale": "stale: not run"}[
+                self.state.freshness], "#6e4b00"
         coupled = "uncoupled (J = mL²)" if info["uncoupled"] else "inertially coupled"
         if s.damping > 0:
             energy = (f"<b>damped</b>, c = {s.damping:.4g} N·s/m per spring: "
