@@ -22,6 +22,7 @@ from app.flange_view import FlangeView
 from app.intro import Intro, model_notes
 from app.mechanism import MechanismView
 from app.player import PageMode, Player, cursor_source
+from app.serve import local_stylesheets
 from app.state import CUSTOM, FlangeState, coefficient_label, free_session_memory
 from app.studies import StudiesView
 from app.response import PLANES, PhaseView, SummaryView, TimeView, response_source
@@ -413,6 +414,8 @@ class FlangeApp(pn.viewable.Viewer):
 
 
 def serve_app():
+    if pn.state.curdoc is not None:
+        local_stylesheets(pn.state.curdoc)  # before any model is made: offline styles
     pn.state.on_session_destroyed(free_session_memory)
     st = FlangeState()
     app = FlangeApp(state=st)

@@ -9,6 +9,17 @@ Environment: FLANGEDYN_ALLOWED_ORIGIN (default ``localhost:5006``; a comma-separ
 list of host[:port] allowed to open the websocket, never ``*``), FLANGEDYN_ADDRESS
 (default ``0.0.0.0``), FLANGEDYN_PORT (default 5006).
 
+Bounded: a websocket message over `MAX_MESSAGE_BYTES` closes that connection only
+(uploads come in chunks well under it, and the browser refuses files over
+``flangedyn.limits.MAX_BYTES`` before sending anything: app/upload.py).
+
+Warm: before it accepts a connection the server compiles (or loads) every kernel,
+imports the dashboard and builds one throw-away page (``--setup app/warm.py``), so
+the first visitor waits no longer than the next.
+
+Offline: every stylesheet, script and font comes from the server itself
+(`local_stylesheets`), none from a CDN.
+
 Memory: a server keeps the memory its closed sessions used (the sessions are
 freed; CPython's and glibc's allocators keep the pages).
 Where jemalloc is installed (Debian's ``libjemalloc2``, installed by the image and
@@ -25,6 +36,9 @@ import pathlib
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
+#: the largest websocket message the server takes (Bokeh's default is 20 MB): an
+#: upload chunk (1 MB, app/upload.py) with room to spare
+MAX_MESSAGE_BYTES = 4 * 1024 * 1024
 
 
 def command() -> list[str]:
@@ -37,10 +51,28 @@ def command() -> list[str]:
     cmd = [sys.executable, "-m", "panel", "serve", str(ROOT / "app" / "dashboard.py"),
            "--address", address, "--port", port, "--liveness", "--num-procs", "1",
            # closed sessions are cleaned up within seconds
-           "--check-unused-sessions", "2000", "--unused-session-lifetime", "2000"]
+           "--check-unused-sessions", "2000", "--unused-session-lifetime", "2000",
+           "--websocket-max-message-size", str(MAX_MESSAGE_BYTES),
+           "--setup", str(ROOT / "app" / "warm.py")]
     for o in origin_list:
         cmd.append(f"--allow-websocket-origin={o}")
     return cmd
+
+
+def local_stylesheets(doc) -> None:
+    """Make every stylesheet of ``doc``'s models load from this server.
+
+    Panel points its components' stylesheets at its CDN and rewrites them to the
+    server's static route when it renders a session's HTML page (holoviz/panel#7073).
+    Models made before that (a session created when its websocket connects, after
+    the page's own session expired) or outside it (a lazily built tab, a design's
+    modifiers) keep the CDN address. With the rewrite's target known from the start,
+    every model is rewritten where it is made."""
+    from panel.io.resources import LOCAL_DIST
+    from panel.io.state import state
+
+    rel = state.rel_path
+    doc._template_variables.setdefault("dist_url", f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST)
 
 
 #: jemalloc: purge freed pages after 1 s, in its own thread (no request waits for it)

@@ -1,0 +1,58 @@
+"""Run by ``panel serve --setup`` (app/serve.py) in the server process, before it
+accepts a connection: the first visitor of a freshly started server waits for
+nothing that the server could have done beforehand.
+
+- every numba kernel compiled, or loaded from its on-disk cache (``flangedyn.warmup``;
+  scripts/test.sh and the image fill that cache at install time);
+- the dashboard's modules imported (the page's first session otherwise imports them);
+- one throw-away session document built and serialised, so that the classes and
+  caches Panel and Bokeh fill on first use are filled.
+"""
+
+from __future__ import annotations
+
+import gc
+import logging
+import pathlib
+import runpy
+import time
+
+log = logging.getLogger("flangedyn.app")
+DASHBOARD = pathlib.Path(__file__).resolve().parent / "dashboard.py"
+
+
+def warm() -> dict:
+    """Warm this process; returns the seconds each step took."""
+    seconds = {}
+    t = time.perf_counter()
+    import flangedyn
+    flangedyn.warmup()
+    seconds["kernels"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    from bokeh.document import Document
+    from panel.io.document import _destroy_document
+    from panel.io.state import set_curdoc, state
+
+    doc = Document()
+    with set_curdoc(doc):
+        # the served module itself, as a session runs it (not servable: not served)
+        ns = runpy.run_path(str(DASHBOARD), run_name="flangedyn_warmup")
+        ns["serve_app"]().server_doc(doc)
+        doc.to_json()
+        # nothing of the throw-away document stays behind
+        for viewable, root, root_doc, _ in list(state._views.values()):
+            if root_doc is doc:
+                viewable._cleanup(root)
+        state._templates.pop(doc, None)
+        doc.destroy = lambda session=None: _destroy_document(doc, session)  # as Panel does
+        doc.destroy(None)
+    del ns
+    gc.collect()
+    seconds["first document"] = time.perf_counter() - t
+    return seconds
+
+
+if __name__ in ("__main__", "panel_setup_module"):
+    took = warm()
+    log.info("warm start: %s", ", ".join(f"{k} {v:.2f} s" for k, v in took.items()))
