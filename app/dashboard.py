@@ -16,7 +16,9 @@ import panel as pn
 import param
 from bokeh.models import CustomJS
 
+from app.article_view import ArticleView
 from app.compare import CompareView
+from app.dynamics_view import DynamicsView
 from app.energy import EnergyView
 from app.flange_view import FlangeView
 from app.intro import Intro, model_notes
@@ -367,11 +369,15 @@ class FlangeApp(pn.viewable.Viewer):
                     2: lambda: CompareView(state=self.state),
                     3: lambda: FlangeView(state=self.state,
                                           on_use=lambda: setattr(tabs, "active", 0)),
-                    4: model_notes}
+                    4: lambda: DynamicsView(state=self.state),
+                    5: lambda: ArticleView(state=self.state,
+                                           on_load=lambda: setattr(tabs, "active", 0)),
+                    6: model_notes}
         holders = {i: pn.Column(sizing_mode="stretch_width") for i in builders}
         built = {}
         tabs = pn.Tabs(("Response", response), ("Studies", holders[1]), ("Compare", holders[2]),
-                       ("Flange", holders[3]), ("Notes", holders[4]), dynamic=True,
+                       ("Flange", holders[3]), ("Dynamics", holders[4]), ("Article", holders[5]),
+                       ("Notes", holders[6]), dynamic=True,
                        css_classes=["fd-tabs"], sizing_mode="stretch_width",
                        # on a phone the tab names wrap instead of running off the screen
                        stylesheets=[".bk-headers-wrapper { flex-wrap: wrap; }"])
@@ -382,13 +388,14 @@ class FlangeApp(pn.viewable.Viewer):
             if i in builders and i not in built:
                 built[i] = builders[i]()
                 holders[i].objects = [built[i]]
-            if 2 in built:
-                built[2].active = i == 2
+            for k in (2, 4):  # Compare and Dynamics compute only while shown
+                if k in built:
+                    built[k].active = i == k
         tabs.param.watch(opened, "active")
         # the docs/model.md link opens the page on its Notes tab (?tab=notes)
         args = pn.state.session_args if pn.state.curdoc is not None else {}
         if (args.get("tab") or [b""])[0] == b"notes":
-            tabs.active = 4
+            tabs.active = 6
         return tabs
 
     def template(self):

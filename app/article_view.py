@@ -1,0 +1,156 @@
+"""The "Article" tab (issue 15): the article's claims and what the equations say.
+
+The table is `flangedyn.reproduce.claims()` itself (the checks, their verdicts and
+reasons; cached per server process by the library, so the second session to open
+the tab reads it at once), computed in a thread on the first opening with the
+elapsed time shown. Each row's button loads that claim's case (its preset) into the
+current session and shows the Response tab.
+"""
+
+from __future__ import annotations
+
+import html
+import logging
+import threading
+import time
+from collections import Counter
+
+import panel as pn
+import param
+
+from flangedyn import reproduce
+from flangedyn.presets import PRESETS
+
+from .state import FlangeState
+
+log = logging.getLogger("flangedyn.app")
+
+#: a verdict's words in the table, and its colour (the report's, flangedyn.reproduce)
+VERDICT_TEXT = {"holds": "holds", "holds-partly": "holds partly",
+                "does-not-hold": "does not hold", "cannot-tell": "cannot tell"}
+
+CSS = """
+.fd-claim { display: grid; grid-template-columns: 118px 110px 1fr; gap: 4px 12px;
+  padding: 6px 4px; border-bottom: 1px solid #e5e5e5; font-size: 13px; line-height: 1.35; }
+.fd-claim-verdict { color: white; border-radius: 4px; padding: 2px 6px; font-weight: bold;
+  text-align: center; align-self: start; font-size: 12px; }
+.fd-claim-figure { font-weight: bold; }
+.fd-claim-why { color: #333; }
+.fd-claim-id { color: #777; font-size: 11px; }
+@media (max-width: 700px) { .fd-claim { grid-template-columns: 1fr; } }
+"""
+
+
+def claim_html(c: dict) -> str:
+    """One claim as a row of the table: its verdict, figure, what the article says,
+    why the verdict (all escaped: the text is the library's, not markup)."""
+    v = c["verdict"]
+    color = reproduce.VERDICT_COLORS.get(v, "#777777")
+    e = html.escape
+    return (f"<div class='fd-claim' data-id='{e(c['id'])}' data-verdict='{e(v)}'>"
+            f"<span class='fd-claim-verdict' style='background:{color}'>"
+            f"{e(VERDICT_TEXT.get(v, v))}</span>"
+            f"<span class='fd-claim-figure'>{e(c['figure'])}"
+            f"<br><span class='fd-claim-id'>{e(c['id'])}</span></span>"
+            f"<span><span class='fd-claim-says'>{e(c['article_says'])}</span><br>"
+            f"<span class='fd-claim-why'><i>The equations:</i> {e(c['why'])}</span></span>"
+            "</div>")
+
+
+def summary_text(claims: list[dict]) -> str:
+    n = Counter(c["verdict"] for c in claims)
+    parts = [f"{n[v]} {VERDICT_TEXT[v]}" for v in reproduce.VERDICTS if n[v]]
+    return f"{len(claims)} claims: " + ", ".join(parts) + "."
+
+
+class ArticleView(pn.viewable.Viewer):
+    """The claims, one row each with a button that loads its preset."""
+
+    state = param.ClassSelector(class_=FlangeState)
+
+    def __init__(self, on_load=None, **params):
+        super().__init__(**params)
+        self._doc = pn.state.curdoc
+        self._on_load = on_load
+        self.claims: list[dict] | None = None
+        self.progress = pn.indicators.Progress(value=-1, active=True, css_classes=["fd-article-progress"],
+                                               sizing_mode="stretch_width", height=12)
+        self.status = pn.pane.Markdown("", css_classes=["fd-article-status"])
+        self.rows = pn.Column(sizing_mode="stretch_width", css_classes=["fd-claims"],
+                              stylesheets=[CSS])
+        self._layout = pn.Column(
+            pn.pane.Markdown(
+                "Every claim the article makes about the motion (sections 5–8), judged by "
+                "the equations on the article's own parameter sets: `flangedyn reproduce`'s "
+                "checks, recomputed on this server (the same list as its report). A row's "
+                "button loads that figure's case into the Response tab."),
+            self.progress, self.status, self.rows,
+            css_classes=["fd-article"], sizing_mode="stretch_width")
+        self._start()
+
+    def _later(self, fn):
+        if self._doc is not None and self._doc.session_context is not None:
+            self._doc.add_next_tick_callback(fn)
+        else:
+            fn()
+
+    def _start(self):
+        n = len(reproduce.CLAIMS)
+        t0 = time.monotonic()
+        done = threading.Event()
+        self.status.object = f"computing the article's {n} claims (once per server)…"
+
+        def tick():
+            if not done.is_set():
+                self.status.object = (f"computing the article's {n} claims (once per server, "
+                                      f"about 10 s)… {time.monotonic() - t0:.0f} s")
+        cb = None
+        if self._doc is not None and self._doc.session_context is not None:
+            cb = self._doc.add_periodic_callback(tick, 1000)
+
+        def work():
+            try:
+                claims = reproduce.claims()
+                self._later(lambda: self._show(claims))
+            except Exception as e:  # a message in the page, never a traceback
+                log.error("claims failed: %s: %s", type(e).__name__, e)
+                msg = f"**the claims could not be computed:** {type(e).__name__}: {e}"
+                self._later(lambda: setattr(self.status, "object", msg))
+            finally:
+                done.set()
+                if cb is not None:
+                    self._later(lambda: self._doc.remove_periodic_callback(cb))
+                self._later(lambda: setattr(self.progress, "visible", False))
+
+        threading.Thread(target=work, daemon=True, name="fd-claims").start()
+
+    def _show(self, claims):
+        self.claims = claims
+        rows = []
+        for c in claims:
+            preset = c.get("preset")
+            btn = pn.widgets.Button(name=f"Load {preset}", width=110, sizing_mode="fixed",
+                                    css_classes=["fd-claim-load"], margin=(8, 5),
+                                    disabled=preset not in PRESETS,
+                                    description=PRESETS[preset].title if preset in PRESETS
+                                    else None)
+            btn.on_click(lambda e, p=preset: self.load(p))
+            rows.append(pn.Row(pn.pane.HTML(claim_html(c), sizing_mode="stretch_width",
+                                            margin=0), btn, sizing_mode="stretch_width",
+                               css_classes=["fd-claim-row"]))
+        self.rows.objects = rows
+        self.status.object = summary_text(claims)
+
+    def load(self, preset: str):
+        """That claim's case in the current session, then the Response tab."""
+        if preset not in PRESETS:
+            return
+        if self.state.preset == preset:
+            self.state.apply_preset(preset)   # back to the preset's own values
+        else:
+            self.state.preset = preset
+        if self._on_load is not None:
+            self._on_load()
+
+    def __panel__(self):
+        return self._layout
