@@ -82,6 +82,17 @@ def clean(x: float) -> float:
     m·L² gone (1.2000000000000002 -> 1.2, 1440.0000000000005 -> 1440.0), and more
     digits than any control sets."""
     return float(f"{x:.12g}") if math.isfinite(x) else x
+
+
+class Rounded(param.Number):
+    """A Number stored `clean`: what a slider sends (1 + 20 × 0.01 is
+    1.2000000000000002 in floating point) is kept, shown and put in the URL as 1.2.
+    Rounded when set, before any watcher sees it: every field and the URL agree."""
+
+    def __set__(self, obj, val):
+        super().__set__(obj, clean(val) if type(val) is float else val)
+
+
 _DEFAULT_COEFFS = {name: cls().coefficients for name, cls in fd.SPRING_MODELS.items()}
 
 
@@ -102,11 +113,12 @@ class FlangeState(param.Parameterized):
     b = param.Number(default=_DEFAULT_COEFFS["bilinear"]["b"], doc="Coefficient b [SI].")
     c = param.Number(default=_DEFAULT_COEFFS["cubic"]["c"], doc="Coefficient c [N/m] (cubic).")
     formulation = param.Selector(default="paper", objects=list(fd.FORMULATIONS))
-    m = param.Number(default=1000.0, softbounds=(100.0, 5000.0), doc="Mass [kg].")
-    J = param.Number(default=2500.0, softbounds=(100.0, 10000.0), doc="Inertia [kg·m²].")
-    L = param.Number(default=1.0, softbounds=(0.1, 5.0), doc="Spring distance [m].")
-    theta_dot0 = param.Number(default=1.0, softbounds=(0.0, 10.0),
-                              doc="Transverse impact θ̇0 [rad/s].")
+    # the sliders' values (Rounded: no float noise from a slider's steps)
+    m = Rounded(default=1000.0, softbounds=(100.0, 5000.0), doc="Mass [kg].")
+    J = Rounded(default=2500.0, softbounds=(100.0, 10000.0), doc="Inertia [kg·m²].")
+    L = Rounded(default=1.0, softbounds=(0.1, 5.0), doc="Spring distance [m].")
+    theta_dot0 = Rounded(default=1.0, softbounds=(0.0, 10.0),
+                         doc="Transverse impact θ̇0 [rad/s].")
     u0 = param.Number(default=0.0, doc="Initial axial displacement [m].")
     theta0 = param.Number(default=0.0, doc="Initial rotation [rad].")
     u_dot0 = param.Number(default=0.0, doc="Initial axial velocity [m/s].")
@@ -133,8 +145,6 @@ class FlangeState(param.Parameterized):
     CONTROLS = ("model", "a", "b", "c", "formulation", "m", "J", "L", "theta_dot0", "u0",
                 "theta0", "u_dot0", "spring1_only", "delta_dot1_0", "damping", "t_end",
                 "n_points")
-    #: the controls the dashboard sets with a slider (whose steps add float noise)
-    SLIDER_SET = ("m", "J", "L", "theta_dot0")
     #: the page's budget of one run: output points, estimated solver seconds
     MAX_POINTS = PAGE_POINTS
     MAX_SECONDS = PAGE_SECONDS
@@ -330,13 +340,6 @@ class FlangeState(param.Parameterized):
         names = {e.name for e in events}
         self._applying = True
         try:
-            # 1.2000000000000002 from a slider's steps is 1.2: no float noise in the
-            # fields or the URL (only the sliders' values: a fitted coefficient keeps
-            # every digit)
-            noisy = {e.name: clean(e.new) for e in events if e.name in self.SLIDER_SET
-                     and type(e.new) is float and clean(e.new) != e.new}
-            if noisy:
-                self.param.update(**noisy)
             if "model" in names and not names & {"a", "b", "c"}:
                 # a new law starts from the article's coefficients for it
                 self.param.update(**_DEFAULT_COEFFS[self.model])
