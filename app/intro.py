@@ -77,7 +77,8 @@ def intro_content():
         pn.pane.LaTeX(EQUATIONS, renderer="mathjax", margin=(0, 5), styles={"font-size": "13px"},
                       css_classes=["fd-equations"], sizing_mode="stretch_width"),
         styles={"flex": "1 1 360px", "min-width": "0"}, sizing_mode="stretch_width")
-    schematic = pn.pane.SVG(str(ASSETS / "schematic.svg"), width=300,
+    # inline (not an <img>): its labels are text a reader can select and a test can measure
+    schematic = pn.pane.SVG(str(ASSETS / "schematic.svg"), width=300, encode=False,
                             css_classes=["fd-schematic"], margin=(4, 5),
                             styles={"flex": "0 0 auto"})
     return pn.Column(pn.FlexBox(schematic, text, flex_wrap="wrap", sizing_mode="stretch_width"),

@@ -1,0 +1,328 @@
+"""The motion in the browser: the player, the mechanism, the cursors, the energy bars,
+starting from a click, the introduction, presentation mode and the phone layout."""
+
+from __future__ import annotations
+
+import re
+import time
+import urllib.parse
+
+import numpy as np
+import pytest
+from playwright.sync_api import expect
+
+import flangedyn as fd
+from app.energy import energies
+from app.mechanism import body_outline, spring_ends
+from flangedyn.presets import PRESETS
+from flangedyn.system import ZONE_SPRINGS
+from conftest import generation, open_app, source
+
+pytestmark = pytest.mark.ui
+
+#: one instant as the page shows it: the player's time, what the mechanism draws,
+#: the cursors and the bars (read in one go, so that all belong to the same frame)
+FRAME_JS = """() => {
+  const d = window.Bokeh.documents[0];
+  const data = (n) => { const m = d.get_model_by_name(n); const out = {};
+    for (const [k, v] of (m.data instanceof Map ? m.data : Object.entries(m.data)))
+      out[k] = Array.from(v, (x) => (Array.isArray(x) || ArrayBuffer.isView(x)) ? Array.from(x) : x);
+    return out; };
+  const spans = [];
+  for (const m of d.all_models) {
+    if (m.type === 'Span' && m.name && m.name.startsWith('fd-cursor-')) spans.push([m.name, m.location]);
+  }
+  const figs = {};
+  for (const m of d.all_models) {
+    if (m.type === 'Figure' && m.name && m.name.startsWith('fd-time-')) {
+      figs[m.name] = m.center.filter((r) => r.type === 'Span').map((r) => r.name);
+    }
+  }
+  return {t: window.fdPlayer.t, frames: window.fdPlayer.frames, playing: window.fdPlayer.playing,
+          body: data('fd-src-mech-body'), springs: data('fd-src-mech-springs'),
+          info: data('fd-src-mech-info'), cursor: data('fd-src-cursor'),
+          bars: data('fd-src-energy-bars'), spans, figs};
+}"""
+
+
+def frame(page):
+    return page.evaluate(FRAME_JS)
+
+
+def library_run(name="fig22"):
+    p = PRESETS[name]
+    return fd.simulate(p.system(), p.initial(), t_end=p.t_end, n_points=2001)
+
+
+def at(res, t, values):
+    return float(np.interp(t, res.t, values))
+
+
+def wait_player(page):
+    page.wait_for_function("() => window.fdPlayer && window.fdPlayer.frames > 0", timeout=15000)
+
+
+def test_the_mechanism_moves_as_the_result_says_while_playing(page, server, console_errors):
+    open_app(page, server["url"], "?preset=fig22")
+    wait_player(page)
+    res = library_run()
+    page.locator(".fd-play").click()
+    seen = []
+    for _ in range(2):
+        page.wait_for_timeout(700)
+        seen.append(frame(page))
+    assert all(f["playing"] for f in seen)
+    assert seen[1]["t"] > seen[0]["t"] > 0  # it moves
+    L = res.system.L
+    for f in seen:
+        t, factor = f["t"], f["info"]["factor"][0]
+        u, th = at(res, t, res.u), at(res, t, res.theta)
+        # the drawn body is the result's (u, θ) at the player's instant, exaggerated
+        # by the stated factor (float32 data: a relative 1e-5 of the picture)
+        bx, by = body_outline(u, th, L, factor)
+        np.testing.assert_allclose(f["body"]["x"], bx, atol=1e-5 * L)
+        np.testing.assert_allclose(f["body"]["y"], by, atol=1e-5 * L)
+        for line, (ground, top) in zip(zip(f["springs"]["xs"], f["springs"]["ys"]),
+                                       spring_ends(u, th, L, factor)):
+            np.testing.assert_allclose([line[0][0], line[1][0]], ground, atol=1e-9)
+            np.testing.assert_allclose([line[0][-1], line[1][-1]], top, atol=1e-5 * L)
+        # the springs' colours say tension / compression as the zone at t does
+        z = res.initial_zone
+        for sw in res.switches:  # the zone at t: the exact switch instants decide
+            if sw.t <= t:
+                z = sw.to_zone
+        tension, compression = f["info"]["tension"][0], f["info"]["compression"][0]
+        expected = [tension if s else compression for s in ZONE_SPRINGS[z]]
+        assert f["springs"]["color"] == expected
+    page.locator(".fd-play").click()  # pause
+    expect(page.locator(".fd-play")).to_contain_text("Play")
+    assert console_errors == []
+
+
+def test_one_instant_is_marked_in_every_plot(page, server):
+    open_app(page, server["url"], "?preset=fig22")
+    wait_player(page)
+    res = library_run()
+    # scrub to an instant: every view shows it
+    page.locator(".fd-time-cursor").evaluate(
+        "(e) => { e.value = '0.3125'; e.dispatchEvent(new Event('input')); }")
+    page.wait_for_timeout(200)
+    f = frame(page)
+    t = f["t"]
+    assert t == pytest.approx(0.3125, abs=1e-3)
+    # a cursor line in every time plot (displacement, velocity, springs, energy)
+    assert set(f["figs"]) == {"fd-time-displacement", "fd-time-velocity", "fd-time-springs",
+                              "fd-time-energy"}
+    for name, spans in f["figs"].items():
+        assert spans == [name.replace("fd-time-", "fd-cursor-")], name
+    assert len(f["spans"]) == 4 and all(loc == t for _, loc in f["spans"])
+    # the dot on both planes
+    c = f["cursor"]
+    assert c["t"] == [t]
+    for col, values in (("u", res.u), ("theta", res.theta), ("delta1", res.delta1),
+                        ("delta2", res.delta2)):
+        assert c[col][0] == pytest.approx(at(res, t, values),
+                                          abs=1e-5 * np.abs(values).max()), col
+    # the energy bars: T, V(δ1), V(δ2), E of the library at t
+    e = energies(res)
+    scale = e["E"].max()
+    for top, col in zip(f["bars"]["top"], ("T", "V1", "V2", "E")):
+        assert top == pytest.approx(at(res, t, e[col]), abs=1e-5 * scale), col
+    expect(page.locator(".fd-time-readout")).to_contain_text("t = 0.31")
+
+
+def test_no_websocket_message_while_playing(page, server):
+    frames = []
+
+    def on_ws(ws):
+        ws.on("framesent", lambda _: frames.append(("sent", time.monotonic())))
+        ws.on("framereceived", lambda _: frames.append(("received", time.monotonic())))
+    page.on("websocket", on_ws)
+    open_app(page, server["url"], "?preset=fig22")
+    wait_player(page)
+    page.locator(".fd-play").click()  # one message: the play button's state
+    page.wait_for_timeout(1000)
+    n0, drawn0 = len(frames), frame(page)["frames"]
+    page.wait_for_timeout(2500)
+    drawn = frame(page)["frames"] - drawn0
+    assert drawn > 20, drawn  # it was drawing...
+    assert frames[n0:] == []  # ...and said nothing to the server, nor heard from it
+
+
+def _page_point(page, fig, x, y):
+    """The page coordinates of data point (x, y) in the named figure's frame."""
+    return page.evaluate("""([name, x, y]) => {
+      const m = window.Bokeh.documents[0].get_model_by_name(name);
+      const v = window.Bokeh.index.find_one_by_id(m.id);
+      const r = v.canvas_view.events_el.getBoundingClientRect();
+      return [r.left + v.frame.x_scale.compute(x), r.top + v.frame.y_scale.compute(y)]; }""",
+                         [fig, x, y])
+
+
+def test_a_click_in_the_u_theta_plane_starts_the_motion_there(page, server, console_errors):
+    open_app(page, server["url"], "?preset=fig22")
+    wait_player(page)
+    page.locator(".fd-u-theta").scroll_into_view_if_needed()
+    g = generation(page)
+    px, py = _page_point(page, "fd-u-theta-fig", 3.0e-3, 1.5e-3)  # θ = 3 mrad, u = 1.5 mm
+    page.mouse.click(px, py)
+    page.wait_for_function(
+        "(g) => window.Bokeh.documents[0].get_model_by_name('fd-src-time').tags[0] > g",
+        arg=g, timeout=15000)
+    page.wait_for_function("() => location.search.includes('u0=')")
+    q = urllib.parse.parse_qs(urllib.parse.urlparse(page.url).query)
+    u0, th0 = float(q["u0"][0]), float(q["theta0"][0])
+    # where the click was, to about a pixel; and no float noise in the URL
+    assert u0 == pytest.approx(1.5e-3, abs=3e-5) and th0 == pytest.approx(3.0e-3, abs=6e-5)
+    assert max(len(q["u0"][0]), len(q["theta0"][0])) <= 9, q
+    expect(page.locator(".fd-u0 input")).to_have_value(q["u0"][0])
+    # the run starts there, and the player plays it from its start
+    data = source(page, "fd-src-time")["data"]
+    assert data["u"][0] == pytest.approx(u0, rel=1e-6)
+    assert data["theta"][0] == pytest.approx(th0, rel=1e-6)
+    p = PRESETS["fig22"]
+    r = fd.simulate(p.system(), u0=u0, theta0=th0, theta_dot0=p.theta_dot0, t_end=p.t_end,
+                    n_points=2001)
+    np.testing.assert_allclose(data["delta1"], r.delta1, atol=1e-6 * np.abs(r.delta1).max())
+    page.wait_for_function("() => window.fdPlayer.playing")
+    assert frame(page)["t"] < 0.2
+    assert console_errors == []
+
+
+def test_presentation_mode_fits_a_1280x720_screen(page, server):
+    page.set_viewport_size({"width": 1280, "height": 720})
+    open_app(page, server["url"], "?preset=fig22&present=1")
+    page.wait_for_timeout(800)
+    for css in (".fd-mechanism", ".fd-u-theta"):
+        box = page.locator(css).first.bounding_box()
+        assert box["y"] >= 0 and box["y"] + box["height"] <= 720, (css, box)
+    first_plot = page.locator(".fd-time canvas").first.bounding_box()
+    assert first_plot["y"] + first_plot["height"] <= 720, first_plot
+    # larger type, the details folded away
+    sizes = page.evaluate("""() => { const d = window.Bokeh.documents[0]; const out = [];
+      for (const n of ['fd-time-displacement', 'fd-u-theta-fig', 'fd-delta-fig'])
+        for (const a of d.get_model_by_name(n).left) out.push(a.major_label_text_font_size);
+      return out; }""")
+    assert sizes and all(int(s.rstrip("px")) >= 16 for s in sizes), sizes
+    expect(page.locator(".fd-modes")).to_be_hidden()
+    expect(page.locator(".fd-summary .fd-zones")).to_be_visible()
+    expect(page.locator(".fd-summary").get_by_text("Solver:")).to_be_hidden()
+    expect(page.locator("#sidebar")).to_be_hidden()
+    # the toggle leaves it (and the URL says so)
+    page.locator(".fd-present-toggle").click()
+    page.wait_for_function("() => !document.body.classList.contains('fd-present')")
+    page.wait_for_function("() => location.search.includes('present=false')")
+    expect(page.locator(".fd-modes")).to_be_visible()
+
+
+def test_phone_layout_has_no_horizontal_overflow(page, server):
+    page.set_viewport_size({"width": 390, "height": 844})
+    open_app(page, server["url"], "?preset=fig22")
+    page.wait_for_timeout(800)
+    assert page.evaluate("document.documentElement.scrollWidth") <= 390
+    viewport = page.locator('meta[name="viewport"]').get_attribute("content")
+    assert "width=device-width" in viewport
+    # the controls fold above the plots: folded at first, unfolded by the menu button
+    expect(page.locator("#sidebar")).to_be_hidden()
+    page.locator("#sidebar-toggle").click()
+    expect(page.locator(".fd-theta_dot0")).to_be_visible()
+    assert (page.locator("#sidebar").bounding_box()["y"]
+            < page.locator(".fd-mechanism").bounding_box()["y"])
+    # every plot of the Response tab the width of the screen, one under the other
+    widths = page.evaluate("""() => { const out = {};
+      for (const m of window.Bokeh.documents[0].all_models) {
+        if (m.type === 'Figure' && m.name && m.name.startsWith('fd-') && m.name !== 'fd-energy-bars') {
+          const v = window.Bokeh.index.find_one_by_id(m.id);
+          if (v) out[m.name] = v.frame.bbox.width;
+        } }
+      return out; }""")
+    assert len(widths) >= 7 and min(widths.values()) >= 250, widths
+    assert page.evaluate("document.documentElement.scrollWidth") <= 390
+    # the Compare tab is not squashed either
+    page.get_by_text("Compare", exact=True).click()
+    page.wait_for_function(
+        "() => { const d = window.Bokeh.documents[0].get_model_by_name('fd-src-compare');"
+        " return d && d.data.t && d.data.t.length > 0; }", timeout=30000)
+    page.wait_for_timeout(500)
+    assert page.evaluate("document.documentElement.scrollWidth") <= 390
+    frames = page.evaluate("""() => ['fd-compare-u', 'fd-compare-plane'].map((n) => {
+      const m = window.Bokeh.documents[0].get_model_by_name(n);
+      return window.Bokeh.index.find_one_by_id(m.id).frame.bbox.width; })""")
+    assert min(frames) >= 250, frames
+
+
+def test_no_request_leaves_the_server(page, server):
+    requests = []
+    page.on("request", lambda r: requests.append(r.url))
+    open_app(page, server["url"], "?preset=fig22")
+    wait_player(page)
+    page.locator(".fd-play").click()
+    page.wait_for_timeout(800)
+    expect(page.locator(".fd-intro mjx-container").first).to_be_attached()  # equations typeset
+    page.get_by_text("Notes", exact=True).click()
+    expect(page.locator(".fd-model-notes")).to_contain_text("The model, written out cleanly")
+    page.get_by_text("Compare", exact=True).click()
+    page.wait_for_timeout(1500)
+    origin = server["url"].rsplit("/", 1)[0]
+    foreign = [u for u in requests
+               if not (u.startswith(origin) or u.startswith(("data:", "blob:")))]
+    assert requests and foreign == []
+
+
+def test_the_introduction_on_a_first_visit_and_remembered_when_hidden(page, server):
+    open_app(page, server["url"])
+    intro = page.locator(".fd-intro")
+    expect(intro).to_be_visible()
+    expect(intro).to_contain_text("The model in two sentences")
+    expect(intro.locator("mjx-container").first).to_be_visible()
+    for z in ("I", "II", "III", "IV"):
+        expect(page.locator(f".fd-zone-card-{z} svg")).to_be_visible()
+    expect(page.locator(".fd-schematic svg, .fd-schematic img").first).to_be_visible()
+    # the schematic's labels do not overlap
+    boxes = page.locator(".fd-schematic svg text").evaluate_all(
+        "(ts) => ts.map((t) => { const b = t.getBBox(); return [b.x, b.y, b.width, b.height]; })")
+    assert len(boxes) >= 8
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1:]:
+            assert not (a[0] < b[0] + b[2] and b[0] < a[0] + a[2]
+                        and a[1] < b[1] + b[3] and b[1] < a[1] + a[3]), (a, b)
+    # docs/model.md is a link that opens the rendered notes
+    link = page.locator(".fd-intro a.fd-model-link")
+    assert link.get_attribute("href") == "?tab=notes"
+    with page.context.expect_page() as info:
+        link.click()
+    notes = info.value
+    notes.locator(".fd-model-notes").wait_for(timeout=30000)
+    expect(notes.locator(".fd-model-notes")).to_contain_text("Where the article and the "
+                                                              "equations part ways")
+    notes.close()
+    # hidden, and still hidden on the next visit (localStorage); the button brings it back
+    page.locator(".fd-intro-dismiss").click()
+    expect(intro).to_be_hidden()
+    page.reload()
+    open_app(page, server["url"])
+    page.wait_for_timeout(500)
+    expect(page.locator(".fd-intro")).to_be_hidden()
+    page.locator(".fd-intro-show button").click()
+    expect(page.locator(".fd-intro")).to_be_visible()
+
+
+def test_slider_values_and_the_url_carry_no_float_noise(page, server):
+    open_app(page, server["url"], "?preset=fig22")
+    handle = page.locator(".fd-L .noUi-handle")
+    handle.focus()
+    for _ in range(20):  # 1 + 20 × 0.01 in floating point is 1.2000000000000002
+        handle.press("ArrowRight")
+        page.wait_for_timeout(40)
+    page.wait_for_function("() => /[?&]L=1\\.[12]/.test(location.search)")
+    page.wait_for_timeout(800)
+    L = urllib.parse.parse_qs(urllib.parse.urlparse(page.url).query)["L"][0]
+    assert re.fullmatch(r"1\.[12]\d?", L), L  # 1.19 or 1.2, never 1.2000000000000002
+    expect(page.locator(".fd-L-entry input")).to_have_value(L)
+    page.locator(".fd-uncouple button").click()
+    page.wait_for_function("() => location.search.includes('J=')")
+    page.wait_for_timeout(500)
+    J = urllib.parse.parse_qs(urllib.parse.urlparse(page.url).query)["J"][0]
+    assert J == f"{1000 * float(L) ** 2:.12g}" and len(J) <= 7, J  # 1440, not 1440.0000000000005
+    expect(page.locator(".fd-J-entry input")).to_have_value(J)
+    expect(page.locator(".fd-coupling")).to_contain_text("uncoupled")
