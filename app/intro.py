@@ -48,10 +48,10 @@ $$\begin{aligned}
 """
 
 ZONE_CAPTIONS = {
-    1: "both springs in tension: the body up",
-    2: "spring 1 tension, spring 2 compression",
-    3: "both in compression: the body down",
-    4: "spring 1 compression, spring 2 tension",
+    1: "both springs in tension: up",
+    2: "1 in tension, 2 in compression",
+    3: "both in compression: down",
+    4: "1 in compression, 2 in tension",
 }
 
 
@@ -60,17 +60,17 @@ def _zones():
     cards = []
     for z, caption in ZONE_CAPTIONS.items():
         cards.append(pn.pane.HTML(
-            f"<div style='display:flex;gap:6px;align-items:center'>{zone_picture(z, size=92)}"
-            f"<div style='font-size:12.5px;line-height:1.25'><b>zone {ZONE_NAMES[z]}</b>"
+            f"<div style='display:flex;gap:4px;align-items:center'>{zone_picture(z, size=64)}"
+            f"<div style='font-size:12px;line-height:1.2'><b>zone {ZONE_NAMES[z]}</b>"
             f"<br>{caption}</div></div>",
-            width=205, margin=(2, 6, 2, 0), css_classes=[f"fd-zone-card-{ZONE_NAMES[z]}"]))
-    return pn.FlexBox(*cards, flex_wrap="wrap", css_classes=["fd-zone-pictures"],
-                      sizing_mode="stretch_width")
+            width=146, margin=(2, 2), css_classes=[f"fd-zone-card-{ZONE_NAMES[z]}"]))
+    return pn.FlexBox(*cards, flex_wrap="wrap", css_classes=["fd-zone-pictures"], width=300,
+                      sizing_mode="fixed")
 
 
 def intro_content():
-    """The introduction's body: the schematic beside the model in two sentences, how
-    to play it and the equations; the four zones below."""
+    """The introduction's body: the schematic and the four zones beside the model in
+    two sentences, how to play it and the equations."""
     text = pn.Column(
         pn.pane.Markdown(SENTENCES.format(notes=NOTES_QUERY), margin=(0, 5),
                          styles={"font-size": "14px"}, sizing_mode="stretch_width"),
@@ -79,10 +79,10 @@ def intro_content():
         styles={"flex": "1 1 360px", "min-width": "0"}, sizing_mode="stretch_width")
     # inline (not an <img>): its labels are text a reader can select and a test can measure
     schematic = pn.pane.SVG(str(ASSETS / "schematic.svg"), width=300, encode=False,
-                            css_classes=["fd-schematic"], margin=(4, 5),
-                            styles={"flex": "0 0 auto"})
-    return pn.Column(pn.FlexBox(schematic, text, flex_wrap="wrap", sizing_mode="stretch_width"),
-                     _zones(), sizing_mode="stretch_width")
+                            css_classes=["fd-schematic"], margin=(2, 0))
+    pictures = pn.Column(schematic, _zones(), width=304, sizing_mode="fixed",
+                         styles={"flex": "0 0 auto"})
+    return pn.FlexBox(pictures, text, flex_wrap="wrap", sizing_mode="stretch_width")
 
 
 class Intro(pn.custom.JSComponent):
