@@ -34,6 +34,7 @@ import ctypes.util
 import os
 import pathlib
 import sys
+import threading
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 #: the largest websocket message the server takes (Bokeh's default is 20 MB): an
@@ -73,6 +74,90 @@ def local_stylesheets(doc) -> None:
 
     rel = state.rel_path
     doc._template_variables.setdefault("dist_url", f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST)
+
+
+class _CurdocStacks:
+    """Bokeh's stack of patched current documents (``bokeh.io.doc._PATCHED_CURDOCS``,
+    a module-wide list), one per thread: a document built beside the event loop
+    is never the loop's current document, nor the other way round."""
+
+    def __init__(self, items=()):
+        self._local = threading.local()
+        self._first = list(items)  # what the importing thread had
+
+    @property
+    def _stack(self) -> list:
+        if not hasattr(self._local, "stack"):
+            self._local.stack, self._first = self._first, []
+        return self._local.stack
+
+    def __len__(self):
+        return len(self._stack)
+
+    def __getitem__(self, i):
+        return self._stack[i]
+
+    def append(self, item):
+        self._stack.append(item)
+
+    def pop(self, *i):
+        return self._stack.pop(*i)
+
+
+def build_sessions_beside_the_loop() -> None:
+    """Build each new session's document on a thread of its own (one at a time),
+    not on the event loop, which meanwhile serves every other session, /liveness
+    and new requests.
+
+    A page of the dashboard takes on the order of a second of Python to build; on
+    the loop that second would stop everything else. Bokeh awaits an application's
+    ``on_session_created`` before the document is initialised (it may "delay
+    session creation until the Future completes"): the document is built there, in
+    an executor, and ``initialize_document`` then finds it done. The document is
+    not yet known to any session or connection while it is built; afterwards Panel
+    is told it belongs to the loop's thread. Run once per server process (by
+    app/warm.py, the ``--setup`` script)."""
+    import asyncio
+    import weakref
+    from concurrent.futures import ThreadPoolExecutor
+
+    import bokeh.io.doc
+    from bokeh.server.session import ServerSession, _needs_document_lock
+    from panel.io.application import Application
+    from panel.io.state import state
+
+    if getattr(Application, "_flangedyn_beside_the_loop", False):
+        return
+    bokeh.io.doc._PATCHED_CURDOCS = _CurdocStacks(bokeh.io.doc._PATCHED_CURDOCS)
+    builder = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flangedyn-session")
+    created, initialize = Application.on_session_created, Application.initialize_document
+    built = weakref.WeakSet()
+
+    async def on_session_created(self, session_context):
+        await created(self, session_context)
+        doc = session_context._document
+        await asyncio.get_running_loop().run_in_executor(builder, initialize, self, doc)
+        built.add(doc)
+        # the document's changes are made on the loop's thread from now on
+        state._thread_id_[doc] = threading.get_ident()
+
+    def initialize_document(self, doc):
+        if doc not in built:  # a document not built beside the loop (Panel's own stubs)
+            initialize(self, doc)
+
+    # the first message of a page's websocket asks for the whole document: its
+    # serialisation (a fifth of a build) is made beside the loop too, under the
+    # document's lock as Bokeh's other handlers are
+    @_needs_document_lock
+    async def _handle_pull(self, message, connection):
+        return await asyncio.get_running_loop().run_in_executor(
+            builder, connection.protocol.create, "PULL-DOC-REPLY", message.header["msgid"],
+            self.document)
+
+    Application.on_session_created = on_session_created
+    Application.initialize_document = initialize_document
+    ServerSession._handle_pull = _handle_pull
+    Application._flangedyn_beside_the_loop = True
 
 
 #: jemalloc: purge freed pages after 1 s, in its own thread (no request waits for it)

@@ -6,7 +6,10 @@ nothing that the server could have done beforehand.
   scripts/test.sh and the image fill that cache at install time);
 - the dashboard's modules imported (the page's first session otherwise imports them);
 - one throw-away session document built and serialised, so that the classes and
-  caches Panel and Bokeh fill on first use are filled.
+  caches Panel and Bokeh fill on first use are filled;
+
+and from then on every session's document is built beside the event loop
+(`app.serve.build_sessions_beside_the_loop`).
 """
 
 from __future__ import annotations
@@ -54,5 +57,14 @@ def warm() -> dict:
 
 
 if __name__ in ("__main__", "panel_setup_module"):
+    from app.serve import build_sessions_beside_the_loop
+
     took = warm()
+    build_sessions_beside_the_loop()
+    # what is alive now (modules, classes, caches) lives as long as the server: out
+    # of the collector's sight, so that the collections a closed session starts
+    # walk only what sessions made (a full collection otherwise stops the loop
+    # for a good part of a second)
+    gc.collect()
+    gc.freeze()
     log.info("warm start: %s", ", ".join(f"{k} {v:.2f} s" for k, v in took.items()))
