@@ -79,7 +79,8 @@ def holoviews():
             hv.Store.set_current_backend("bokeh")
             pts = hv.Points((np.random.default_rng(0).normal(size=(256, 2)).T.tolist()
                              + [list(range(256))]), ["x", "y"], ["k"])
-            rasterize(pts, aggregator=datashader.mean("k"), dynamic=False, width=32, height=32)
+            for agg in (datashader.mean("k"), datashader.count()):
+                rasterize(pts, aggregator=agg, dynamic=False, width=32, height=32)
             _HV.update(hv=hv, rasterize=rasterize, ds=datashader)
     return _HV
 
@@ -111,6 +112,8 @@ def _opts(obj, backend, name=None, xscale=1.0, yscale=1.0, **kw):
     if backend == "bokeh":
         if name is not None:
             kw["hooks"] = [_house(name, xscale, yscale)]
+        # each new run's data sets the axes (inside an overlay too)
+        kw.setdefault("framewise", True)
         return obj.opts(backend="bokeh", **kw)
     out = {}
     for k, v in kw.items():

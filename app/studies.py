@@ -2,7 +2,9 @@
 
 State (`StudyState`) is param only; the sweep runs in a worker thread with
 flangedyn's process pool so the server stays responsive; progress and the result
-come back to the session's document through next-tick callbacks.
+come back to the session's document through next-tick callbacks. A study is drawn
+by `app.bifurcation.StudyPlots` (HoloViews, linked selections, the bifurcation
+diagram of the runs' Poincaré sections).
 """
 
 from __future__ import annotations
@@ -15,14 +17,11 @@ from typing import NamedTuple
 import numpy as np
 import panel as pn
 import param
-from bokeh.models import (CategoricalColorMapper, ColorBar, ColumnDataSource, FactorRange,
-                          Legend, LegendItem, LinearColorMapper)
-from bokeh.palettes import Viridis256
 
-from flangedyn.sweep import NUMERIC, UNITS, Vary, sweep
+from flangedyn.sweep import NUMERIC, Vary, sweep
 
-from .plotting import (CATEGORY_COLORS, FIRST, OKABE_ITO, SECOND, THIRD, TOOLS, FollowRange,
-                       following, legend, make_figure)
+from .bifurcation import (DERIVED, MAX_RETURNS, RETURNS, case, check_sections, expand, relabel,
+                          returns_table, sections)
 from .state import FlangeState
 
 NONE = "(none)"
@@ -49,41 +48,69 @@ SHOWN = {
     "energy_drift": Shown("energy drift [-]", False, "scatter", "heat"),
     "zones_visited": Shown("zones visited, in order", True, "sequence", "zone map"),
 }
-STUDY_TOOLS = TOOLS + ",tap"
-
-
-def _sequences(values) -> list[str]:
-    """The distinct zone sequences, shortest first."""
-    return sorted(set(values), key=lambda v: (len(v), v))
 
 
 class StudyState(param.Parameterized):
     """What to vary, and the last study's table."""
 
-    p1 = param.Selector(default="L", objects=list(NUMERIC))
+    p1 = param.Selector(default="L", objects=[*NUMERIC, *DERIVED])
     start1 = param.Number(default=0.4)
     stop1 = param.Number(default=4.0)
     count1 = param.Integer(default=10, bounds=(1, 200))
-    p2 = param.Selector(default=NONE, objects=[NONE, *NUMERIC])
+    p2 = param.Selector(default=NONE, objects=[NONE, *NUMERIC, *DERIVED])
     start2 = param.Number(default=0.5)
     stop2 = param.Number(default=5.0)
     count2 = param.Integer(default=10, bounds=(1, 200))
     workers = param.Integer(default=2, bounds=(1, 64))
     metric = param.Selector(default="f_theta_hz", objects=list(SHOWN),
                             doc="what the second curve and the map show")
+    returns = param.Integer(default=RETURNS, bounds=(0, MAX_RETURNS),
+                            doc="Poincaré returns per run for the bifurcation diagram (0: none)")
     table = param.Parameter(default=None, precedence=-1)
+    #: the diagram's points (`app.bifurcation.returns_table`) and why there is none
+    returns_data = param.Parameter(default=None, precedence=-1)
+    note = param.String(default="", precedence=-1)
 
-    def vary(self) -> list[Vary]:
-        out = [Vary(self.p1, tuple(np.linspace(self.start1, self.stop1, self.count1)))]
+    def swept(self) -> tuple[list[str], list[np.ndarray]]:
+        """The swept names (parameters or `DERIVED` ratios) and their values."""
+        names = [self.p1]
+        values = [np.linspace(self.start1, self.stop1, self.count1)]
         if self.p2 != NONE:
             if self.p2 == self.p1:
                 raise ValueError("choose two different parameters")
-            out.append(Vary(self.p2, tuple(np.linspace(self.start2, self.stop2, self.count2))))
-        return out
+            names.append(self.p2)
+            values.append(np.linspace(self.start2, self.stop2, self.count2))
+        return names, values
+
+    def vary(self, base: dict | None = None) -> list[Vary]:
+        """What the sweep varies (a ratio as the parameter it sets on ``base``)."""
+        return expand(*self.swept(), base or {})
 
     def run(self, base: dict, *, t_end: float, n_points: int, progress=None, cancel=None):
-        table = sweep(base, self.vary(), t_end=t_end, n_points=n_points, workers=self.workers,
-                      progress=progress, cancel=cancel, nice=10)
+        """The sweep, then (``returns`` > 0) each run's Poincaré section for the
+        bifurcation diagram, refused beforehand when over its budget."""
+        names, values = self.swept()
+        vary = expand(names, values, base)
+        n = int(np.prod([len(v.values) for v in vary]))
+        total = 2 * n if self.returns > 0 else n
+
+        def step(offset):
+            return None if progress is None else (lambda done, _: progress(offset + done, total))
+        table = sweep(base, vary, t_end=t_end, n_points=n_points, workers=self.workers,
+                      progress=step(0), cancel=cancel, nice=10)
+        table = relabel(table, names, values)
+        returns, note = None, ""
+        if self.returns > 0 and not (cancel is not None and cancel.is_set()):
+            cases = [{**base, **case(table, i)} for i in range(len(table.rows))]
+            try:
+                check_sections(cases, self.returns)
+            except ValueError as e:
+                note = f"No bifurcation diagram: {e}."
+            else:
+                secs = sections(cases, self.returns, workers=self.workers, progress=step(n),
+                                cancel=cancel)
+                returns = returns_table(table.column(names[0]).astype(float), secs)
+        self.param.update(returns_data=returns, note=note)
         self.table = table
         return table
 
@@ -112,7 +139,8 @@ class StudiesView(pn.viewable.Viewer):
                  pn.widgets.IntInput if k.startswith(("count", "workers")) else
                  pn.widgets.FloatInput).from_param(self.study.param[k], css_classes=[f"fd-study-{k}"])
              for k in ("p1", "start1", "stop1", "count1", "p2", "start2", "stop2", "count2",
-                       "workers", "metric")}
+                       "workers", "metric", "returns")}
+        w["returns"].name = "Returns per run (diagram)"
         w["metric"].name = "Show (second curve, map)"
         w["metric"].options = {how.label: k for k, how in SHOWN.items()}
         self.run_btn = pn.widgets.Button(name="Run study", button_type="primary",
@@ -128,100 +156,31 @@ class StudiesView(pn.viewable.Viewer):
                                                 css_classes=["fd-study-download"])
         self.run_btn.on_click(lambda e: self._start())
         self.cancel_btn.on_click(lambda e: self._cancel.set())
-        self._build_plots()
+        self.plots = None  # app.bifurcation.StudyPlots, made with the first study
+        self._plots = pn.Column(sizing_mode="stretch_width")
         self.study.param.watch(lambda e: self._show(self.study.table)
                                if self.study.table is not None else None, "metric")
         self._controls = pn.Column(
             pn.pane.Markdown("**Vary** (values from start to stop inclusive)"),
             pn.Row(w["p1"], w["start1"], w["stop1"], w["count1"]),
             pn.Row(w["p2"], w["start2"], w["stop2"], w["count2"]),
-            pn.Row(w["workers"], w["metric"], self.run_btn, self.cancel_btn, self.download),
+            pn.Row(w["workers"], w["metric"], w["returns"], self.run_btn, self.cancel_btn,
+                   self.download),
             self.progress, self.info, sizing_mode="stretch_width")
-        self._layout = pn.Column(self._controls, *self.plots.values(),
+        self._layout = pn.Column(self._controls, self._plots,
                                  css_classes=["fd-studies"], sizing_mode="stretch_width")
-
-    # ---- the plots ---------------------------------------------------------
-    def _build_plots(self):
-        """The frequency curves, and one plot per way of showing a metric (`Shown`);
-        a click on a point or a cell loads that case."""
-        self.src = ColumnDataSource(name="fd-src-study", data=dict(x=[], fu=[], ft=[]))
-        self.curves = make_figure("fd-study-curves", height=320, tools=STUDY_TOOLS,
-                                  title="dominant frequencies (click a point to load that case)")
-        fu = self.curves.scatter("x", "fu", source=self.src, size=7, color=FIRST)
-        ft = self.curves.scatter("x", "ft", source=self.src, size=7, color=SECOND)
-        self.fit_src = ColumnDataSource(data=dict(x=[], y=[]))
-        fit = self.curves.line("x", "y", source=self.fit_src, color=SECOND, line_dash="dashed")
-        legend(self.curves, [("axial f_u", fu), ("transverse f_θ", ft), ("fit f_θ = s·L", fit)])
-        self.curves.yaxis.axis_label = "frequency [Hz]"
-        self.curves_range = following(self.curves)
-        # a numeric metric against the varied parameter
-        self.metric_src = ColumnDataSource(name="fd-src-study-metric", data=dict(x=[], v=[]))
-        self.metric_fig = make_figure("fd-study-metric", height=260, tools=STUDY_TOOLS, title="")
-        self.metric_fig.scatter("x", "v", source=self.metric_src, size=7, color=THIRD)
-        self.metric_range = following(self.metric_fig)
-        # the zone sequences met, on a categorical axis
-        self.zone_seq_src = ColumnDataSource(name="fd-src-study-zone-seq", data=dict(x=[], v=[]))
-        self.zone_seq_fig = make_figure(
-            "fd-study-zone-seq", height=260, tools=STUDY_TOOLS, y_range=FactorRange(factors=["-"]),
-            title="zones visited, in order (click a point to load that case)")
-        self.zone_seq_fig.scatter("x", "v", source=self.zone_seq_src, size=8,
-                                  color=OKABE_ITO["purple"])
-        self.zone_seq_fig.yaxis.axis_label = "zones visited"
-        self.zone_seq_x = FollowRange()
-        self.zone_seq_fig.x_range = self.zone_seq_x.range
-        # two parameters: a heatmap of a number
-        self.mapper = LinearColorMapper(palette=Viridis256)
-        self.map_src = ColumnDataSource(name="fd-src-study-map",
-                                        data=dict(x=[], y=[], v=[], w=[], h=[]))
-        self.heat = make_figure("fd-study-heat", height=380, tools=STUDY_TOOLS + ",hover",
-                                tooltips=[("value", "@v")], title="(click to load)")
-        self.heat.rect("x", "y", "w", "h", source=self.map_src,
-                       fill_color={"field": "v", "transform": self.mapper}, line_color=None)
-        self.colorbar = ColorBar(color_mapper=self.mapper, title="")
-        self.heat.add_layout(self.colorbar, "right")
-        self.heat_range = following(self.heat, padding=0.0)
-        # ... or a map of the zone sequences, with a legend of them
-        self.cat_src = ColumnDataSource(name="fd-src-study-zones",
-                                        data=dict(x=[], y=[], v=[], w=[], h=[]))
-        self.cat_mapper = CategoricalColorMapper(factors=["-"], palette=CATEGORY_COLORS[:1])
-        self.zones_map = make_figure("fd-study-zones", height=380, tools=STUDY_TOOLS + ",hover",
-                                     tooltips=[("zones visited", "@v")],
-                                     title="zones visited, in order (click to load)")
-        self.zones_map.rect("x", "y", "w", "h", source=self.cat_src, line_color=None,
-                            fill_color={"field": "v", "transform": self.cat_mapper})
-        # the legend's swatches: one NaN row per sequence, coloured by the same mapper
-        # (a legend on the map's own renderer would be rebuilt with its data)
-        self.zone_keys = ColumnDataSource(data=dict(x=[], y=[], v=[]))
-        self.zone_keys_renderer = self.zones_map.scatter(
-            "x", "y", source=self.zone_keys, marker="square", size=11, line_color=None,
-            fill_color={"field": "v", "transform": self.cat_mapper})
-        self.zones_legend = Legend(items=[], title="zones visited")
-        self.zones_map.add_layout(self.zones_legend, "right")
-        self.zones_range = following(self.zones_map, padding=0.0)
-        for src in (self.src, self.map_src, self.cat_src, self.metric_src, self.zone_seq_src):
-            src.selected.on_change("indices", self._load_point)
-        #: each plot by the name `Shown` gives it
-        self.plots = {"curves": self.curves, "scatter": self.metric_fig,
-                      "sequence": self.zone_seq_fig, "heat": self.heat,
-                      "zone map": self.zones_map}
-        for f in self.plots.values():
-            f.visible = f is self.curves
-        #: how each plot is drawn: (x, values, label, x label) for one varied
-        #: parameter, (x, y, values, label, x label, y label) for two
-        self._draw = {"scatter": self._draw_scatter, "sequence": self._draw_sequence,
-                      "heat": self._draw_heat, "zone map": self._draw_zone_map}
 
     # ---- running ---------------------------------------------------------
     def _start(self):
-        try:
-            vary = self.study.vary()
-        except ValueError as e:
-            self.info.object = f"**{e}**"
-            return
         st = self.state
         base = {**st.parameters(), **st.coefficients()}
         if st.spring1_only:
             base.update(u_dot0=st.delta_dot1_0 / 2, theta_dot0=st.delta_dot1_0 / (2 * st.L))
+        try:
+            vary = self.study.vary(base)
+        except ValueError as e:
+            self.info.object = f"**{e}**"
+            return
         self._cancel.clear()
         self.run_btn.disabled, self.cancel_btn.disabled = True, False
         self.progress.value, self.progress.visible = 0, True
@@ -242,6 +201,8 @@ class StudiesView(pn.viewable.Viewer):
             try:
                 table = self.study.run(base, t_end=t_end, n_points=n_points, progress=progress,
                                        cancel=self._cancel)
+                from .dynamics_view import holoviews
+                holoviews()  # the views' library: imported here (off the loop) the first time
                 self._later(lambda: self._show(table))
             except Exception as e:  # a message in the page, never a traceback
                 msg = f"study failed: {type(e).__name__}: {e}"
@@ -264,100 +225,36 @@ class StudiesView(pn.viewable.Viewer):
     def _show(self, table):
         names = table.varied
         how = SHOWN[self.study.metric]
-        col = table.column(self.study.metric)
-        values = [str(v) or NONE for v in col] if how.categorical else col.astype(float)
-        x = table.column(names[0]).astype(float)
-        labels = [f"{n} [{UNITS.get(n, '')}]" for n in names]
         cancelled = sum(r["status"] == "cancelled" for r in table.rows)
         bad = sum(r["status"] not in ("ok", "cancelled") for r in table.rows)
         text = f"{len(table.rows) - cancelled} runs, {bad} not ok."
         if cancelled:
             text = f"cancelled: {cancelled} of {len(table.rows)} runs not done. " + text
-        shown = ["curves", how.one] if len(names) == 1 else [how.two]
-        for name, f in self.plots.items():
-            f.visible = name in shown
-        if len(names) == 1:
-            text += self._draw_curves(table, x, labels[0])
-            if how.one is not None:
-                self._draw[how.one](x, values, how.label, labels[0])
-        else:
-            y = table.column(names[1]).astype(float)
-            self._draw[how.two](x, y, values, how.label, *labels)
-        self.info.object = text
-
-    def _draw_curves(self, table, x, xlabel) -> str:
-        """The dominant frequencies; for L, the fit f_θ = s·L. Returns a note on the fit."""
-        fu, ft = table.column("f_u_hz"), table.column("f_theta_hz")
-        self.src.data = dict(x=x, fu=fu, ft=ft)
-        self.curves.xaxis.axis_label = xlabel
-        note = ""
-        if table.varied[0] == "L":
+        fit = None
+        if names == ("L",):
+            x, ft = table.column("L").astype(float), table.column("f_theta_hz").astype(float)
             s, r2 = proportional_fit(x, ft)
             xmax = float(np.nanmax(x))
-            self.fit_src.data = dict(x=[0, xmax], y=[0, s * xmax])
-            note = (f" Fit f_θ = s·L: s = {s:.4g} Hz/m, R² = {r2:.5f} "
-                    "(the article's Fig. 25 claim).")
-        else:
-            self.fit_src.data = dict(x=[], y=[])
-        cx, cy = self.curves_range
-        cx.follow(x, self.fit_src.data["x"])
-        cy.follow(fu, ft, self.fit_src.data["y"])
-        return note
+            fit = (np.array([0.0, xmax]), np.array([0.0, s * xmax]))
+            text += (f" Fit f_θ = s·L: s = {s:.4g} Hz/m, R² = {r2:.5f} "
+                     "(the article's Fig. 25 claim).")
+        if self.study.note:
+            text += " " + self.study.note
+        if self.plots is None:
+            from .bifurcation import StudyPlots
+            self.plots = StudyPlots(load=self._load_run)
+            self._plots.objects = [self.plots.layout]
+        returns = self.study.returns_data if table is self.study.table else None
+        self.plots.show(table, self.study.metric, how.categorical, how.label, returns, fit,
+                        metric_view=how.one is not None)
+        self.info.object = text
 
-    def _draw_scatter(self, x, values, label, xlabel):
-        self.metric_src.data = dict(x=x, v=values)
-        f = self.metric_fig
-        f.title.text = f"{label} (click a point to load that case)"
-        f.xaxis.axis_label, f.yaxis.axis_label = xlabel, label
-        mx, my = self.metric_range
-        mx.follow(x)
-        my.follow(values)
-
-    def _draw_sequence(self, x, values, label, xlabel):
-        self.zone_seq_fig.y_range.factors = _sequences(values)
-        self.zone_seq_src.data = dict(x=x, v=values)
-        self.zone_seq_fig.xaxis.axis_label = xlabel
-        self.zone_seq_x.follow(x)
-
-    @staticmethod
-    def _cells(x, y, values, fig, ranges, xlabel, ylabel):
-        """The map's cells (one per run, as wide as the grid's smallest step)."""
-        ux, uy = np.unique(x), np.unique(y)
-        wx = float(np.diff(ux).min()) if ux.size > 1 else 1.0
-        wy = float(np.diff(uy).min()) if uy.size > 1 else 1.0
-        fig.xaxis.axis_label, fig.yaxis.axis_label = xlabel, ylabel
-        rx, ry = ranges
-        rx.follow(x - wx / 2, x + wx / 2)
-        ry.follow(y - wy / 2, y + wy / 2)
-        return dict(x=x, y=y, v=values, w=[wx] * x.size, h=[wy] * x.size)
-
-    def _draw_heat(self, x, y, values, label, xlabel, ylabel):
-        finite = np.isfinite(values)
-        lo = float(np.min(values[finite])) if finite.any() else 0.0
-        hi = float(np.max(values[finite])) if finite.any() else 1.0
-        self.mapper.low, self.mapper.high = lo, hi if hi > lo else lo + 1.0
-        self.colorbar.title = label
-        self.heat.title.text = f"{label} (click a cell to load that case)"
-        self.map_src.data = self._cells(x, y, values, self.heat, self.heat_range, xlabel, ylabel)
-
-    def _draw_zone_map(self, x, y, values, label, xlabel, ylabel):
-        factors = _sequences(values)
-        self.cat_mapper.factors = factors
-        self.cat_mapper.palette = [CATEGORY_COLORS[i % len(CATEGORY_COLORS)]
-                                   for i in range(len(factors))]
-        self.cat_src.data = self._cells(x, y, values, self.zones_map, self.zones_range,
-                                        xlabel, ylabel)
-        self.zone_keys.data = dict(x=[np.nan] * len(factors), y=[np.nan] * len(factors),
-                                   v=factors)
-        self.zones_legend.items = [LegendItem(label=f, renderers=[self.zone_keys_renderer],
-                                              index=i) for i, f in enumerate(factors)]
-
-    def _load_point(self, attr, old, new):
+    def _load_run(self, i: int):
+        """Load run ``i`` of the last study into the current case."""
         table = self.study.table
-        if not new or table is None:
+        if table is None or not 0 <= i < len(table.rows):
             return
-        row = table.rows[new[0]]
-        self.state.param.update(**{n: row[n] for n in table.varied})
+        self.state.param.update(**case(table, i))
 
     def _csv(self):
         buf = io.StringIO()
