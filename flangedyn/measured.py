@@ -2,8 +2,8 @@
 and give the simulated quantity to set beside them.
 
 The CSV has a header ``t`` and one of ``u`` [m], ``theta`` [rad], ``u_ddot``
-[m/s²] or ``theta_ddot`` [rad/s²] (an accelerometer), SI units, ≤ 100 000 rows,
-times strictly increasing.
+[m/s²] or ``theta_ddot`` [rad/s²] (an accelerometer), SI units, ≤ 100 000 rows
+and ≤ 8 MB (`flangedyn.limits`), times strictly increasing.
 """
 
 from __future__ import annotations
@@ -14,21 +14,48 @@ import math
 
 import numpy as np
 
+from .limits import MAX_BYTES, MAX_ROWS
+
 QUANTITIES = {"u": "m", "theta": "rad", "u_ddot": "m/s²", "theta_ddot": "rad/s²"}
-MAX_ROWS = 100_000
+#: at most this much of a bad line is quoted back
+QUOTE = 60
+
+
+def _quote(row) -> str:
+    text = ",".join(row)
+    return repr(text if len(text) <= QUOTE else text[:QUOTE] + "…")
+
+
+def csv_text(data: str | bytes, what: str) -> str:
+    """The text of an uploaded or read CSV, refused (ValueError, one line, none of
+    its content) when it is larger than `MAX_BYTES` or binary."""
+    if len(data) > MAX_BYTES:
+        raise ValueError(f"{what} is larger than {MAX_BYTES // 1_000_000} MB: not a CSV of "
+                         f"at most {MAX_ROWS} rows")
+    if isinstance(data, bytes):
+        if b"\0" in data:
+            raise ValueError(f"{what} is not a CSV text file (it holds binary data)")
+        data = data.decode("utf-8-sig", errors="replace")
+    elif "\0" in data:
+        raise ValueError(f"{what} is not a CSV text file (it holds binary data)")
+    return data
 
 
 def parse_measured_csv(text: str | bytes) -> tuple[str, np.ndarray, np.ndarray]:
-    """(quantity, t, values) from the CSV text; ValueError naming the line."""
-    if isinstance(text, bytes):
-        text = text.decode("utf-8-sig", errors="replace")
-    rows = [r for r in csv.reader(io.StringIO(text)) if any(c.strip() for c in r)]
+    """(quantity, t, values) from the CSV text (or bytes, e.g. an upload);
+    ValueError naming the line, or the problem with the whole file, and never more
+    than a short quote of it."""
+    text = csv_text(text, "the file")
+    try:
+        rows = [r for r in csv.reader(io.StringIO(text)) if any(c.strip() for c in r)]
+    except csv.Error as e:  # malformed: one message, none of the content
+        raise ValueError(f"not a CSV file ({type(e).__name__})") from None
     if not rows:
         raise ValueError("empty file: expected a header t,<quantity>")
     head = [c.strip() for c in rows[0]]
     if len(head) != 2 or head[0] != "t" or head[1] not in QUANTITIES:
         raise ValueError(f"header must be t and one of {', '.join(QUANTITIES)}, "
-                         f"got {','.join(head)}")
+                         f"got {_quote(head)}")
     body = rows[1:]
     if len(body) < 8:
         raise ValueError(f"at least 8 data rows needed, got {len(body)}")
@@ -40,9 +67,9 @@ def parse_measured_csv(text: str | bytes) -> tuple[str, np.ndarray, np.ndarray]:
         try:
             t[i - 2], x[i - 2] = float(r[0]), float(r[1])
         except (ValueError, IndexError):
-            raise ValueError(f"line {i}: expected two numbers, got {','.join(r)!r}") from None
+            raise ValueError(f"line {i}: expected two numbers, got {_quote(r)}") from None
         if not (math.isfinite(t[i - 2]) and math.isfinite(x[i - 2])):
-            raise ValueError(f"line {i}: not a finite number: {','.join(r)!r}")
+            raise ValueError(f"line {i}: not a finite number: {_quote(r)}")
     if np.any(np.diff(t) <= 0):
         i = int(np.argmax(np.diff(t) <= 0)) + 3
         raise ValueError(f"line {i}: times must increase strictly")
