@@ -432,7 +432,8 @@ def serve_app():
     return app.template()
 
 
-pn.extension(notifications=False, sizing_mode="stretch_width")
+# filedropper: the uploads (app/upload.py), whose scripts the page loads from the start
+pn.extension("filedropper", notifications=False, sizing_mode="stretch_width")
 
 if pn.state.served:
     serve_app().servable()

@@ -7,6 +7,7 @@ The static model is a reconstruction (docs/model.md §7) and says so.
 from __future__ import annotations
 
 import html
+import logging
 
 import numpy as np
 import panel as pn
@@ -17,9 +18,14 @@ from bokeh.models import ColumnDataSource
 from flangedyn import SPRING_MODELS
 from flangedyn.fit import fit_spring, parse_curve_csv
 from flangedyn.flange import PARAMETERS, RECONSTRUCTION_NOTE, Flange
+from flangedyn.measured import csv_text
 
 from .plotting import MODEL_COLORS, SECOND, following, legend, make_figure
 from .state import CUSTOM, FlangeState
+from .upload import Upload
+from .work import beside_the_loop
+
+log = logging.getLogger("flangedyn.app")
 
 #: a fit is of the load curve F(δ): simulating it with f = F(δ) simulates that law
 #: (the paper formulation, ½·k(δ)·δ², would simulate a different one)
@@ -52,8 +58,9 @@ class FlangeView(pn.viewable.Viewer):
             self.param.F_max, name="largest load |F| [N]", css_classes=["fd-flange-F_max"],
             start=None, end=None, sizing_mode="stretch_width")
         self.param.watch(self._recompute, "F_max")
-        self.upload = pn.widgets.FileInput(accept=".csv", css_classes=["fd-flange-upload"])
-        self.upload.param.watch(self._uploaded, "value")
+        self._doc = pn.state.curdoc
+        self.upload = Upload(css_classes=["fd-flange-upload"], on_upload=self._uploaded,
+                             on_refused=self._error)
         self.reset_btn = pn.widgets.Button(name="Back to the static model",
                                            css_classes=["fd-flange-reset"])
         self.reset_btn.on_click(lambda e: self._recompute())
@@ -98,40 +105,56 @@ class FlangeView(pn.viewable.Viewer):
         try:
             fl = Flange(**{k: w.value for k, w in self.inputs.items()})
             curve = fl.load_curve(F_max=self.F_max, n=201)
+            kt, kc = fl.stiffness(self.F_max)
+            k0, _ = fl.stiffness(1e-3 * self.F_max)
+            d, f = curve["displacement_m"], curve["load_N"]
+            if not (np.isfinite(d).all() and np.isfinite(f).all()):
+                raise ValueError("these dimensions give no finite load curve")
         except ValueError as e:
-            self.info.object = f"<p class='fd-flange-error'><b>{html.escape(str(e))}</b></p>"
+            self._error(str(e), upload=False)
             return
-        kt, kc = fl.stiffness(self.F_max)
-        k0, _ = fl.stiffness(1e-3 * self.F_max)
+        except ArithmeticError:  # the dimensions overflow the model's arithmetic
+            self._error("these dimensions give no finite load curve", upload=False)
+            return
         self.source_label = "static model"
-        self._show(curve["displacement_m"], curve["load_N"],
-                   f"static model: tension F/δ0 = {k0:.4g} N/m at small load, {kt:.4g} N/m at "
-                   f"{self.F_max:g} N; compression (springs in series) {kc:.4g} N/m")
+        self._show(d, f, f"static model: tension F/δ0 = {k0:.4g} N/m at small load, "
+                         f"{kt:.4g} N/m at {self.F_max:g} N; compression (springs in series) "
+                         f"{kc:.4g} N/m", fit_laws(d, f))
 
-    def _uploaded(self, event):
-        if not event.new:
-            return
+    def _uploaded(self, name, data):
+        # read and fitted on the solve threads: a large file holds up no page
+        self.info.object = f"<p class='fd-flange-reading'>reading {html.escape(name)}…</p>"
+        beside_the_loop(self._doc, read_curve, data, then=lambda f: self._read(name, f))
+
+    def _read(self, name, future):
         try:
-            d, f = parse_curve_csv(event.new)
+            d, f, fits = future.result()
         except ValueError as e:
-            self.info.object = f"<p class='fd-flange-error'><b>upload: {html.escape(str(e))}</b></p>"
+            self._error(str(e))
             return
-        self.source_label = f"uploaded {self.upload.filename or 'curve'}"
-        self._show(d, f, f"{self.source_label}: {d.size} points")
+        except Exception as e:  # a bug, not the file: its type in the log, never the data
+            log.error("load curve upload: %s", type(e).__name__)
+            self._error(f"the file could not be read ({type(e).__name__})")
+            return
+        self.source_label = f"uploaded {name}"
+        self._show(d, f, f"{self.source_label}: {d.size} points", fits)
 
-    def _show(self, d, f, header):
-        order = np.argsort(d)
-        d, f = d[order], f[order]
+    def _error(self, message: str, upload: bool = True):
+        what = "upload: " if upload else ""
+        self.info.object = (f"<p class='fd-flange-error'><b>{what}"
+                            f"{html.escape(message[:300])}</b></p>")
+
+    def _show(self, d, f, header, fits):
+        """Draw the sorted curve ``d, f`` and its fits (`fit_laws`)."""
         self.curve_src.data = dict(x=d, y=f)
         self.fits, rows = {}, []
         x = np.linspace(d.min(), d.max(), 400)
         fits_data = {"x": x}
         for m in SPRING_MODELS:
-            try:
-                fit = fit_spring(d, f, m)
-            except ValueError as e:
+            fit = fits[m]
+            if isinstance(fit, str):
                 fits_data[m] = np.full(x.size, np.nan)
-                rows.append(f"<tr><td>{m}</td><td colspan=4>{html.escape(str(e))}</td></tr>")
+                rows.append(f"<tr><td>{m}</td><td colspan=4>{html.escape(fit)}</td></tr>")
                 self.legend_items[m].label = value(f"{m}: no fit")
                 continue
             self.fits[m] = fit
@@ -167,3 +190,23 @@ class FlangeView(pn.viewable.Viewer):
 
     def __panel__(self):
         return self._layout
+
+
+def fit_laws(d, f) -> dict:
+    """Each spring law's fit of the curve ``d, f`` (sorted in place by ``d``), or
+    the reason there is none."""
+    order = np.argsort(d)
+    d[:], f[:] = d[order], f[order]
+    fits = {}
+    for m in SPRING_MODELS:
+        try:
+            fits[m] = fit_spring(d, f, m)
+        except ValueError as e:
+            fits[m] = str(e)
+    return fits
+
+
+def read_curve(data):
+    """(d, f, fits) of an uploaded load curve, sorted; ValueError if it is not one."""
+    d, f = parse_curve_csv(csv_text(data, "the file"))
+    return d, f, fit_laws(d, f)

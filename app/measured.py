@@ -7,6 +7,7 @@ gives. Reading, the damping estimate and the model's acceleration come from
 from __future__ import annotations
 
 import html
+import logging
 
 import numpy as np
 import panel as pn
@@ -17,6 +18,10 @@ from bokeh.models import ColumnDataSource, LegendItem, Range1d
 from flangedyn.measured import estimate_damping_ratio, model_acceleration, parse_measured_csv
 
 from .plotting import FIRST, MEASURED, legend, make_figure, stand_in
+from .upload import Upload
+from .work import beside_the_loop
+
+log = logging.getLogger("flangedyn.app")
 
 HELP = ("Overlay a measured response: a CSV with the header <code>t</code> and one of "
         "<code>u</code> [m], <code>theta</code> [rad], <code>u_ddot</code> [m/s²], "
@@ -41,8 +46,9 @@ class MeasuredOverlay(pn.viewable.Viewer):
                                          line_width=1.4, line_dash="dashed", visible=False)
         self.acc_src = ColumnDataSource(name="fd-src-accel", data=dict(t=[], sim=[], meas=[]))
         self.acc_fig = None
-        self.upload = pn.widgets.FileInput(accept=".csv", css_classes=["fd-measured-upload"])
-        self.upload.param.watch(self._uploaded, "value")
+        self._doc = pn.state.curdoc
+        self.upload = Upload(css_classes=["fd-measured-upload"], on_upload=self._uploaded,
+                             on_refused=self._error)
         self.info = pn.pane.HTML(HELP, css_classes=["fd-measured-info"],
                                  sizing_mode="stretch_width")
         self._acc_holder = pn.Column(sizing_mode="stretch_width")
@@ -51,17 +57,27 @@ class MeasuredOverlay(pn.viewable.Viewer):
                                  sizing_mode="stretch_width")
         self._last = None
 
-    def _uploaded(self, event):
-        if not event.new:
-            return
+    def _uploaded(self, name, data):
+        # read and analysed on the solve threads: a large file holds up no page
+        self.info.object = f"<span class='fd-measured-reading'>reading {html.escape(name)}…</span>"
+        beside_the_loop(self._doc, read_measured, data, then=self._read)
+
+    def _read(self, future):
         try:
-            self.measured = parse_measured_csv(event.new)
+            self.measured, self.estimate = future.result()
         except ValueError as e:
-            self.info.object = f"<b class='fd-measured-error'>upload: {html.escape(str(e))}</b>"
+            self._error(str(e))
             return
-        self.estimate = estimate_damping_ratio(*self.measured[1:])
+        except Exception as e:  # a bug, not the file: its type in the log, never the data
+            log.error("measured upload: %s", type(e).__name__)
+            self._error(f"the file could not be read ({type(e).__name__})")
+            return
         if self._last is not None:
             self.update(self._last)
+
+    def _error(self, message: str):
+        self.info.object = (f"<b class='fd-measured-error'>upload: "
+                            f"{html.escape(message[:300])}</b>")
 
     def update(self, res) -> None:
         self._last = res
@@ -130,3 +146,9 @@ class MeasuredOverlay(pn.viewable.Viewer):
 
     def __panel__(self):
         return self._layout
+
+
+def read_measured(data):
+    """(record, damping estimate) of an uploaded file; ValueError if it is not one."""
+    record = parse_measured_csv(data)
+    return record, estimate_damping_ratio(*record[1:])
