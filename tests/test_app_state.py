@@ -91,16 +91,17 @@ def test_study_view_runs_a_sweep_of_the_current_case_and_loads_a_point():
         time.sleep(0.05)
     table = view.study.table
     assert [r["status"] for r in table.rows] == ["ok"] * 4
-    np.testing.assert_array_equal(view.src.data["x"], [0.5, 1.0, 1.5, 2.0])
-    s, r2 = proportional_fit(np.asarray(view.src.data["x"]), np.asarray(view.src.data["ft"]))
+    cols = view.plots.cols  # what the HoloViews views were given
+    np.testing.assert_array_equal(cols["x"], [0.5, 1.0, 1.5, 2.0])
+    s, r2 = proportional_fit(cols["x"], cols["f_theta_hz"])
     assert r2 > 0.99 and "R²" in view.info.object
-    view._load_point("indices", [], [2])
+    view._load_run(2)
     assert st.L == 1.5 and st.result.system.L == 1.5
     # two parameters: a map
     view.study.param.update(p2="theta_dot0", start2=0.5, stop2=2.0, count2=3)
     view.study.run({**st.parameters(), **st.coefficients()}, t_end=0.3, n_points=301)
     view._show(view.study.table)
-    assert len(view.map_src.data["v"]) == 12 and view.heat.visible
+    assert len(view.plots.cols["v"]) == 12 and "map" in view.plots.views
 
 
 def test_simulating_a_fit_simulates_the_fitted_load_curve():

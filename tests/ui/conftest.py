@@ -97,3 +97,28 @@ def open_app(page, url, query=""):
                            "window.Bokeh.documents[0].get_model_by_name('fd-src-time').tags.length > 0",
                            timeout=30000)
     page.locator(".fd-summary-body").wait_for(timeout=30000)
+
+
+JS_FIGURE = """(name) => {
+  for (const doc of window.Bokeh.documents) {
+    const f = doc.get_model_by_name(name);
+    if (!f) continue;
+    return f.renderers.map((r) => {
+      const s = r.data_source;
+      const out = {glyph: r.glyph ? r.glyph.type : r.type, data: {}};
+      if (!s) return out;
+      for (const [k, v] of s.data instanceof Map ? s.data : Object.entries(s.data)) {
+        // an image column: its arrays (a list of 2-d images)
+        out.data[k] = k === "image" ? Array.from(v).map((im) => Array.from(im)) : Array.from(v);
+      }
+      return out;
+    });
+  }
+  return null;
+}"""
+
+
+def figure_data(page, name):
+    """Each renderer of the figure ``name`` (HoloViews plots are named by a hook): its
+    glyph type and its source's columns, as the browser has them; None if absent."""
+    return page.evaluate(JS_FIGURE, name)

@@ -10,7 +10,7 @@ from playwright.sync_api import expect
 
 import flangedyn as fd
 from flangedyn.presets import PRESETS
-from conftest import generation, open_app, source
+from conftest import figure_data, generation, open_app, source
 
 pytestmark = pytest.mark.ui
 
@@ -177,12 +177,13 @@ def test_studies_tab_runs_a_study_and_a_click_loads_the_case(page, server, conso
     count.fill("5")
     count.press("Enter")
     page.locator(".fd-study-run button").click()
-    page.wait_for_function(
-        "() => { const d = window.Bokeh.documents[0].get_model_by_name('fd-src-study');"
-        " return d && d.data.x && d.data.x.length === 5; }", timeout=60000)
-    expect(page.locator(".fd-study-info")).to_contain_text("R²")
-    xs = source(page, "fd-src-study")["data"]["x"]
-    assert xs[0] == pytest.approx(0.4) and xs[-1] == pytest.approx(4.0)
+    expect(page.locator(".fd-study-info")).to_contain_text("R²", timeout=60000)
+    page.wait_for_function("() => window.Bokeh.documents[0].get_model_by_name('fd-study-curves')",
+                           timeout=30000)
+    runs = [r["data"] for r in figure_data(page, "fd-study-curves") if "f_theta_hz" in r["data"]
+            and "run" in r["data"]]
+    xs = runs[0]["x"]
+    assert len(xs) == 5 and xs[0] == pytest.approx(0.4) and xs[-1] == pytest.approx(4.0)
     assert console_errors == []
 
 
@@ -204,13 +205,17 @@ def _studies(page, server, **fields):
 def test_studies_two_parameter_zones_map_is_categorical(page, server, console_errors):
     _studies(page, server, count1=3, p2="theta_dot0", start2=0.5, stop2=5, count2=3,
              metric="zones visited, in order")
-    page.wait_for_function(
-        "() => { const d = window.Bokeh.documents[0].get_model_by_name('fd-src-study-zones');"
-        " return d && d.data.v && d.data.v.length === 9; }", timeout=60000)
-    cells = source(page, "fd-src-study-zones")["data"]
-    # the same cases through the library: the map holds their zone sequences
+    page.wait_for_function("() => window.Bokeh.documents[0].get_model_by_name('fd-study-map')",
+                           timeout=60000)
+    expect(page.locator(".fd-study-info")).to_contain_text("9 runs", timeout=30000)
+    cells = next(r["data"] for r in figure_data(page, "fd-study-map") if r["data"].get("v"))
+    assert len(cells["v"]) == 9
+    # the same cases through the library: the map holds their zone sequences (a cell
+    # spans its L and θ̇0 by half a step each way)
     s = PRESETS["fig22"].system()
-    for L, w, v in zip(cells["x"], cells["y"], cells["v"]):
+    centres = zip((np.add(cells["left"], cells["right"]) / 2).tolist(),
+                  (np.add(cells["bottom"], cells["top"]) / 2).tolist())
+    for (L, w), v in zip(centres, cells["v"]):
         r = fd.simulate(fd.System(s.m, s.J, L, s.spring, s.formulation), theta_dot0=w,
                         t_end=1.0, n_points=2001)
         assert v == "-".join(fd.ZONE_NAMES[z] for z in r.zones_visited)
