@@ -2,7 +2,13 @@
 
 State (`StudyState`) is param only; the sweep runs in a worker thread with
 flangedyn's process pool so the server stays responsive; progress and the result
-come back to the session's document through next-tick callbacks. A study is drawn
+come back to the session's document through next-tick callbacks.
+
+Bounded for the whole server: the study workers are one pool of at most the
+machine's cores (`QUEUE`), shared by every session; a study waits its turn for the
+workers it asks for (capped at that size) and the page shows its place in line; a
+session runs one study at a time; a study whose estimated work is over
+`STUDY_SECONDS` is refused before it starts, saying what to lower. A study is drawn
 by `app.bifurcation.StudyPlots` (HoloViews, linked selections, the bifurcation
 diagram of the runs' Poincaré sections).
 """
@@ -10,14 +16,19 @@ diagram of the runs' Poincaré sections).
 from __future__ import annotations
 
 import io
+import itertools
+import os
 import threading
 import time
+from contextlib import contextmanager
 from typing import NamedTuple
 
 import numpy as np
 import panel as pn
 import param
 
+from flangedyn.params import build
+from flangedyn.simulate import estimate_cost
 from flangedyn.sweep import NUMERIC, Vary, sweep
 
 from .bifurcation import (DERIVED, MAX_RETURNS, RETURNS, case, check_sections, expand, relabel,
@@ -25,6 +36,80 @@ from .bifurcation import (DERIVED, MAX_RETURNS, RETURNS, case, check_sections, e
 from .state import FlangeState
 
 NONE = "(none)"
+#: the server's study workers, all sessions together: the machine's cores
+STUDY_WORKERS = os.cpu_count() or 1
+#: estimated solver seconds of one study (all its runs): it holds workers every other
+#: session's studies wait for
+STUDY_SECONDS = 300.0
+
+
+class Cancelled(Exception):
+    """A study cancelled while it waited for workers."""
+
+
+class StudyQueue:
+    """The study workers of the server, shared by every session: at most ``size``
+    worker processes in all; studies take the workers they ask for in turn (first
+    come, first served) and give them back when done."""
+
+    def __init__(self, size: int):
+        self.size = size
+        self.free = size
+        self.waiting: list[object] = []
+        self._cv = threading.Condition()
+
+    @contextmanager
+    def workers(self, n: int, *, cancel=None, waiting=None):
+        """Hold ``n`` workers (at most ``size``) while the block runs. Blocks the
+        calling thread until it is this study's turn; meanwhile ``waiting(place,
+        ahead)`` hears its place in line (1: next) and the studies running or
+        waiting before it, each time they change. `Cancelled` if ``cancel`` is set
+        while waiting."""
+        n = max(1, min(int(n), self.size))
+        ticket = object()
+        with self._cv:
+            self.waiting.append(ticket)
+            told = None
+            try:
+                while not (self.waiting[0] is ticket and self.free >= n):
+                    if cancel is not None and cancel.is_set():
+                        raise Cancelled
+                    place = self.waiting.index(ticket) + 1
+                    if waiting is not None and place != told:
+                        told = place
+                        waiting(place)
+                    self._cv.wait(0.2)
+            finally:
+                self.waiting.remove(ticket)
+                self._cv.notify_all()
+            self.free -= n
+        try:
+            yield n
+        finally:
+            with self._cv:
+                self.free += n
+                self._cv.notify_all()
+
+
+#: the one study queue of this server process (this module is imported once)
+QUEUE = StudyQueue(STUDY_WORKERS)
+
+
+def study_seconds(base: dict, vary, *, t_end: float, n_points: int) -> tuple[float, float]:
+    """(all runs, the dearest run) estimated solver seconds of a study: each run
+    costed as the dearest corner of the grid (the cost grows monotonically with
+    each parameter's size); a corner that is no valid run costs nothing (it is a
+    row marked invalid)."""
+    runs = int(np.prod([len(v.values) for v in vary]))
+    dearest = 0.0
+    for corner in itertools.product(*[(v.values[0], v.values[-1]) for v in vary]):
+        params = {**base, **{v.name: x for v, x in zip(vary, corner)}}
+        try:
+            system, state = build(params)
+            dearest = max(dearest, estimate_cost(system, t_end, n_points, state).seconds)
+        except (ValueError, ArithmeticError):
+            continue
+    return runs * dearest, dearest
 
 
 class Shown(NamedTuple):
@@ -61,7 +146,8 @@ class StudyState(param.Parameterized):
     start2 = param.Number(default=0.5)
     stop2 = param.Number(default=5.0)
     count2 = param.Integer(default=10, bounds=(1, 200))
-    workers = param.Integer(default=2, bounds=(1, 64))
+    workers = param.Integer(default=min(2, STUDY_WORKERS), bounds=(1, STUDY_WORKERS),
+                            doc="worker processes of the study (at most the server's cores)")
     metric = param.Selector(default="f_theta_hz", objects=list(SHOWN),
                             doc="what the second curve and the map show")
     returns = param.Integer(default=RETURNS, bounds=(0, MAX_RETURNS),
@@ -135,6 +221,7 @@ class StudiesView(pn.viewable.Viewer):
         self.study = StudyState()
         self._doc = pn.state.curdoc
         self._cancel = threading.Event()
+        self._running = False  # one study per session (this view is the session's)
         w = {k: (pn.widgets.Select if k.startswith(("p", "metric")) else
                  pn.widgets.IntInput if k.startswith(("count", "workers")) else
                  pn.widgets.FloatInput).from_param(self.study.param[k], css_classes=[f"fd-study-{k}"])
@@ -172,21 +259,36 @@ class StudiesView(pn.viewable.Viewer):
 
     # ---- running ---------------------------------------------------------
     def _start(self):
+        if self._running:  # a click the disabled button should not have sent
+            return
         st = self.state
         base = {**st.parameters(), **st.coefficients()}
         if st.spring1_only:
             base.update(u_dot0=st.delta_dot1_0 / 2, theta_dot0=st.delta_dot1_0 / (2 * st.L))
+        t_end, n_points = st.t_end, int(st.n_points)
         try:
+            st.prepare()  # the case itself: valid and within the page's budget
             vary = self.study.vary(base)
+            total, dearest = study_seconds(base, vary, t_end=t_end, n_points=n_points)
+            if total > STUDY_SECONDS:
+                raise ValueError(
+                    f"this study needs about {total:.2g} s of solver work (up to "
+                    f"{dearest:.2g} s for each run), over this limit of {STUDY_SECONDS:g} s: "
+                    "fewer values, a shorter t_end or fewer output points")
         except ValueError as e:
             self.info.object = f"**{e}**"
             return
+        self._running = True
         self._cancel.clear()
         self.run_btn.disabled, self.cancel_btn.disabled = True, False
         self.progress.value, self.progress.visible = 0, True
         n = int(np.prod([len(v.values) for v in vary]))
         self.info.object = f"running {n} simulations…"
-        t_end, n_points = st.t_end, int(st.n_points)
+
+        def queued(place):
+            text = (f"waiting for the server's study workers: {place}. in line "
+                    f"({STUDY_WORKERS} workers shared by every visitor)")
+            self._later(lambda: setattr(self.info, "object", text))
 
         shown = [-1, 0.0]  # last percentage sent, when
 
@@ -199,11 +301,17 @@ class StudiesView(pn.viewable.Viewer):
 
         def work():
             try:
-                table = self.study.run(base, t_end=t_end, n_points=n_points, progress=progress,
-                                       cancel=self._cancel)
+                with QUEUE.workers(self.study.workers, cancel=self._cancel, waiting=queued):
+                    self._later(lambda: setattr(self.info, "object",
+                                                f"running {n} simulations…"))
+                    table = self.study.run(base, t_end=t_end, n_points=n_points,
+                                           progress=progress, cancel=self._cancel)
                 from .dynamics_view import holoviews
                 holoviews()  # the views' library: imported here (off the loop) the first time
                 self._later(lambda: self._show(table))
+            except Cancelled:
+                self._later(lambda: setattr(self.info, "object",
+                                            "cancelled before it started"))
             except Exception as e:  # a message in the page, never a traceback
                 msg = f"study failed: {type(e).__name__}: {e}"
                 self._later(lambda: setattr(self.info, "object", msg))
@@ -219,6 +327,7 @@ class StudiesView(pn.viewable.Viewer):
             fn()
 
     def _done(self):
+        self._running = False
         self.run_btn.disabled, self.cancel_btn.disabled = False, True
         self.progress.visible = False
 
