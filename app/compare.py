@@ -8,15 +8,24 @@ whenever a control changes.
 
 from __future__ import annotations
 
+import html
+import logging
+from functools import partial
+
 import numpy as np
 import panel as pn
 import param
 from bokeh.models import ColumnDataSource
 
+from flangedyn import FORMULATIONS, SPRING_MODELS, System, estimate_cost, make_spring
 from flangedyn.compare import compare_laws, difference_from_linear
+from flangedyn.limits import PAGE_SECONDS, check_budget
 
 from .plotting import MM, MODEL_COLORS, FollowRange, following, legend, make_figure, set_ticks
 from .state import FlangeState
+from .work import beside_the_loop
+
+log = logging.getLogger("flangedyn.app")
 
 #: label -> (colour, dash): one hue per law, dashed for load-curve
 STYLE = {
@@ -105,15 +114,42 @@ class CompareView(pn.viewable.Viewer):
             self.refresh()
 
     def refresh(self):
+        """Compare the laws on the current case: checked against the page's budget
+        (all the cases together) here, computed on the server's solve threads, drawn
+        when done unless the controls changed meanwhile."""
         st = self.state
+        self._ticket = ticket = getattr(self, "_ticket", 0) + 1
         try:
             system, initial = st.build()
-            cases = compare_laws(system.m, system.J, system.L, initial, t_end=st.t_end,
-                                 n_points=min(int(st.n_points), MAX_POINTS),
-                                 coefficients={st.model: st.coefficients()})
+            n_points = min(int(st.n_points), MAX_POINTS)
+            coefficients = {st.model: st.coefficients()}
+            check_budget(compare_cost(system, initial, st.t_end, n_points, coefficients),
+                         st.t_end, seconds=PAGE_SECONDS)
         except ValueError as e:
-            self.info.object = f"<b>cannot compare:</b> {e}"
+            self._cannot(str(e))
             return
+        run = partial(compare_laws, system.m, system.J, system.L, initial, t_end=st.t_end,
+                      n_points=n_points, coefficients=coefficients)
+        beside_the_loop(pn.state.curdoc, run, then=partial(self._computed, ticket))
+
+    def _cannot(self, message: str):
+        self.info.object = f"<b class='fd-compare-error'>cannot compare:</b> {html.escape(message)}"
+
+    def _computed(self, ticket, future):
+        if ticket != self._ticket:  # the controls changed meanwhile: a newer one is coming
+            return
+        try:
+            cases = future.result()
+        except ValueError as e:
+            self._cannot(str(e))
+            return
+        except Exception as e:  # a bug, not a value: its type in the log
+            log.error("compare failed: %s", type(e).__name__)
+            self._cannot(f"internal error ({type(e).__name__})")
+            return
+        self._draw(cases)
+
+    def _draw(self, cases):
         diffs = difference_from_linear(cases)
         by_label = {c.label: c for c in cases}
         t = by_label["linear"].result.t
@@ -153,3 +189,16 @@ class CompareView(pn.viewable.Viewer):
 
     def __panel__(self):
         return self._layout
+
+
+def compare_cost(system, initial, t_end: float, n_points: int, coefficients: dict):
+    """The estimated work of `compare_laws` on this case: every law in both
+    formulations (an upper bound), as one `flangedyn.estimate_cost` Cost."""
+    costs = [estimate_cost(System(system.m, system.J, system.L,
+                                  make_spring(m, **coefficients.get(m, {})), f),
+                           t_end, n_points, initial)
+             for m in SPRING_MODELS for f in FORMULATIONS]
+    dearest = max(costs, key=lambda c: c.seconds)
+    return dearest._replace(seconds=sum(c.seconds for c in costs),
+                            switches=sum(c.switches for c in costs),
+                            steps=sum(c.steps for c in costs))
