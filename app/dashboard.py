@@ -7,6 +7,7 @@ Serve from the repository root with ``python -m panel serve app/dashboard.py``
 
 from __future__ import annotations
 
+import asyncio
 import io
 import math
 import pathlib
@@ -25,7 +26,7 @@ from app.intro import Intro, model_notes
 from app.mechanism import MechanismView
 from app.player import PageMode, Player, cursor_source
 from app.serve import local_stylesheets
-from app.state import CUSTOM, FlangeState, coefficient_label, free_session_memory
+from app.state import SOLVE_POOL, CUSTOM, FlangeState, coefficient_label, free_session_memory
 from app.studies import StudiesView
 from app.response import PLANES, PhaseView, SummaryView, TimeView, response_source
 from flangedyn.presets import PRESETS
@@ -286,8 +287,11 @@ class FlangeApp(pn.viewable.Viewer):
             for v in self.views:
                 v.update(res, gen)
 
-    def _csv(self):
-        return io.StringIO(self.state.result.csv_text())
+    async def _csv(self):
+        # 100 000 rows in full precision: half a second of formatting, made on the
+        # solve threads while the loop goes on
+        res = self.state.result
+        return io.StringIO(await asyncio.wrap_future(SOLVE_POOL.submit(res.csv_text)))
 
     def _json(self):
         return io.StringIO(self.state.summary_json())
