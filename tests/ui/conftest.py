@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 import pathlib
+import re
 import shutil
 import subprocess
 import sys
@@ -57,8 +58,40 @@ def browser_type_launch_args(browser_type_launch_args):
     return {**browser_type_launch_args, "executable_path": exe, "args": CHROMIUM_ARGS}
 
 
+#: any address but the machine's own: the page must need nothing from elsewhere
+EXTERNAL = re.compile(r"^(?!(?:https?|wss?)://(?:127\.0\.0\.1|localhost)(?::\d+)?(?:/|$))"
+                      r"(?!(?:data|blob|about):)")
+
+
+def block_external(context) -> list[str]:
+    """Abort every request of ``context`` that would leave the machine (as if the
+    network were closed) and return the list it records them in."""
+    left = []
+
+    def refuse(route):
+        left.append(route.request.url)
+        route.abort()
+    context.route(EXTERNAL, refuse)
+    return left
+
+
+@pytest.fixture(autouse=True)
+def offline(request):
+    """Every browser test runs offline: a request to any host but the server is
+    aborted and fails the test (issue 11). The list is the test's to inspect."""
+    if "page" not in request.fixturenames:
+        yield None
+        return
+    page = request.getfixturevalue("page")
+    left = block_external(page.context)
+    yield left
+    assert left == [], f"requests that left the server: {left}"
+
+
 @pytest.fixture
-def console_errors(page):
+def console_errors(page, offline):
+    """The page's console errors, failed requests and (from `offline`) any request
+    that left the server."""
     errors = []
     page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: errors.append(str(e)))
@@ -91,12 +124,22 @@ def generation(page, name="fd-src-time"):
 
 
 def open_app(page, url, query=""):
+    """Open the page and wait until it shows the result of its controls (a query's
+    values are computed after the page is built: until then it says computing)."""
     page.goto(url + query)
     page.wait_for_function("() => window.Bokeh && window.Bokeh.documents.length > 0 && "
                            "window.Bokeh.documents[0].get_model_by_name('fd-src-time') &&"
                            "window.Bokeh.documents[0].get_model_by_name('fd-src-time').tags.length > 0",
                            timeout=30000)
     page.locator(".fd-summary-body").wait_for(timeout=30000)
+    wait_settled(page)
+
+
+def wait_settled(page, timeout=30000):
+    """Until no computation is pending (the figures are of the controls, or the
+    controls were refused)."""
+    page.locator(".fd-freshness [data-freshness='computing']").wait_for(
+        state="detached", timeout=timeout)
 
 
 JS_FIGURE = """(name) => {
