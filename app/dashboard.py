@@ -437,7 +437,7 @@ def serve_app():
 
 
 # filedropper: the uploads (app/upload.py), whose scripts the page loads from the start
-pn.extension("filedropper", notifications=False, sizing_mode="stretch_width")
+pn.extension("filedropper", "mathjax", notifications=False, sizing_mode="stretch_width")
 
 if pn.state.served:
     serve_app().servable()
