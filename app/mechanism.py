@@ -44,11 +44,6 @@ FACTORS = (1, 2, 5, 10, 20, 50, 100, 200, 500, 1000, 2000, 5000, 10000)
 #: quarter of the spring's length, the largest turn no more than 0.3 rad (17°)
 AUTO_STRETCH, AUTO_TURN = 0.25, 0.3
 
-ZONE_TEXT = {z: ("zone {}: spring 1 {}, spring 2 {}".format(
-    ZONE_NAMES[z], *("tension" if s else "compression" for s in springs)))
-    for z, springs in ZONE_SPRINGS.items()}
-
-
 def nice_floor(x: float) -> float:
     """The largest 1, 2 or 5 × 10^k not above ``x`` (``x`` > 0)."""
     e = math.floor(math.log10(x))
@@ -195,8 +190,7 @@ class MechanismView(pn.viewable.Viewer):
         zones = list(ZONE_SPRINGS)
         self.zone_table = ColumnDataSource(name="fd-src-mech-zones", data={
             "zone": [ZONE_NAMES[z] for z in zones], "color": [ZONE_COLORS[z] for z in zones],
-            "s1": [ZONE_SPRINGS[z][0] for z in zones], "s2": [ZONE_SPRINGS[z][1] for z in zones],
-            "text": [ZONE_TEXT[z] for z in zones]})
+            "s1": [ZONE_SPRINGS[z][0] for z in zones], "s2": [ZONE_SPRINGS[z][1] for z in zones]})
         # the ranges follow one invisible rectangle only (never the moving glyphs: a
         # DataRange1d that follows them would change, and repaint everything, at
         # every frame); match_aspect keeps a turn a rigid turn at any plot width

@@ -1,7 +1,13 @@
-"""Make the README screenshot: serve the dashboard, open it in Debian's chromium,
-wait until every figure has data, save assets/dashboard.png.
+"""Make the README screenshots: serve the dashboard, open it in Debian's chromium,
+show fig22 at t = 0.3 s (the mechanism turned, the cursors on), save
 
-Run: python scripts/screenshot.py [--url URL] [--out assets/dashboard.png]
+* assets/dashboard.png          the desktop, 1600×1000
+* assets/dashboard-present.png  presentation mode (?present=1), 1280×720
+* assets/dashboard-phone.png    a phone, 390×844
+
+as palette PNGs (small enough for a repository).
+
+Run: python scripts/screenshot.py [--url URL] [--only desktop|present|phone]
 """
 
 from __future__ import annotations
@@ -16,6 +22,12 @@ from browser import CHROMIUM_ARGS, free_port, wait_http
 from playwright.sync_api import sync_playwright
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
+SHOTS = {  # name: (file, viewport, query)
+    "desktop": ("dashboard.png", (1600, 1000), "?preset=fig22"),
+    "present": ("dashboard-present.png", (1280, 720), "?preset=fig22&present=1"),
+    "phone": ("dashboard-phone.png", (390, 844), "?preset=fig22"),
+}
+INSTANT = 0.3  # s: the instant shown
 
 
 def serve(port: int) -> subprocess.Popen:
@@ -31,11 +43,37 @@ def serve(port: int) -> subprocess.Popen:
     return proc
 
 
+def small_png(path: pathlib.Path) -> None:
+    """Rewrite ``path`` as a 128-colour palette PNG (a screenshot is mostly flat colour)."""
+    from PIL import Image
+    img = Image.open(path).convert("RGB")
+    img.quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE) \
+       .save(path, optimize=True)
+
+
+def shoot(browser, url, name):
+    file, (w, h), query = SHOTS[name]
+    ctx = browser.new_context(viewport={"width": w, "height": h})
+    # a return visit: the introduction was read and hidden
+    ctx.add_init_script("localStorage.setItem('fd-intro-dismissed', '1')")
+    page = ctx.new_page()
+    page.goto(url + query)
+    page.wait_for_selector(".fd-summary-body", timeout=60000)
+    page.wait_for_function("() => window.fdPlayer && window.fdPlayer.frames > 0", timeout=30000)
+    page.locator(".fd-time-cursor").evaluate(
+        f"(e) => {{ e.value = '{INSTANT}'; e.dispatchEvent(new Event('input')); }}")
+    page.wait_for_timeout(1500)
+    out = ROOT / "assets" / file
+    page.screenshot(path=str(out), full_page=False)
+    ctx.close()
+    small_png(out)
+    print(out, f"{out.stat().st_size / 1024:.0f} KB")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--url")
-    ap.add_argument("--out", default=str(ROOT / "assets" / "dashboard.png"))
-    ap.add_argument("--query", default="")
+    ap.add_argument("--only", choices=list(SHOTS))
     args = ap.parse_args()
     proc = None
     url = args.url
@@ -47,17 +85,13 @@ def main():
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=shutil.which("chromium"),
                                          args=CHROMIUM_ARGS)
-            page = browser.new_page(viewport={"width": 1500, "height": 1250})
-            page.goto(url + args.query)
-            page.wait_for_selector(".fd-summary-body", timeout=30000)
-            page.wait_for_timeout(1500)
-            page.screenshot(path=args.out, full_page=False)
+            for name in ([args.only] if args.only else SHOTS):
+                shoot(browser, url, name)
             browser.close()
     finally:
         if proc:
             proc.terminate()
             proc.wait(10)
-    print(args.out)
 
 
 if __name__ == "__main__":
