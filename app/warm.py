@@ -18,6 +18,7 @@ import gc
 import logging
 import pathlib
 import runpy
+import sys
 import time
 
 log = logging.getLogger("flangedyn.app")
@@ -59,7 +60,11 @@ def warm() -> dict:
 if __name__ in ("__main__", "panel_setup_module"):
     from app.serve import build_sessions_beside_the_loop
 
-    took = warm()
+    try:
+        took = warm()
+    except Exception as e:  # the sessions will show what is wrong; the server serves
+        log.error("warm start failed: %s: %s", type(e).__name__, e)
+        took = {}
     build_sessions_beside_the_loop()
     # what is alive now (modules, classes, caches) lives as long as the server: out
     # of the collector's sight, so that the collections a closed session starts
@@ -67,4 +72,5 @@ if __name__ in ("__main__", "panel_setup_module"):
     # for a good part of a second)
     gc.collect()
     gc.freeze()
-    log.info("warm start: %s", ", ".join(f"{k} {v:.2f} s" for k, v in took.items()))
+    print("warm start:", ", ".join(f"{k} {v:.2f} s" for k, v in took.items()), file=sys.stderr,
+          flush=True)
