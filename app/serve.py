@@ -68,12 +68,35 @@ def local_stylesheets(doc) -> None:
     Models made before that (a session created when its websocket connects, after
     the page's own session expired) or outside it (a lazily built tab, a design's
     modifiers) keep the CDN address. With the rewrite's target known from the start,
-    every model is rewritten where it is made."""
+    every model is rewritten where it is made.
+
+    Where Panel does not know the document (a design's modifiers applied to a model
+    of a hidden tab) it "rewrites" to its CDN, turning a stylesheet of the server's
+    into one of the CDN's: in a served page nothing is rewritten to the CDN
+    (`_never_to_the_cdn`, installed once per process)."""
     from panel.io.resources import LOCAL_DIST
     from panel.io.state import state
 
+    _never_to_the_cdn()
     rel = state.rel_path
     doc._template_variables.setdefault("dist_url", f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST)
+
+
+def _never_to_the_cdn() -> None:
+    import panel.io.resources as resources
+    import panel.reactive as reactive
+
+    original = resources.patch_stylesheet
+    if getattr(original, "_flangedyn", False):
+        return
+
+    def patch_stylesheet(stylesheet, dist_url):
+        if dist_url == resources.CDN_DIST and not resources.use_cdn():
+            dist_url = resources.get_dist_path(cdn=False)  # the server's own route
+        return original(stylesheet, dist_url)
+    patch_stylesheet._flangedyn = True
+    # theme/base.py imports it from resources where it uses it; reactive.py by name
+    resources.patch_stylesheet = reactive.patch_stylesheet = patch_stylesheet
 
 
 class _CurdocStacks:
