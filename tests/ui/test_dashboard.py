@@ -21,15 +21,6 @@ def wait_generation_above(page, g, timeout=15000):
         " return m.tags.length && m.tags[0] > g; }", arg=g, timeout=timeout)
 
 
-def real_errors(console_errors):
-    """Console errors but one known Panel 1.9.4 wart, left alone: a control changed
-    while a dynamic tab other than the first is shown makes the page ask the CDN
-    for Panel's loading-spinner stylesheet (harmless offline)."""
-    known = any("loading.css" in e for e in console_errors)
-    return [e for e in console_errors if "loading.css" not in e and not (
-        known and e == "Failed to load resource: net::ERR_NAME_NOT_RESOLVED")]
-
-
 def set_entry(page, css, value):
     box = page.locator(f"{css} input")
     box.fill(str(value))
@@ -271,7 +262,7 @@ def test_compare_view_overlays_every_law_and_follows_the_controls(page, server, 
         " return Math.max(...d.data.Lth0.map(Math.abs)) > b * 1.05; }", arg=before,
         timeout=15000)
     expect(page.locator(".fd-compare-info")).to_contain_text("cubic (load-curve)")
-    assert real_errors(console_errors) == []
+    assert console_errors == []
 
 
 def test_flange_view_upload_fit_and_simulate(page, server, tmp_path, console_errors):
@@ -310,7 +301,7 @@ def test_flange_view_upload_fit_and_simulate(page, server, tmp_path, console_err
     expect(page.locator(".fd-formulation-help")).to_contain_text(
         "the fitted load curve F(δ) itself")
     expect(page.locator(".fd-summary .fd-status")).to_have_text("ok")
-    assert real_errors(console_errors) == []
+    assert console_errors == []
 
 
 def test_damping_control_and_measured_overlay(page, server, tmp_path):

@@ -1,0 +1,137 @@
+"""The page on a closed network: every request to any host but the server is aborted
+(conftest's `offline`, as in every browser test). The page, every tab and the
+interactions on them make no such request, and look the same as online: every
+stylesheet each widget imports is the server's and has loaded, and the widgets'
+own rules apply (holoviz/panel#7073: Panel's components point at its CDN)."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+from playwright.sync_api import expect
+
+from conftest import generation, open_app, wait_settled
+
+pytestmark = pytest.mark.ui
+
+#: every <link rel=stylesheet> of the page and of its components' shadow roots: the
+#: addresses, and those whose sheet did not load
+JS_STYLESHEETS = """() => {
+  const out = {hrefs: [], unloaded: []};
+  const visit = (root) => {
+    for (const l of root.querySelectorAll('link[rel=stylesheet]')) {
+      out.hrefs.push(l.href);
+      let ok = false;
+      try { ok = l.sheet !== null && l.sheet.cssRules !== null; } catch (e) { ok = false; }
+      if (!ok) out.unloaded.push(l.href);
+    }
+    for (const el of root.querySelectorAll('*')) if (el.shadowRoot) visit(el.shadowRoot);
+  };
+  visit(document);
+  return out;
+}"""
+
+
+def stylesheets_loaded(page, origin: str, timeout: float = 15.0) -> dict:
+    """Wait until every stylesheet link has loaded (a link just added may still be
+    loading); assert they are all the server's."""
+    end = time.monotonic() + timeout
+    while True:
+        sheets = page.evaluate(JS_STYLESHEETS)
+        if not sheets["unloaded"] or time.monotonic() > end:
+            break
+        page.wait_for_timeout(200)
+    foreign = [h for h in sheets["hrefs"] if not h.startswith(origin)]
+    assert foreign == [], foreign
+    assert sheets["unloaded"] == [], sheets["unloaded"]
+    assert sheets["hrefs"], "no stylesheet at all: the check looked at nothing"
+    return sheets
+
+
+def computed(page, css: str, prop: str) -> str:
+    return page.locator(css).first.evaluate(
+        "(el, p) => getComputedStyle(el).getPropertyValue(p)", prop)
+
+
+def test_every_tab_and_interaction_stays_on_the_server_and_is_styled(page, server, offline,
+                                                                    tmp_path):
+    origin = server["url"].rsplit("/", 1)[0]
+    open_app(page, server["url"], "?preset=fig22")
+    stylesheets_loaded(page, origin)
+    # Panel's own widget rules apply (select.css, button.css: not the browser's
+    # defaults) and the Bootstrap theme's (its primary colour, not Bokeh's)
+    select_radius = computed(page, ".fd-model select", "border-radius")
+    assert select_radius not in ("", "0px"), select_radius
+    primary = computed(page, ".fd-download-csv .bk-btn", "background-color")
+    assert primary not in ("", "rgba(0, 0, 0, 0)", "rgb(239, 239, 239)"), primary
+
+    # interactions on the Response tab: a slider step, a model, a refused value
+    g = generation(page)
+    handle = page.locator(".fd-theta_dot0 .noUi-handle")
+    handle.focus()
+    handle.press("ArrowRight")
+    page.wait_for_function(
+        "(g) => { const m = window.Bokeh.documents[0].get_model_by_name('fd-src-time');"
+        " return m.tags.length && m.tags[0] > g; }", arg=g, timeout=15000)
+    page.locator(".fd-model select").select_option("cubic")
+    wait_settled(page)
+    box = page.locator(".fd-J-entry input")
+    box.fill("0")
+    box.press("Enter")
+    expect(page.locator(".fd-message")).to_contain_text("J must")
+    stylesheets_loaded(page, origin)
+    box.fill("2500")
+    box.press("Enter")
+    expect(page.locator(".fd-message")).to_be_hidden()
+
+    # every tab, in turn, and back: each built when first opened
+    names = [t.strip() for t in page.locator(".fd-tabs .bk-tab").all_inner_texts()]
+    assert {"Response", "Studies", "Compare", "Flange"} <= set(names), names
+    for name in [*names[1:], names[0]]:
+        page.locator(".fd-tabs .bk-tab", has_text=name).first.click()
+        page.wait_for_timeout(700)
+        stylesheets_loaded(page, origin)
+        if name == "Studies":
+            # a study's progress bar and plots are models made in callbacks
+            box = page.locator(".fd-study-count1 input")
+            box.fill("3")
+            box.press("Enter")
+            page.locator(".fd-study-run button").click()
+            expect(page.locator(".fd-study-info")).to_contain_text("runs", timeout=60000)
+            stylesheets_loaded(page, origin)
+        if name == "Flange":
+            csv = tmp_path / "curve.csv"
+            csv.write_text("displacement_m,load_N\n" + "".join(
+                f"{d:.6g},{3e8 * d if d > 0 else 9e8 * d:.6g}\n"
+                for d in [i * 1e-6 - 2e-5 for i in range(41)]))
+            page.locator(".fd-flange-upload input[type=file]").set_input_files(str(csv))
+            expect(page.locator(".fd-flange-info")).to_contain_text("uploaded curve.csv",
+                                                                    timeout=20000)
+            stylesheets_loaded(page, origin)
+    # a control changed while another tab is shown (a new loading spinner, a
+    # re-rendered pane: models made in callbacks)
+    page.locator(".fd-tabs .bk-tab", has_text="Compare").first.click()
+    box = page.locator(".fd-J-entry input")
+    box.fill("1500")
+    box.press("Enter")
+    page.wait_for_timeout(1000)
+    stylesheets_loaded(page, origin)
+    assert offline == []
+
+
+def test_a_session_made_when_its_websocket_connects_is_styled_from_the_server(
+        page, server, offline):
+    """A page whose own session expired before its scripts ran (a slow network, a
+    busy server: the server keeps an unconnected session 2 s) gets a session made
+    when its websocket connects, which never saw the page's HTML being rendered:
+    its stylesheets must be the server's all the same."""
+    origin = server["url"].rsplit("/", 1)[0]
+
+    def slow(route):
+        time.sleep(3.5)  # longer than the server keeps a session nobody connected to
+        route.continue_()
+    page.route("**/panel.min.js*", slow)
+    open_app(page, server["url"], "?preset=fig12")
+    stylesheets_loaded(page, origin)
+    assert offline == []
