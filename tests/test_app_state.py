@@ -171,3 +171,204 @@ def test_the_phase_planes_shade_and_label_the_four_zones():
     uth = PhaseView(state=st, source=src, **PLANES["u-theta"])
     uth.update(res, 1)
     assert [b.gradient for b in uth.lines] == [-res.system.L, res.system.L]
+
+
+# ---- bounded work (issue 12) ---------------------------------------------------
+
+EXTREME = [0.0, -1.0, 1e-300, -1e-300, 1e-30, 1e30, 1e300, -1e300, float("nan"),
+           float("inf"), float("-inf"), 1e15]
+
+
+@pytest.mark.parametrize("model", ["bilinear", "cubic"])
+@pytest.mark.parametrize("name", ["m", "J", "L", "a", "b", "c", "theta_dot0", "u0", "theta0",
+                                  "u_dot0", "damping", "t_end", "delta_dot1_0"])
+def test_no_value_of_any_control_is_an_internal_error(model, name):
+    """Every value a field takes is run or refused with a message naming what to
+    change, never an internal error (m = 1e-300, L = 1e300, a = 1e30 were)."""
+    for value in EXTREME:
+        st = FlangeState(preset=CUSTOM, model=model, spring1_only=name == "delta_dot1_0")
+        setattr(st, name, value)
+        assert "internal error" not in st.message, (name, value, st.message)
+        if st.message_kind == "danger":
+            assert st.freshness == "stale" and st.message, (name, value)
+
+
+def test_the_attack_urls_are_refused_before_any_work():
+    import time
+    for params, needle in (
+            (dict(model="bilinear", a=1e15, b=1e15, t_end=120.0, n_points=200001),
+             "n_points must be from 2 to 100000"),
+            (dict(model="bilinear", a=1e13, b=1e13, t_end=120.0, n_points=2001),
+             "over this limit of 1 s: lower t_end to about"),
+            (dict(model="cubic", a=1e15, b=1e12, c=1e12, t_end=120.0, n_points=100000),
+             "over this limit of 1 s")):
+        st = FlangeState(preset=CUSTOM)
+        t0 = time.perf_counter()
+        st.param.update(**params)
+        assert time.perf_counter() - t0 < 0.5
+        assert needle in st.message and st.freshness == "stale", (params, st.message)
+
+
+def test_coupling_only_from_valid_values():
+    st = FlangeState()
+    assert st.coupling == pytest.approx(0.4)
+    for bad in (-2500.0, 0.0, 1e-300, 1e300, float("nan")):
+        st.J = bad
+        assert st.coupling is None, bad
+    st.J = 2500.0
+    assert st.coupling == pytest.approx(0.4)
+
+
+def test_off_the_loop_only_the_latest_request_is_stored():
+    """`submit` solves on the pool and stores through ``deliver``; a result that a
+    newer request overtook is dropped, and the state says computing until then."""
+    import queue
+    back = queue.Queue()
+    st = FlangeState()
+    st.scheduler = lambda: None  # requests are started by hand below
+    g = st.generation
+    st.theta_dot0 = 2.0
+    assert st.freshness == "computing"
+    done = []
+    st.submit(back.put, done=done.append)
+    st.theta_dot0 = 3.0  # a newer request while the first is solved
+    back.get(timeout=30)()
+    assert done == [False] and st.generation == g and st.freshness == "computing"
+    st.submit(back.put, done=done.append)
+    back.get(timeout=30)()
+    assert done == [False, True] and st.generation == g + 1 and st.freshness == "fresh"
+    assert st.result.initial.theta_dot == 3.0
+    # a refused value: at once, no solve, stale
+    st.J = -1.0
+    st.submit(back.put, done=done.append)
+    assert done[-1] is True and st.freshness == "stale" and "J must" in st.message
+    assert back.empty()
+
+
+def test_a_solve_never_runs_on_the_calling_thread():
+    import queue
+    import threading
+    seen = []
+    from app import state as state_module
+    original = state_module.solve
+
+    def spy(job):
+        seen.append(threading.current_thread().name)
+        return original(job)
+    st = FlangeState()
+    st.scheduler = lambda: None
+    back = queue.Queue()
+    try:
+        state_module.solve = spy
+        st.theta_dot0 = 2.0
+        st.submit(back.put)
+        back.get(timeout=30)()
+    finally:
+        state_module.solve = original
+    assert seen and seen[0].startswith("flangedyn-solve")
+
+
+def test_study_queue_shares_its_workers_in_turn():
+    import threading
+    import time
+    from app.studies import Cancelled, StudyQueue
+    q = StudyQueue(2)
+    held, peak, places, order = [0], [0], [], []
+    lock = threading.Lock()
+
+    def study(name, n, hold):
+        with q.workers(n, waiting=lambda p: places.append((name, p))) as got:
+            with lock:
+                held[0] += got
+                peak[0] = max(peak[0], held[0])
+                order.append(name)
+            time.sleep(hold)
+            with lock:
+                held[0] -= got
+    threads = [threading.Thread(target=study, args=(k, n, 0.3))
+               for k, n in (("a", 2), ("b", 1), ("c", 64))]
+    for t in threads:
+        t.start()
+        time.sleep(0.05)
+    for t in threads:
+        t.join(10)
+    assert order == ["a", "b", "c"] and peak[0] <= 2 and q.free == 2
+    assert ("b", 1) in places and ("c", 2) in places  # told their place in line
+    # a study cancelled while it waits leaves the line
+    cancel = threading.Event()
+    with q.workers(2):
+        cancel.set()
+        with pytest.raises(Cancelled):
+            with q.workers(1, cancel=cancel):
+                pass
+    assert q.waiting == [] and q.free == 2
+
+
+def test_a_study_over_its_budget_is_refused_and_one_runs_per_session():
+    from app.studies import StudiesView
+    st = FlangeState()
+    view = StudiesView(state=st)
+    view.study.param.update(p1="a", start1=1e7, stop1=1e13, count1=200, p2="theta_dot0",
+                            start2=0.5, stop2=5, count2=200)
+    view._start()
+    assert "over this limit" in view.info.object and not view._running
+    assert view.study.param.workers.bounds[1] <= (__import__("os").cpu_count() or 1)
+
+
+def test_uploads_over_the_limit_are_dropped_and_never_kept():
+    from types import SimpleNamespace
+
+    from app.upload import Upload
+    from flangedyn.limits import MAX_BYTES
+    got, refused = [], []
+    up = Upload(on_upload=lambda n, d: got.append((n, d)), on_refused=refused.append)
+
+    def send(name, chunk, total, data):
+        up._process_event(SimpleNamespace(event_name="upload_event", data=dict(
+            name=name, chunk=chunk, total_chunks=total, data=data, type="text/csv")))
+    big = b"x" * 1_000_000
+    for i in range(1, MAX_BYTES // len(big) + 3):
+        send("big.csv", i, 100, big)
+    assert refused and got == [] and up._file_buffer == {}
+    send("late.csv", 5, 5, b"t,u\n")  # a chunk of no upload begun: ignored
+    assert got == []
+    send("ok.csv", 1, 2, b"t,u\n")
+    send("ok.csv", 2, 2, b"0,1\n")
+    assert got == [("ok.csv", "t,u\n0,1\n")] and up.value == {}  # text/*: decoded
+
+
+@pytest.mark.parametrize("data, needle", [
+    (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR" + bytes(range(256)) * 4, "not a CSV text file"),
+    (b"t,u\n\"" + b"x" * 200_000, "not a CSV file"),
+    (b"t,u\n" + b"1,2\n" * 2_100_000, "larger than 8 MB"),
+    ("t,u\n" + "1,2\n" * 10 + "x," + "y" * 5000 + "\n", "line 12: expected two numbers"),
+])
+def test_a_bad_measured_file_is_one_short_message(data, needle):
+    from app.measured import MeasuredOverlay
+    from bokeh.plotting import figure
+    from bokeh.models import Range1d
+    view = MeasuredOverlay(figure=figure(), x_range=Range1d())
+    view._uploaded("bad.csv", data)
+    assert needle in view.info.object and len(view.info.object) < 500, view.info.object
+    assert view.measured is None
+
+
+def test_a_bad_load_curve_is_one_message():
+    from app.flange_view import FlangeView
+    view = FlangeView(state=FlangeState())
+    view._uploaded("bad.csv", b"\x00\x01binary\x00")
+    assert "upload: the file is not a CSV text file" in view.info.object
+    view._uploaded("ok.csv", "displacement_m,load_N\n" + "".join(
+        f"{d:.3g},{3e8 * d:.6g}\n" for d in (-2e-5, -1e-5, 1e-5, 2e-5, 3e-5)))
+    assert "uploaded ok.csv: 5 points" in view.info.object
+
+
+def test_compare_is_refused_over_the_budget_and_draws_only_the_latest():
+    from app.compare import CompareView
+    st = FlangeState()
+    view = CompareView(state=st)
+    view.active = True
+    assert "fd-compare-table" in view.info.object
+    st.param.update(model="linear", a=1.0, t_end=5e4, n_points=2001)
+    assert st.freshness == "fresh"  # the linear case itself is cheap...
+    assert "cannot compare" in view.info.object and "over this limit" in view.info.object
