@@ -49,3 +49,46 @@ def test_command_serves_the_dashboard_with_the_repository_on_the_import_path(mon
     assert cmd[1:4] == ["-m", "panel", "serve"]
     assert cmd[4] == str(serve.ROOT / "app" / "dashboard.py")
     assert "--allow-websocket-origin=localhost:5006" in cmd
+
+
+def test_command_caps_websocket_messages_and_warms_before_serving(monkeypatch):
+    monkeypatch.delenv("FLANGEDYN_ALLOWED_ORIGIN", raising=False)
+    cmd = serve.command()
+    size = int(cmd[cmd.index("--websocket-max-message-size") + 1])
+    from flangedyn.limits import MAX_BYTES
+    # an upload chunk fits (app/upload.py), a whole file over the limit never does
+    assert 1_000_000 < size < MAX_BYTES
+    assert cmd[cmd.index("--setup") + 1] == str(serve.ROOT / "app" / "warm.py")
+
+
+def test_the_curdoc_stack_is_one_per_thread():
+    import threading
+    stacks = serve._CurdocStacks(["main"])
+    assert len(stacks) == 1 and stacks[-1] == "main"
+    seen = []
+
+    def other():
+        seen.append(len(stacks))
+        stacks.append("built")
+        seen.append(stacks[-1])
+        stacks.pop()
+    t = threading.Thread(target=other)
+    t.start()
+    t.join()
+    assert seen == [0, "built"] and stacks[-1] == "main"
+
+
+def test_local_stylesheets_point_every_model_at_the_server():
+    from bokeh.document import Document
+    from bokeh.models import ImportedStyleSheet
+    import panel.io.resources as resources
+    doc = Document()
+    serve.local_stylesheets(doc)
+    assert doc._template_variables["dist_url"] == resources.LOCAL_DIST
+    # Panel's rewrite to its CDN (when it does not know the document) stays local
+    sheet = ImportedStyleSheet(url=f"{resources.LOCAL_DIST}css/loading.css")
+    resources.patch_stylesheet(sheet, resources.CDN_DIST)
+    assert sheet.url.startswith(resources.LOCAL_DIST)
+    sheet = ImportedStyleSheet(url=f"{resources.CDN_DIST}css/select.css")
+    resources.patch_stylesheet(sheet, resources.CDN_DIST)
+    assert not sheet.url.startswith("http")
