@@ -24,7 +24,7 @@ from app.energy import EnergyView
 from app.flange_view import FlangeView
 from app.intro import Intro, model_notes
 from app.mechanism import MechanismView
-from app.player import PageMode, Player, cursor_source
+from app.player import PageMode, Player
 from app.serve import local_stylesheets
 from app.state import SOLVE_POOL, CUSTOM, FlangeState, coefficient_label, free_session_memory
 from app.studies import StudiesView
@@ -92,9 +92,8 @@ class FlangeApp(pn.viewable.Viewer):
         if self._doc is not None and self._doc.session_context is not None:
             st.scheduler = self._schedule
         src = response_source()
-        cursor = cursor_source()  # the player's instant, set in the browser
         self.time_view = TimeView(state=st, source=src)
-        self.planes = [PhaseView(state=st, source=src, cursor=cursor, **PLANES[k])
+        self.planes = [PhaseView(state=st, source=src, cursor=True, **PLANES[k])
                        for k in ("u-theta", "delta")]
         self.summary = SummaryView(state=st)
         self.mechanism = MechanismView(state=st)

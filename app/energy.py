@@ -13,7 +13,7 @@ import math
 import numpy as np
 import panel as pn
 import param
-from bokeh.models import ColumnDataSource, FactorRange, HoverTool, Range1d
+from bokeh.models import BoxAnnotation, ColumnDataSource, FixedTicker, HoverTool, Range1d
 
 from .plotting import (FIRST, SECOND, THIRD, T_FORMAT, FollowRange, cursor_span, lean, legend,
                        make_figure, set_fonts, set_ticks, ticks)
@@ -70,18 +70,26 @@ class EnergyView(pn.viewable.Viewer):
         set_ticks(p)
         self.cursor = cursor_span(p, "fd-cursor-energy")
         self.fig = lean(p)
-        # the bars at the player's instant (the player sets "top" in the browser)
-        self.bars = ColumnDataSource(name="fd-src-energy-bars", data={
-            "x": [b[0] for b in BARS], "top": [0.0] * len(BARS),
-            "color": [b[2] for b in BARS]})
-        b = make_figure("fd-energy-bars", height=230, x_range=FactorRange(*[x[0] for x in BARS]),
+        # the bars at the player's instant: box annotations (fd-energy-bar-T, …) whose
+        # tops the player sets in the browser (a glyph's new data would make Bokeh
+        # measure the axes again at every frame)
+        b = make_figure("fd-energy-bars", height=230, x_range=Range1d(0, len(BARS)),
                         y_range=Range1d(0, 1), tools="", toolbar_location=None,
                         title="at the cursor", sizing_mode="fixed", width=230)
-        b.vbar(x="x", top="top", width=0.7, color="color", source=self.bars, level="overlay")
+        self.boxes = []
+        for k, (label, col, color) in enumerate(BARS):
+            box = BoxAnnotation(left=k + 0.15, right=k + 0.85, bottom=0.0, top=0.0,
+                                fill_color=color, fill_alpha=0.85, line_alpha=0,
+                                level="overlay", name=f"fd-energy-bar-{col}")
+            b.add_layout(box)
+            self.boxes.append(box)
+        b.xaxis.ticker = FixedTicker(ticks=[k + 0.5 for k in range(len(BARS))])
+        b.xaxis.major_label_overrides = {k + 0.5: label for k, (label, _, _) in enumerate(BARS)}
+        b.xaxis.minor_tick_line_color = None
         b.yaxis.axis_label = "energy [J]"
         b.yaxis.formatter = ticks()
         b.xgrid.visible = False
-        self.bar_fig = lean(b)
+        self.bar_fig = b
         self.note = pn.pane.HTML("", css_classes=["fd-energy-note"], sizing_mode="stretch_width",
                                  margin=(0, 10))
         self._layout = pn.Column(

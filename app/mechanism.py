@@ -26,7 +26,7 @@ from bokeh.models import Arrow, ColumnDataSource, DataRange1d, VeeHead
 
 from flangedyn.system import ZONE_NAMES, ZONE_SPRINGS
 
-from .plotting import COMPRESSION, TENSION, ZONE_COLORS, make_figure, set_fonts
+from .plotting import COMPRESSION, TENSION, ZONE_COLORS, make_figure
 from .state import FlangeState
 
 #: the drawing's proportions in units of L, the same picture for every L
@@ -195,13 +195,15 @@ class MechanismView(pn.viewable.Viewer):
         # DataRange1d that follows them would change, and repaint everything, at
         # every frame); match_aspect keeps a turn a rigid turn at any plot width
         self.frame = ColumnDataSource(data={"x": [-1.6, 1.6], "y": [-0.35, 2.05]})
-        p = make_figure("fd-mechanism-fig", height=380, tools="", toolbar_location=None,
-                        match_aspect=True, title="mechanism", min_border_left=5,
-                        min_border_right=5)
+        # no axes and no title in the figure (the heading is HTML above it): a frame's
+        # new data makes Bokeh measure a figure's axes and title again
+        p = make_figure("fd-mechanism-fig", height=352, tools="", toolbar_location=None,
+                        match_aspect=True, min_border=4, x_axis_location=None,
+                        y_axis_location=None)
+        p.title = None
         frame = p.scatter("x", "y", source=self.frame, alpha=0)
         p.x_range = DataRange1d(renderers=[frame], range_padding=0)
         p.y_range = DataRange1d(renderers=[frame], range_padding=0)
-        p.axis.visible = False
         p.grid.visible = False
         p.outline_line_color = None
         self.ground = ColumnDataSource(data={"x": [], "y": []})
@@ -235,9 +237,13 @@ class MechanismView(pn.viewable.Viewer):
             css_classes=["fd-exaggeration"], margin=(0, 4))
         self.note = pn.pane.HTML("", css_classes=["fd-mechanism-note"],
                                  sizing_mode="stretch_width", margin=(0, 4))
+        self.heading = pn.pane.HTML("<b>mechanism</b>", css_classes=["fd-mechanism-title"],
+                                    sizing_mode="stretch_width", margin=(2, 10, 0, 10),
+                                    styles={"font-size": "16px", "color": "#444"})
         self._auto = 1.0
         self._res = None
         self._layout = pn.Column(
+            self.heading,
             pn.pane.Bokeh(p, sizing_mode="stretch_width"),
             pn.Row(pn.pane.HTML("<span style='font-size:13px;white-space:nowrap'>u, θ drawn ×"
                                 "</span>", margin=(6, 0, 0, 10), sizing_mode="fixed", width=90),
@@ -270,7 +276,7 @@ class MechanismView(pn.viewable.Viewer):
         info = self._info(self._res)
         self.info.data = info
         auto = " (auto)" if self.exaggeration == "auto" else ""
-        self.fig.title.text = f"mechanism (u and θ drawn ×{self.factor:g}{auto})"
+        self.heading.object = f"<b>mechanism (u and θ drawn ×{self.factor:g}{auto})</b>"
         self.note.object = ("<span style='font-size:13px;line-height:1.2'>"
                             f"<span style='color:{TENSION};font-weight:bold'>━ tension</span> "
                             f"<span style='color:{COMPRESSION};font-weight:bold'>━ compression"
@@ -293,8 +299,8 @@ class MechanismView(pn.viewable.Viewer):
         self.info.tags = [generation]
 
     def present(self, on: bool):
-        set_fonts(self.fig, on)
-        self.fig.height = 300 if on else 380
+        self.heading.styles = {"font-size": "17px" if on else "16px", "color": "#444"}
+        self.fig.height = 272 if on else 352
 
     def __panel__(self):
         return self._layout

@@ -2,7 +2,7 @@
 
 `Player` is a small ReactiveESM component whose JavaScript (assets/player.js)
 draws every frame from the data already in the page: the cursor line of each time
-plot (`plotting.cursor_span`), the dot on both planes (`cursor_source`), the
+plot (`plotting.cursor_span`), the dot on both planes (`plotting.cursor_dot`), the
 mechanism (app/mechanism.py) and the energy bars (app/energy.py). A frame sends
 nothing to the server; only pressing a control does (play, speed, loop: one
 message each). The server sends data only when the response changes.
@@ -16,22 +16,13 @@ from __future__ import annotations
 
 import pathlib
 
-import numpy as np
 import panel as pn
 import param
-from bokeh.models import ColumnDataSource
 
 ASSETS = pathlib.Path(__file__).resolve().parent.parent / "assets"
 #: the speeds offered, as fractions of real time: 1/50 shows a 20 Hz oscillation
 #: as one swing every 2.5 s
 SPEEDS = [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0]
-
-
-def cursor_source() -> ColumnDataSource:
-    """The instant shown, one row (t, u, θ, δ1, δ2), set by the player in the browser;
-    the planes draw their moving dot from it."""
-    return ColumnDataSource(name="fd-src-cursor", data={
-        k: np.zeros(1) for k in ("t", "u", "theta", "delta1", "delta2")})
 
 
 class Player(pn.custom.JSComponent):

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from bokeh.core.properties import value
 from bokeh.models import (ColumnDataSource, CustomJSHover, CustomJSTickFormatter, GlyphRenderer,
-                          Legend, LegendItem, Range1d, Span)
+                          Label, Legend, LegendItem, Range1d, Span)
 from bokeh.plotting import figure
 
 #: Okabe–Ito: the colour-blind-safe palette, and the only colours the dashboard uses
@@ -84,6 +84,17 @@ def cursor_span(p, name: str) -> Span:
                 line_alpha=0.9, level="overlay", name=name)
     p.add_layout(span)
     return span
+
+
+def cursor_dot(p, name: str) -> Label:
+    """The dot at the instant shown on a plane (``fd-cursor-dot-…``): an annotation,
+    moved by the player in the browser on the overlay layer. (A glyph would do, but
+    a glyph's new data makes Bokeh measure the plot's axes again at every frame.)"""
+    dot = Label(x=0.0, y=0.0, text="\u25cf", text_color="#ffffff", text_outline_color=CURSOR,
+                text_outline_width=2.5, text_font_size="20px", text_align="center",
+                text_baseline="middle", level="overlay", name=name)
+    p.add_layout(dot)
+    return dot
 
 
 #: font sizes: the standard ones and, for a projector, presentation mode's

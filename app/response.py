@@ -20,8 +20,8 @@ from flangedyn.analysis import zone_modes
 from flangedyn.system import ZONE_NAMES, ZONE_SPRINGS
 
 from .measured import MeasuredOverlay
-from .plotting import (CURSOR, FIRST, MM, MRAD, SECOND, SWITCH_T_FORMAT, T_FORMAT, THIRD,
-                       ZONE_COLORS, FollowRange, cursor_span, following, lean, legend,
+from .plotting import (FIRST, MM, MRAD, SECOND, SWITCH_T_FORMAT, T_FORMAT, THIRD,
+                       ZONE_COLORS, FollowRange, cursor_dot, cursor_span, following, lean, legend,
                        make_figure, nan_row, scaled_hover, set_fonts, set_ticks, swatch)
 from .state import FlangeState
 
@@ -173,8 +173,8 @@ class PhaseView(pn.viewable.Viewer):
     start_marker = param.Boolean(default=False, doc="mark the initial state")
     scales = param.Tuple(default=(1.0, 1.0), length=2,
                          doc="what the axes and tooltips print per unit of the (SI) data")
-    cursor = param.ClassSelector(class_=ColumnDataSource, default=None,
-                                 doc="the player's instant (app/player.py): a dot on the curve")
+    cursor = param.Boolean(default=False,
+                           doc="the player's instant (app/player.py): a dot on the curve")
 
     def __init__(self, **params):
         super().__init__(**params)
@@ -198,10 +198,8 @@ class PhaseView(pn.viewable.Viewer):
             self.start = ColumnDataSource(data={xc: [0.0], yc: [0.0]})
             p.scatter(xc, yc, source=self.start, size=9, color=SECOND)
             marks.append("● start")
-        if self.cursor is not None:
-            # on the overlay layer: the player moves it without repainting the curve
-            p.scatter(xc, yc, source=self.cursor, size=12, fill_color="#ffffff",
-                      line_color=CURSOR, line_width=3, level="overlay")
+        if self.cursor:
+            cursor_dot(p, f"fd-cursor-dot-{self.css}")
             marks.append("○ now")
         if marks:
             p.title.text = f"{self.title}  {'  '.join(marks)}"

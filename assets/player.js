@@ -97,20 +97,59 @@ function fmtLength(m) {
 // ---- the models the player drives, looked up by name ----------------------------
 function lookup(doc) {
   const by = (n) => doc.get_model_by_name(n)
-  const spans = []
+  const spans = []  // {span, plot}: each cursor line and the plot it is in
   for (const m of doc.all_models) {
-    if (m.type === "Span" && typeof m.name === "string" && m.name.startsWith("fd-cursor-")) {
-      spans.push(m)
+    if (m.type === "Figure") {
+      for (const r of m.center) {
+        if (r.type === "Span" && typeof r.name === "string" && r.name.startsWith("fd-cursor-")) {
+          spans.push({span: r, plot: m})
+        }
+      }
     }
   }
   return {
     time: by("fd-src-time"), zones: by("fd-src-zones"), energy: by("fd-src-energy"),
-    cursor: by("fd-src-cursor"), bars: by("fd-src-energy-bars"), info: by("fd-src-mech-info"),
-    zoneTable: by("fd-src-mech-zones"), body: by("fd-src-mech-body"),
-    springs: by("fd-src-mech-springs"), text: by("fd-src-mech-text"),
-    impact: by("fd-src-mech-impact"), spans,
+    info: by("fd-src-mech-info"), zoneTable: by("fd-src-mech-zones"),
+    body: by("fd-src-mech-body"), springs: by("fd-src-mech-springs"),
+    text: by("fd-src-mech-text"), impact: by("fd-src-mech-impact"), spans,
+    // each plane's dot and the columns it shows
+    planes: [[by("fd-u-theta-fig"), by("fd-cursor-dot-u-theta"), "theta", "u"],
+             [by("fd-delta-fig"), by("fd-cursor-dot-delta"), "delta1", "delta2"]],
+    mechanism: by("fd-mechanism-fig"), barPlot: by("fd-energy-bars"),
+    bars: ["T", "V1", "V2", "E"].map((c) => by(`fd-energy-bar-${c}`)),
   }
 }
+
+// each plot's view, found once (a search walks every view of the page) and again
+// when the one found has left the page
+const VIEWS = new WeakMap()
+function viewOf(plot) {
+  if (plot == null) return null
+  let v = VIEWS.get(plot)
+  if (v == null || v.el == null || !v.el.isConnected) {
+    v = window.Bokeh.index.find_one_by_id(plot.id)
+    if (v != null) VIEWS.set(plot, v)
+  }
+  return v
+}
+
+// How far (in pixels of the plot's frame) the values a -> b move along "x" or "y";
+// Infinity when the plot is not on the page (nothing to save, draw it)
+function pixels(plot, axis, a, b) {
+  const v = viewOf(plot)
+  if (v == null || v.frame == null) return Infinity
+  const sc = axis === "x" ? v.frame.x_scale : v.frame.y_scale
+  let most = 0
+  for (let k = 0; k < a.length; k++) {
+    most = Math.max(most, Math.abs(sc.compute(a[k]) - sc.compute(b[k])))
+  }
+  return Number.isFinite(most) ? most : Infinity
+}
+
+// a change smaller than this is not drawn (at 1/50 speed the cursor moves a third of
+// a pixel a frame: most frames would repaint every plot for nothing)
+const MIN_PX = 0.5
+const UI_MS = 66  // the readout and the time bar: at most 15 updates a second
 
 const SPEED_LABELS = {0.01: "1/100", 0.02: "1/50", 0.05: "1/20", 0.1: "1/10", 0.2: "1/5",
                       0.5: "1/2", 1: "1 (real time)"}
@@ -121,6 +160,8 @@ export function render({model, el, view}) {
   if (self._fd_t == null) self._fd_t = 0
   let M = lookup(doc)
   let raf = null, last = null, frames = 0, restart = false
+  let drawn = {}, lastUi = -Infinity  // what is on the page now
+  let redrawn = 0  // frames in which something moved by half a pixel or more
 
   const bar = document.createElement("div")
   bar.className = "fd-player-bar"
@@ -162,7 +203,7 @@ export function render({model, el, view}) {
 
   function fresh() {
     // the models change when the tab is rebuilt: look them up again
-    if (!M.time || M.time.document == null || M.spans.some((s) => s.document == null)) {
+    if (!M.time || M.time.document == null || M.spans.some((s) => s.span.document == null)) {
       M = lookup(doc)
     }
   }
@@ -183,7 +224,9 @@ export function render({model, el, view}) {
     scrub.step = ts && ts.length > 1 ? String((t1 - t0) / (ts.length - 1)) : "any"
   }
 
-  function draw() {
+  // draw the instant self._fd_t; with force, everything (else only what moved by
+  // half a pixel or more since it was last drawn)
+  function draw(force = true) {
     fresh()
     if (!M.time) return
     const ts = col(M.time, "t")
@@ -191,26 +234,52 @@ export function render({model, el, view}) {
     const [t0, t1] = range()
     const t = Math.min(Math.max(self._fd_t, t0), t1)
     self._fd_t = t
+    if (force) drawn = {}
+    const before = {...drawn, spans: new Map(drawn.spans || []), dots: new Map(drawn.dots || [])}
     const [i, w] = locate(ts, t)
     const at = (c) => lerp(col(M.time, c), i, w)
-    const u = at("u"), th = at("theta"), d1 = at("delta1"), d2 = at("delta2")
-    if (M.cursor) put(M.cursor, {t: [t], u: [u], theta: [th], delta1: [d1], delta2: [d2]})
-    for (const s of M.spans) s.setv({location: t}, {sync: false})
+    const now = {t, u: at("u"), theta: at("theta"), delta1: at("delta1"), delta2: at("delta2")}
+    drawn.dots ||= new Map()
+    for (const [plot, dot, x, y] of M.planes) {
+      if (dot == null) continue
+      const was = drawn.dots.get(dot)
+      if (was == null || pixels(plot, "x", [was[0]], [now[x]]) >= MIN_PX ||
+          pixels(plot, "y", [was[1]], [now[y]]) >= MIN_PX) {
+        dot.setv({x: now[x], y: now[y]}, {sync: false})
+        drawn.dots.set(dot, [now[x], now[y]])
+      }
+    }
+    drawn.spans ||= new Map()
+    for (const {span, plot} of M.spans) {
+      const was = drawn.spans.get(span)
+      if (was == null || pixels(plot, "x", [was], [t]) >= MIN_PX) {
+        span.setv({location: t}, {sync: false})
+        drawn.spans.set(span, t)
+      }
+    }
     drawEnergy(t)
-    drawMechanism(t, u, th, d1, d2, t0, t1)
-    scrub.value = String(t)
-    readout.textContent = `t = ${t.toFixed(4)} s of ${t1.toFixed(3)} s`
+    drawMechanism(t, now.u, now.theta, now.delta1, now.delta2, t0, t1)
+    const clock = performance.now()
+    if (force || !model.playing || clock - lastUi >= UI_MS) {
+      scrub.value = String(t)
+      readout.textContent = `t = ${t.toFixed(4)} s of ${t1.toFixed(3)} s`
+      lastUi = clock
+    }
     frames += 1
-    el.dataset.frames = String(frames)
+    if (drawn.bars !== before.bars || drawn.body !== before.body ||
+        M.planes.some(([, dot]) => drawn.dots.get(dot) !== before.dots.get(dot)) ||
+        M.spans.some(({span}) => drawn.spans.get(span) !== before.spans.get(span))) redrawn += 1
   }
 
   function drawEnergy(t) {
-    if (!M.energy || !M.bars) return
+    if (!M.energy || M.bars.every((b) => b == null)) return
     const ts = col(M.energy, "t")
     if (!ts || ts.length === 0) return
     const [i, w] = locate(ts, t)
     const top = ["T", "V1", "V2", "E"].map((c) => lerp(col(M.energy, c), i, w))
-    put(M.bars, {x: Array.from(col(M.bars, "x")), color: Array.from(col(M.bars, "color")), top})
+    if (drawn.bars != null && pixels(M.barPlot, "y", drawn.bars, top) < MIN_PX) return
+    M.bars.forEach((box, k) => { if (box != null) box.setv({top: top[k]}, {sync: false}) })
+    drawn.bars = top
   }
 
   function zoneAt(t) {
@@ -234,8 +303,14 @@ export function render({model, el, view}) {
     const L = first(M.info, "L"), f = first(M.info, "factor")
     if (!(L > 0) || !(f > 0)) return
     const [bx, by] = bodyOutline(u, th, L, f, g)
-    put(M.body, {x: bx, y: by})
     const name = zoneAt(t)
+    const showing = t <= t0 + 0.02 * (t1 - t0)
+    const was = drawn.body
+    if (was != null && was.name === name && was.showing === showing &&
+        pixels(M.mechanism, "x", was.x, bx) < MIN_PX &&
+        pixels(M.mechanism, "y", was.y, by) < MIN_PX) return
+    drawn.body = {x: bx, y: by, name, showing}
+    put(M.body, {x: bx, y: by})
     const row = M.zoneTable ? Array.from(col(M.zoneTable, "zone")).indexOf(name) : -1
     const tension = row >= 0
       ? [col(M.zoneTable, "s1")[row], col(M.zoneTable, "s2")[row]]
@@ -254,7 +329,6 @@ export function render({model, el, view}) {
     // the impact: arrows of the body ends' initial velocity, at the start only
     const impact = {x0: [], y0: [], x1: [], y1: []}
     const v1 = first(M.info, "v1"), v2 = first(M.info, "v2")
-    const showing = t <= t0 + 0.02 * (t1 - t0)
     if (showing && (v1 || v2)) {
       const ud = (v1 + v2) / 2, thd = (v1 - v2) / (2 * L)
       const ends = [1, -1].map((s) => ud + s * g.half_w * L * thd)
@@ -293,7 +367,7 @@ export function render({model, el, view}) {
       self._fd_t = t
     }
     last = now
-    draw()
+    draw(false)
   }
 
   function start() {
@@ -358,6 +432,7 @@ export function render({model, el, view}) {
   window.fdPlayer = {
     get t() { return self._fd_t },
     get frames() { return frames },
+    get redrawn() { return redrawn },
     get playing() { return model.playing },
   }
 

@@ -13,7 +13,11 @@ bars). For ``--seconds`` it counts
 * the frame intervals: median, p95, and frames longer than 50 ms;
 * websocket frames, sent and received (Playwright ``page.on("websocket")`` →
   ``ws.on("framesent")`` / ``ws.on("framereceived")``), per painted frame;
-* CPU time of chromium (all its processes) and of the server, per second.
+* CPU time of chromium (all its processes) and of the server, per second (another
+  program busy on the machine lowers the frame rate: the load average is printed).
+* how often the player had something to redraw: a move of half a pixel or more (at
+  1/50 of real time the cursor moves a third of a pixel a frame; a smaller move is
+  not drawn).
 
 Three views: the desktop (the introduction hidden, as on a return visit), the same
 with the introduction shown (a first visit), and presentation mode. Goal: ≥ 24
@@ -38,7 +42,26 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "scripts"))
 sys.path.insert(0, str(ROOT / "benchmarks"))
 from browser import CHROMIUM_ARGS, free_port, wait_http  # noqa: E402
-from bench_dashboard import browser_cpu_seconds, cpu_seconds, pct  # noqa: E402
+from bench_dashboard import cpu_seconds, pct  # noqa: E402
+
+
+def chromium_cpu() -> dict[int, float]:
+    """CPU seconds of each chromium process on the machine, by pid."""
+    out = {}
+    for d in pathlib.Path("/proc").iterdir():
+        if d.name.isdigit():
+            try:
+                if "chrom" in (d / "comm").read_text():
+                    out[int(d.name)] = cpu_seconds(int(d.name))
+            except (OSError, IndexError, ValueError):
+                continue
+    return out
+
+
+def chromium_cpu_since(before: dict[int, float]) -> float:
+    """CPU seconds chromium used since ``before`` (processes that ended are not
+    counted; those that started, wholly)."""
+    return sum(v - before.get(pid, 0.0) for pid, v in chromium_cpu().items())
 
 COUNTER = """() => {
   window.__fdBench = {stamps: []};
@@ -73,19 +96,22 @@ def measure(browser, url, query, hide_intro, seconds, size, server_pid):
     page.wait_for_function("() => window.fdPlayer.playing")
     page.wait_for_timeout(1000)  # the play message and its echo are out of the window
     page.evaluate(COUNTER)
-    n_ws, drawn0 = len(ws_frames), page.evaluate("window.fdPlayer.frames")
-    b0, s0, t0 = browser_cpu_seconds(), cpu_seconds(server_pid), time.monotonic()
+    n_ws = len(ws_frames)
+    drawn0, redrawn0 = page.evaluate("[window.fdPlayer.frames, window.fdPlayer.redrawn]")
+    b0, s0, t0 = chromium_cpu(), cpu_seconds(server_pid), time.monotonic()
     page.wait_for_timeout(seconds * 1000)
     stamps = page.evaluate("window.__fdBench.stamps")
-    drawn = page.evaluate("window.fdPlayer.frames") - drawn0
+    drawn, redrawn = page.evaluate("[window.fdPlayer.frames, window.fdPlayer.redrawn]")
+    drawn, redrawn = drawn - drawn0, redrawn - redrawn0
     wall = time.monotonic() - t0
-    cpu_b, cpu_s = browser_cpu_seconds() - b0, cpu_seconds(server_pid) - s0
+    cpu_b, cpu_s = chromium_cpu_since(b0), cpu_seconds(server_pid) - s0
     during = ws_frames[n_ws:]
     playing = page.evaluate("window.fdPlayer.playing")
     ctx.close()
     span = (stamps[-1] - stamps[0]) / 1000 if len(stamps) > 1 else float("nan")
     gaps = [b - a for a, b in zip(stamps, stamps[1:])]
     return dict(fps=(len(stamps) - 1) / span, drawn_fps=drawn / wall,
+                redrawn_fps=redrawn / wall,
                 median_ms=statistics.median(gaps), p95_ms=pct(gaps, 0.95),
                 long=sum(g > 50 for g in gaps), frames=len(stamps),
                 sent=sum(k == "sent" for k, _ in during),
@@ -114,13 +140,15 @@ def main():
                                          args=CHROMIUM_ARGS)
             print(f"playing fig22 at 1/50 of real time for {args.seconds:g} s, "
                   f"{args.width}×{args.height}, chromium with software rendering "
-                  f"({os.cpu_count()} cores):")
+                  f"({os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f}):")
             for name, (query, hide) in VIEWS.items():
                 r = measure(browser, url, query, hide, args.seconds, size, server.pid)
                 per_frame = (r["sent"] + r["received"]) / max(r["frames"], 1)
                 good = r["fps"] >= 24 and per_frame == 0 and r["playing"] and not r["errors"]
                 ok &= good
-                print(f"  {name}: {r['fps']:.1f} painted frames/s (player drew {r['drawn_fps']:.1f}/s); "
+                print(f"  {name}: {r['fps']:.1f} painted frames/s (the player drew "
+                      f"{r['drawn_fps']:.1f}/s, {r['redrawn_fps']:.1f}/s with a move of half a "
+                      f"pixel or more); "
                       f"frame interval median {r['median_ms']:.1f} ms, p95 {r['p95_ms']:.1f} ms, "
                       f"{r['long']} of {r['frames']} over 50 ms; websocket frames while playing: "
                       f"{r['sent']} sent, {r['received']} received ({per_frame:g} per frame); "

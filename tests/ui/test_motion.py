@@ -38,10 +38,12 @@ FRAME_JS = """() => {
       figs[m.name] = m.center.filter((r) => r.type === 'Span').map((r) => r.name);
     }
   }
+  const dot = (n) => { const m = d.get_model_by_name(n); return [m.x, m.y]; };
+  const bars = ['T', 'V1', 'V2', 'E'].map((c) => d.get_model_by_name('fd-energy-bar-' + c).top);
   return {t: window.fdPlayer.t, frames: window.fdPlayer.frames, playing: window.fdPlayer.playing,
           body: data('fd-src-mech-body'), springs: data('fd-src-mech-springs'),
-          info: data('fd-src-mech-info'), cursor: data('fd-src-cursor'),
-          bars: data('fd-src-energy-bars'), spans, figs};
+          info: data('fd-src-mech-info'), bars, spans, figs,
+          dots: {'u-theta': dot('fd-cursor-dot-u-theta'), delta: dot('fd-cursor-dot-delta')}};
 }"""
 
 
@@ -116,17 +118,15 @@ def test_one_instant_is_marked_in_every_plot(page, server):
     for name, spans in f["figs"].items():
         assert spans == [name.replace("fd-time-", "fd-cursor-")], name
     assert len(f["spans"]) == 4 and all(loc == t for _, loc in f["spans"])
-    # the dot on both planes
-    c = f["cursor"]
-    assert c["t"] == [t]
-    for col, values in (("u", res.u), ("theta", res.theta), ("delta1", res.delta1),
-                        ("delta2", res.delta2)):
-        assert c[col][0] == pytest.approx(at(res, t, values),
-                                          abs=1e-5 * np.abs(values).max()), col
+    # the dot on both planes: (θ, u) and (δ1, δ2) at t
+    for plane, cols in (("u-theta", (res.theta, res.u)), ("delta", (res.delta1, res.delta2))):
+        for got, values in zip(f["dots"][plane], cols):
+            assert got == pytest.approx(at(res, t, values),
+                                        abs=1e-5 * np.abs(values).max()), plane
     # the energy bars: T, V(δ1), V(δ2), E of the library at t
     e = energies(res)
     scale = e["E"].max()
-    for top, col in zip(f["bars"]["top"], ("T", "V1", "V2", "E")):
+    for top, col in zip(f["bars"], ("T", "V1", "V2", "E")):
         assert top == pytest.approx(at(res, t, e[col]), abs=1e-5 * scale), col
     expect(page.locator(".fd-time-readout")).to_contain_text("t = 0.31")
 
