@@ -33,6 +33,9 @@ from flangedyn.params import build
 from flangedyn.sweep import UNITS, Vary
 from flangedyn.system import State
 
+# the plotting helpers only: holoviews itself is imported by `holoviews()`, on first use
+from .dynamics_view import _house, holoviews, tap_layer
+
 #: Poincaré returns per run of the diagram by default, and the most allowed
 RETURNS = 500
 MAX_RETURNS = 5000
@@ -343,7 +346,6 @@ def nearest_run(cols: dict, x, y=None, kind: str = "curves") -> int | None:
 
 
 def _hook(name: str, yscale: float = 1.0):
-    from .dynamics_view import _house
     return _house(name, 1.0, yscale)
 
 
@@ -360,7 +362,6 @@ class StudyPlots:
     def __init__(self, load: Callable[[int], None]):
         import panel as pn
 
-        from .dynamics_view import holoviews
         self.mods = holoviews()
         self.load = load
         self.cols: dict | None = None
@@ -466,8 +467,12 @@ class StudyPlots:
                 from .plotting import SECOND
                 obj = obj * hv.Curve(fit, "x", "f_theta_hz", label="fit f_θ = s·L").opts(
                     color=SECOND, line_dash="dashed")
-            tap = hv.streams.Tap(source=obj)
-            tap.param.watch(lambda e, n=name, t=tap: self._tapped(n, t), ["x", "y"])
+            layer = tap_layer(hv, ["x", "y"])
+            tap = hv.streams.Tap(source=layer)
+            tap.add_subscriber(lambda n=name, t=tap, **_: self._tapped(n, t))
+            legend = {"legend_position": "right"} if name == "curves" else {}
+            obj = (obj * layer).opts(hv.opts.Overlay(responsive=True, height=HEIGHTS[name],
+                                                     **legend))
             self.views[name], self.taps[name] = obj, tap
             panes.append(pn.pane.HoloViews(obj, backend="bokeh", sizing_mode="stretch_width",
                                            height=HEIGHTS[name] + 10,

@@ -130,6 +130,13 @@ def _opts(obj, backend, name=None, xscale=1.0, yscale=1.0, **kw):
     return obj.opts(backend="matplotlib", **out)
 
 
+def tap_layer(hv, kdims):
+    """An empty layer to put a `Tap` stream on (`hv.streams.Tap(source=layer)`): overlaid
+    on a DynamicMap whose callback returns an Overlay, where a stream on the map
+    itself is never attached to the figure (HoloViews 1.23)."""
+    return hv.DynamicMap(lambda: hv.Points([], kdims))
+
+
 def section_columns(sec) -> dict[str, np.ndarray]:
     """A section's points as the view's columns (SI): the two `coordinates`, the
     return number ``n_return`` (from 1) and the instant ``t``."""
@@ -476,13 +483,18 @@ class DynamicsView(pn.viewable.Viewer):
                   "spectrum": lambda data: spectrum_view(*(data or (None, 1.0)), hv=hv)}
         for k, make in makers.items():
             pipe = hv.streams.Pipe(data=self._plotted(k))
-            dmap = hv.DynamicMap(make, streams=[pipe])
+            obj = hv.DynamicMap(make, streams=[pipe])
             self.pipes[k] = pipe
-            self.panes[k] = pn.pane.HoloViews(dmap, backend="bokeh",
-                                              sizing_mode="stretch_width", height=HEIGHT + 10)
             if k == "backbone":
-                self.tap = hv.streams.Tap(source=dmap)
-                self.tap.param.watch(self._tapped, ["x", "y"])
+                layer = tap_layer(hv, ["energy_J", "f_hz"])
+                self.tap = hv.streams.Tap(source=layer)
+                self.tap.add_subscriber(self._tapped)
+                obj = (obj * layer).opts(hv.opts.Overlay(
+                    responsive=True, height=HEIGHT, title=TITLES["backbone"],
+                    legend_position="bottom_right", hooks=[_house("fd-dyn-backbone")],
+                    show_grid=True))
+            self.panes[k] = pn.pane.HoloViews(obj, backend="bokeh",
+                                              sizing_mode="stretch_width", height=HEIGHT + 10)
             self.holders[k].objects = [self.notes[k], self.panes[k]]
 
     def _plotted(self, kind):
@@ -538,7 +550,7 @@ class DynamicsView(pn.viewable.Viewer):
         self.progress.visible = False
         self.status.object = ""
 
-    def _tapped(self, *_):
+    def _tapped(self, **_):
         """A click on the backbone loads the nearest impact into the current case."""
         bb = self.data["backbone"]
         x = self.tap.x

@@ -151,8 +151,9 @@ JS_FIGURE = """(name) => {
       const out = {glyph: r.glyph ? r.glyph.type : r.type, data: {}};
       if (!s) return out;
       for (const [k, v] of s.data instanceof Map ? s.data : Object.entries(s.data)) {
-        // an image column: its arrays (a list of 2-d images)
+        // an image column: its arrays (a list of images, flat) and their shapes
         out.data[k] = k === "image" ? Array.from(v).map((im) => Array.from(im)) : Array.from(v);
+        if (k === "image") out.shapes = Array.from(v).map((im) => Array.from(im.shape || []));
       }
       return out;
     });

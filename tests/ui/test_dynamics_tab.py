@@ -1,0 +1,262 @@
+"""The Dynamics and Article tabs and the Studies tab's linked views, in a real browser
+(every test offline: conftest's `offline` fixture fails a test whose page asks any
+other host for anything)."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+from playwright.sync_api import expect
+
+from flangedyn import reproduce
+from flangedyn.analysis import spectrum
+from flangedyn.dynamics import backbone, lyapunov, poincare
+from flangedyn.presets import PRESETS
+from flangedyn.simulate import simulate
+from flangedyn.system import State
+from conftest import figure_data, open_app
+
+pytestmark = pytest.mark.ui
+
+DYN = ("fd-dyn-section", "fd-dyn-lyapunov", "fd-dyn-backbone", "fd-dyn-spectrum")
+
+#: a figure's frame on the page: where its data coordinates are (from Bokeh's views)
+JS_FRAME = """(name) => {
+  const views = [];
+  const walk = (v) => { views.push(v); for (const c of (v.child_views || [])) walk(c); };
+  for (const v of Object.values(Bokeh.index)) walk(v);
+  const pv = views.find((v) => v.model && v.model.name === name && v.frame);
+  if (!pv) return null;
+  const c = pv.canvas_view.el.getBoundingClientRect();
+  const f = pv.frame.bbox;
+  return {left: c.left + f.left, top: c.top + f.top, width: f.width, height: f.height,
+          x: [pv.model.x_range.start, pv.model.x_range.end],
+          y: [pv.model.y_range.start, pv.model.y_range.end]};
+}"""
+
+
+def frame(page, name):
+    """Figure ``name`` scrolled into view, and its frame there."""
+    page.evaluate("""(name) => { const f = window.Bokeh.documents[0].get_model_by_name(name);
+        for (const v of Object.values(Bokeh.index)) {
+          const stack = [v];
+          while (stack.length) { const w = stack.pop();
+            if (w.model === f) { w.el.scrollIntoView({block: "center"}); return; }
+            stack.push(...(w.child_views || [])); } } }""", name)
+    page.wait_for_timeout(300)
+    return page.evaluate(JS_FRAME, name)
+
+
+def to_screen(g, x, y):
+    """Page pixel of data point (x, y) in frame ``g``."""
+    px = g["left"] + (x - g["x"][0]) / (g["x"][1] - g["x"][0]) * g["width"]
+    py = g["top"] + (g["y"][1] - y) / (g["y"][1] - g["y"][0]) * g["height"]
+    return px, py
+
+
+def wait_figures(page, names, timeout=90000):
+    page.wait_for_function(
+        "(names) => names.every((n) => window.Bokeh.documents[0].get_model_by_name(n))",
+        arg=list(names), timeout=timeout)
+
+
+def column(page, fig, name):
+    """The first renderer's column ``name`` of figure ``fig`` (None if no renderer has it)."""
+    for r in figure_data(page, fig) or []:
+        if name in r["data"] and len(r["data"][name]):
+            return np.asarray(r["data"][name], dtype=float)
+    return None
+
+
+def open_dynamics(page, server, query="?preset=fig22"):
+    open_app(page, server["url"], query)
+    page.get_by_text("Dynamics", exact=True).click()
+    wait_figures(page, DYN)
+    # the last of the four (the backbone) has arrived: its note is written with it
+    expect(page.locator(".fd-dyn-backbone-note")).to_contain_text("impacts", timeout=60000)
+    expect(page.locator(".fd-dyn-progress").first).to_be_hidden(timeout=60000)
+
+
+def test_dynamics_tab_renders_its_four_views_for_fig22(page, server, console_errors):
+    open_dynamics(page, server)
+    p = PRESETS["fig22"]
+    system, initial = p.system(), p.initial()
+    # the section: the library's returns over the tab's 20 s, in order
+    sec = poincare(system, initial, 20.0)
+    np.testing.assert_allclose(column(page, "fd-dyn-section", "delta1"), sec.delta1,
+                               rtol=1e-9, atol=1e-15)
+    np.testing.assert_array_equal(column(page, "fd-dyn-section", "n_return"),
+                                  np.arange(1, sec.n_returns + 1))
+    # the exponent's running estimate
+    lyap = lyapunov(system, initial, 20.0)
+    np.testing.assert_allclose(column(page, "fd-dyn-lyapunov", "lambda"), lyap.running,
+                               rtol=1e-9)
+    expect(page.locator(".fd-dyn-lyapunov-note")).to_contain_text("quasi-periodic")
+    expect(page.locator(".fd-dyn-lyapunov-note")).to_contain_text("predictability horizon")
+    # the backbone: 24 impacts up to twice the current one
+    impacts = np.linspace(0.05, 2.0, 24) * initial.theta_dot
+    bb = backbone(system, State(initial.u, initial.theta, initial.u_dot, 0.0), impacts)
+    np.testing.assert_allclose(column(page, "fd-dyn-backbone", "energy_J"), bb.energy_J,
+                               rtol=1e-12)
+    np.testing.assert_allclose(column(page, "fd-dyn-backbone", "theta_dot0"), impacts,
+                               rtol=1e-12)
+    # the spectrum of the Response tab's run, the zones' natural frequencies marked
+    r = simulate(system, initial, t_end=p.t_end, n_points=2001)
+    spec = spectrum(r)
+    np.testing.assert_allclose(column(page, "fd-dyn-spectrum", "amplitude"), spec.u_m,
+                               rtol=1e-9, atol=1e-18)
+    marked = sorted(v for rr in figure_data(page, "fd-dyn-spectrum") if rr["glyph"] == "VSpan"
+                    for v in rr["data"]["f_hz"])
+    natural = sorted(v for fs in spec.natural_frequencies_hz.values() for v in fs if v > 0)
+    np.testing.assert_allclose(marked, natural, rtol=1e-9)
+    assert page.locator(".fd-dynamics canvas").count() >= 4
+    assert console_errors == []
+
+
+def test_a_click_on_the_backbone_loads_that_impact(page, server):
+    open_dynamics(page, server)
+    energy = column(page, "fd-dyn-backbone", "energy_J")
+    impacts = column(page, "fd-dyn-backbone", "theta_dot0")
+    f = column(page, "fd-dyn-backbone", "f_hz")
+    i = 17
+    g = frame(page, "fd-dyn-backbone")
+    page.mouse.click(*to_screen(g, energy[i], f[i]))
+    entry = page.locator(".fd-theta_dot0-entry input")
+    expect(entry).to_have_value(re.compile("^" + re.escape(f"{impacts[i]:.5g}")), timeout=15000)
+    assert float(entry.input_value()) == pytest.approx(impacts[i], rel=1e-9)
+
+
+def test_a_view_downloads_as_png_and_svg(page, server):
+    open_dynamics(page, server)
+    with page.expect_download() as dl:
+        page.locator(".fd-dyn-download button").click()
+    assert open(dl.value.path(), "rb").read(8) == b"\x89PNG\r\n\x1a\n"
+    page.locator(".fd-dyn-export-kind select").select_option("spectrum")
+    page.locator(".fd-dyn-export-fmt select").select_option("svg")
+    page.wait_for_timeout(300)
+    with page.expect_download() as dl:
+        page.locator(".fd-dyn-download button").click()
+    assert dl.value.suggested_filename == "flangedyn-spectrum.svg"
+    assert b"<svg" in open(dl.value.path(), "rb").read(2000)
+
+
+def test_a_computation_over_the_page_budget_is_refused_with_a_message(page, server):
+    open_dynamics(page, server)
+    box = page.locator(".fd-dyn-t input")
+    box.fill("50000")
+    box.press("Enter")
+    expect(page.locator(".fd-dyn-section-note")).to_contain_text("not computed", timeout=30000)
+    expect(page.locator(".fd-dyn-section-note")).to_contain_text("limit of 2 s")
+
+
+def _run_study(page, server, returns=100, **fields):
+    open_app(page, server["url"], "?preset=fig22")
+    page.get_by_text("Studies", exact=True).click()
+    page.locator(".fd-study-metric select").select_option(
+        label="axial-to-transverse ratio max|u| / max|Lθ| [-]")
+    for k, v in {"returns": returns, **fields}.items():
+        box = page.locator(f".fd-study-{k} input")
+        box.fill(str(v))
+        box.press("Enter")
+    page.wait_for_timeout(300)
+    page.locator(".fd-study-run button").click()
+    wait_figures(page, ("fd-study-curves", "fd-study-metric", "fd-study-bifurcation"))
+    page.wait_for_timeout(1000)
+
+
+def _shown_runs(page, fig):
+    """The runs a linked view draws in its selected colour: the smallest set of runs
+    among its layers (the unselected layer draws them all)."""
+    sets = [frozenset(int(v) for v in r["data"]["run"]) for r in figure_data(page, fig)
+            if "run" in r["data"]]
+    return min(sets, key=len)
+
+
+def _image_columns(page, fig="fd-study-bifurcation"):
+    """x of each column with data in each image layer of the diagram."""
+    out = []
+    for r in figure_data(page, fig):
+        if r["glyph"] != "Image":
+            continue
+        a = np.array(r["data"]["image"][0], dtype=float).reshape(r["shapes"][0])
+        x0, dw = r["data"]["x"][0], r["data"]["dw"][0]
+        centres = x0 + (np.arange(a.shape[1]) + 0.5) * dw / a.shape[1]
+        filled = np.isfinite(a) & (a > 0)
+        out.append(centres[filled.any(axis=0)])
+    return out
+
+
+def test_linked_selection_selects_the_same_runs_in_every_study_view(page, server,
+                                                                    console_errors):
+    _run_study(page, server)
+    xs = column(page, "fd-study-curves", "x")
+    assert xs.size == 10
+    assert _shown_runs(page, "fd-study-metric") == frozenset(range(10))
+    # a box on the frequency curves over L from 1.0 to 2.5 m, all frequencies
+    page.locator(".fd-study-curves .bk-tool-icon-box-select").first.click()
+    g = frame(page, "fd-study-curves")
+    x0, y0 = to_screen(g, 1.0, g["y"][1])
+    x1, y1 = to_screen(g, 2.5, g["y"][0])
+    page.mouse.move(x0, y0 + 2)
+    page.mouse.down()
+    page.mouse.move((x0 + x1) / 2, (y0 + y1) / 2, steps=5)
+    page.mouse.move(x1, y1 - 2, steps=5)
+    page.mouse.up()
+    expected = frozenset(int(i) for i in np.flatnonzero((xs >= 1.0) & (xs <= 2.5)))
+    assert len(expected) == 4
+    page.wait_for_function(
+        """(n) => { const f = window.Bokeh.documents[0].get_model_by_name('fd-study-metric');
+           return f && f.renderers.some((r) => r.data_source && r.data_source.data.run
+                                          && r.data_source.data.run.length === n); }""",
+        arg=len(expected), timeout=20000)
+    assert _shown_runs(page, "fd-study-curves") == expected
+    assert _shown_runs(page, "fd-study-metric") == expected
+    # the diagram: the unselected layer has every run's column, the selected only theirs
+    for _ in range(50):  # the diagram's layers are re-rasterized on the server
+        layers = sorted(_image_columns(page), key=len)
+        if len(layers) == 2 and len(layers[0]) < len(layers[1]):
+            break
+        page.wait_for_timeout(200)
+    assert len(layers) == 2
+    selected, everything = layers
+    step = xs[1] - xs[0]
+    near = {int(np.argmin(np.abs(xs - c))) for c in selected}
+    assert near == set(expected)
+    assert {int(np.argmin(np.abs(xs - c))) for c in everything} == set(range(10))
+    assert all(np.min(np.abs(xs - c)) < step / 2 for c in selected)
+    assert console_errors == []
+
+
+def test_a_click_on_the_bifurcation_diagram_loads_that_run(page, server):
+    _run_study(page, server, returns=50)
+    xs = column(page, "fd-study-curves", "x")
+    g = frame(page, "fd-study-bifurcation")
+    page.mouse.click(*to_screen(g, xs[6] + 0.02, 0.5 * (g["y"][0] + g["y"][1])))
+    expect(page.locator(".fd-L-entry input")).to_have_value(
+        re.compile("^" + re.escape(f"{xs[6]:.4g}")), timeout=15000)
+    assert float(page.locator(".fd-L-entry input").input_value()) == pytest.approx(xs[6])
+
+
+@pytest.fixture(scope="module")
+def claims():
+    return reproduce.claims()
+
+
+def test_article_tab_shows_every_claim_and_a_row_loads_its_preset(page, server, claims,
+                                                                  console_errors):
+    open_app(page, server["url"])
+    page.get_by_text("Article", exact=True).click()
+    rows = page.locator(".fd-claim")
+    expect(rows).to_have_count(len(claims), timeout=120000)
+    shown = rows.evaluate_all("(els) => els.map((e) => [e.dataset.id, e.dataset.verdict])")
+    assert shown == [[c["id"], c["verdict"]] for c in claims]
+    expect(page.locator(".fd-article-progress").first).to_be_hidden()
+    # a claim about fig17: its button loads the preset and shows the Response tab
+    k = next(i for i, c in enumerate(claims) if c["preset"] == "fig17")
+    page.locator(".fd-claim-row").nth(k).locator(".fd-claim-load button").click()
+    expect(page.locator(".fd-preset select")).to_have_value(re.compile("^fig17"), timeout=15000)
+    expect(page.locator(".fd-model select")).to_have_value("quadratic")
+    expect(page.locator(".fd-summary-body").first).to_be_visible(timeout=15000)
+    assert console_errors == []
