@@ -150,6 +150,7 @@ function pixels(plot, axis, a, b) {
 // a pixel a frame: most frames would repaint every plot for nothing)
 const MIN_PX = 0.5
 const UI_MS = 66  // the readout and the time bar: at most 15 updates a second
+const BARS_MS = 50  // the energy bars: at most 20 (each repaint of a plot measures its axes)
 
 const SPEED_LABELS = {0.01: "1/100", 0.02: "1/50", 0.05: "1/20", 0.1: "1/10", 0.2: "1/5",
                       0.5: "1/2", 1: "1 (real time)"}
@@ -257,7 +258,9 @@ export function render({model, el, view}) {
         drawn.spans.set(span, t)
       }
     }
-    drawEnergy(t)
+    if (force || !model.playing || performance.now() - (drawn.barsAt || -Infinity) >= BARS_MS) {
+      drawEnergy(t)
+    }
     drawMechanism(t, now.u, now.theta, now.delta1, now.delta2, t0, t1)
     const clock = performance.now()
     if (force || !model.playing || clock - lastUi >= UI_MS) {
@@ -280,6 +283,7 @@ export function render({model, el, view}) {
     if (drawn.bars != null && pixels(M.barPlot, "y", drawn.bars, top) < MIN_PX) return
     M.bars.forEach((box, k) => { if (box != null) box.setv({top: top[k]}, {sync: false}) })
     drawn.bars = top
+    drawn.barsAt = performance.now()
   }
 
   function zoneAt(t) {
