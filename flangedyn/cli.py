@@ -177,8 +177,10 @@ def _cmd_presets(args) -> int:
 class _Progress:
     """A progress bar on stderr."""
 
-    def __init__(self, stream=sys.stderr, width=40):
-        self.stream, self.width, self.t0 = stream, width, time.perf_counter()
+    def __init__(self, stream=None, width=40):
+        # sys.stderr looked up now, not at import (it may have been redirected)
+        self.stream = stream if stream is not None else sys.stderr
+        self.width, self.t0 = width, time.perf_counter()
 
     def __call__(self, done, total):
         frac = done / total if total else 1.0

@@ -20,3 +20,21 @@ def relative_error_vs_reference(result, rtol=1e-13):
     scale = max(np.abs(result.delta1).max(), np.abs(result.delta2).max())
     err = max(np.abs(d1 - result.delta1).max(), np.abs(d2 - result.delta2).max()) / scale
     return err, events
+
+
+def run_cli(*args):
+    """``flangedyn ARGS`` in this process (no interpreter start-up, the JIT already
+    warm): a CompletedProcess-like object with returncode, stdout and stderr. One
+    test keeps a real subprocess (tests/test_cli.py) for what only it can show."""
+    import contextlib
+    import io
+    import subprocess
+
+    from flangedyn.cli import main
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        try:
+            code = main(list(args))
+        except SystemExit as e:
+            code = e.code
+    return subprocess.CompletedProcess(list(args), code or 0, out.getvalue(), err.getvalue())

@@ -2,13 +2,12 @@
 
 import json
 import math
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 import flangedyn as fd
+from helpers import run_cli
 from flangedyn.analysis import dominant_frequency, natural_frequencies_hz, spectrum
 from flangedyn.dynamics import backbone, backbone_cost
 from flangedyn.presets import PRESETS
@@ -119,9 +118,6 @@ def test_spectrum_bad_input():
         spectrum(fd.simulate(s, st, t_end=0.1, n_points=101), pad=0)
 
 
-def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "flangedyn.cli", *args],
-                          capture_output=True, text=True, timeout=300)
 
 
 def test_backbone_cli_json():

@@ -1,19 +1,15 @@
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 import flangedyn as fd
+from helpers import run_cli
 from flangedyn.cli import main
 from flangedyn.presets import PRESETS
 from flangedyn.result import CSV_COLUMNS
 
 
-def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "flangedyn.cli", *args],
-                          capture_output=True, text=True, timeout=120)
 
 
 def test_csv_round_trip_equals_library(tmp_path):
@@ -79,7 +75,10 @@ def test_bad_input_exit_2_one_line(args, needle, capsys):
 
 
 def test_bad_input_in_a_subprocess_has_no_traceback():
-    proc = run_cli("simulate", "--J", "-3")
+    import subprocess
+    import sys
+    proc = subprocess.run([sys.executable, "-m", "flangedyn.cli", "simulate", "--J", "-3"],
+                          capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert proc.stderr.strip() == "flangedyn: error: J must be finite and > 0 kg·m², got -3.0"
 

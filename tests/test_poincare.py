@@ -2,14 +2,13 @@
 
 import io
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
 import flangedyn as fd
+from helpers import run_cli
 from flangedyn.dynamics import (DISTINCT_RTOL, SECTIONS, _count_distinct, classify, lyapunov,
                                 needs_lyapunov, poincare, poincare_cost)
 from flangedyn.presets import PRESETS
@@ -214,9 +213,6 @@ def test_theta_section_refuses_what_it_cannot_sample():
     assert poincare_cost(stiff_bilinear(), IMPACT, 10.0).seconds > 0
 
 
-def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "flangedyn.cli", *args],
-                          capture_output=True, text=True, timeout=300)
 
 
 def test_cli_json(tmp_path):

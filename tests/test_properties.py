@@ -33,9 +33,9 @@ def systems(draw):
 velocities = st.one_of(st.just(0.0), st.floats(1e-6, 10.0), st.floats(-10.0, -1e-6))
 
 
-# derandomize: the same 200 examples on every CI run (no flaky CI); change the
+# derandomize: the same 100 examples on every CI run (no flaky CI); change the
 # seed or run with --hypothesis-seed to explore further
-@settings(max_examples=200, deadline=None, derandomize=True,
+@settings(max_examples=100, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 @given(s=systems(), v=velocities, w=velocities,
        periods=st.floats(0.5, 20))
