@@ -220,11 +220,10 @@ def test_lyapunov_cost_bounds_the_segments():
 
 def test_lyapunov_cli_json():
     import json
-    import subprocess
-    import sys
-    proc = subprocess.run([sys.executable, "-m", "flangedyn.cli", "lyapunov", "--preset", "fig22",
-                           "--b", str(19_045e3 * 1000), "--t-end", "5", "--json"],
-                          capture_output=True, text=True, timeout=300)
+
+    from helpers import run_cli
+    proc = run_cli("lyapunov", "--preset", "fig22", "--b", str(19_045e3 * 1000), "--t-end", "5",
+                   "--json")
     assert proc.returncode == 0, proc.stderr
     info = json.loads(proc.stdout)
     for key in ("lambda_per_s", "spread", "predictability_horizon_s", "regular_bound_per_s",
@@ -232,6 +231,5 @@ def test_lyapunov_cli_json():
         assert key in info
     assert info["lambda_per_s"] > 10 and 0 < info["predictability_horizon_s"] < 2
     assert info["parameters"]["b"] == 19_045e3 * 1000
-    bad = subprocess.run([sys.executable, "-m", "flangedyn.cli", "lyapunov", "--preset", "fig22",
-                          "--t-end", "nan"], capture_output=True, text=True, timeout=60)
+    bad = run_cli("lyapunov", "--preset", "fig22", "--t-end", "nan")
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1
