@@ -125,7 +125,6 @@ class ArticleView(pn.viewable.Viewer):
         threading.Thread(target=work, daemon=True, name="fd-claims").start()
 
     def _show(self, claims):
-        self.claims = claims
         rows = []
         for c in claims:
             preset = c.get("preset")
@@ -140,6 +139,7 @@ class ArticleView(pn.viewable.Viewer):
                                css_classes=["fd-claim-row"]))
         self.rows.objects = rows
         self.status.object = summary_text(claims)
+        self.claims = claims
 
     def load(self, preset: str):
         """That claim's case in the current session, then the Response tab."""

@@ -430,8 +430,8 @@ class StudyPlots:
                                     title=f"{label} (click a point to load that case)")
         if returns is not None and returns["run"].size:
             from .plotting import MM
-            pts = hv.Points(returns, [kx, hv.Dimension("delta1", label="δ1 [mm]")],
-                            [krun, hv.Dimension("k", label="return number")])
+            pts = self.points = hv.Points(returns, [kx, hv.Dimension("delta1", label="δ1 [mm]")],
+                                          [krun, hv.Dimension("k", label="return number")])
             # a column a quarter of the values' spacing wide: a run stays visible
             # however few they are (a pixel column each would vanish)
             ux = np.unique(returns["x"])

@@ -1,0 +1,258 @@
+"""The Dynamics, Article and Studies views' builders: the data each HoloViews object is
+given is the library's own output (no browser; tests/ui/test_dynamics_tab.py has the
+page)."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pytest
+
+import flangedyn as fd
+from flangedyn.analysis import spectrum
+from flangedyn.dynamics import (backbone, lyapunov, poincare, predictability_horizon,
+                                regular_bound)
+from flangedyn.params import build
+from flangedyn.presets import PRESETS
+from flangedyn.sweep import Vary, sweep
+
+hv = pytest.importorskip("holoviews")
+
+from app import bifurcation as bif  # noqa: E402
+from app import dynamics_view as dv  # noqa: E402
+from app.state import FlangeState  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def case():
+    p = PRESETS["fig22"]
+    return p.system(), p.initial()
+
+
+@pytest.fixture(scope="module")
+def mods():
+    return dv.holoviews()
+
+
+def test_the_section_view_holds_the_sections_points_and_return_numbers(case, mods):
+    system, initial = case
+    sec = poincare(system, initial, 5.0)
+    el = dv.section_view(sec, **mods)
+    assert isinstance(el, hv.Points) and len(el) == sec.n_returns
+    np.testing.assert_array_equal(el.dimension_values("delta1"), sec.delta1)
+    np.testing.assert_array_equal(el.dimension_values("delta_dot1"), sec.delta_dot1)
+    np.testing.assert_array_equal(el.dimension_values("n_return"), np.arange(1, sec.n_returns + 1))
+    np.testing.assert_array_equal(el.dimension_values("t"), sec.times)
+    assert el.kdims[0].label == "δ1 [mm]"
+
+
+def test_a_dense_section_is_rasterized_by_datashader(case, mods, monkeypatch):
+    system, initial = case
+    sec = poincare(system, initial, 5.0)
+    monkeypatch.setattr(dv, "RASTER_MIN", 50)
+    img = dv.section_view(sec, **mods)
+    assert isinstance(img, hv.Image)
+    # every return falls in one pixel: the mean return number over the pixels that
+    # hold returns is within the returns' range
+    v = img.dimension_values(2)
+    v = v[np.isfinite(v)]
+    assert v.size and 1 <= v.min() and v.max() <= sec.n_returns
+
+
+def test_the_lyapunov_view_holds_the_running_estimate_its_bound_and_the_horizon(case, mods):
+    system, initial = case
+    lyap = lyapunov(system, initial, 5.0)
+    ov = dv.lyapunov_view(lyap, 2.5, hv=mods["hv"])
+    run, bound, horizon = ov.values()
+    np.testing.assert_array_equal(run.dimension_values("t"), lyap.t)
+    np.testing.assert_array_equal(run.dimension_values("lambda"), lyap.running)
+    np.testing.assert_allclose(bound.dimension_values("lambda"),
+                               [regular_bound(lyap.frequency_hz, t) for t in lyap.t])
+    assert list(horizon.dimension_values(0)) == [2.5]
+    # no horizon: no line
+    assert "VLines" not in [type(e).__name__ for e in dv.lyapunov_view(lyap, None).values()]
+
+
+def test_the_backbone_view_holds_the_backbone(case, mods):
+    system, initial = case
+    bb = backbone(system, initial, [0.5, 1.0, 2.0])
+    ov = dv.backbone_view(bb, 123.0, hv=mods["hv"])
+    curves = [e for e in ov.values() if isinstance(e, hv.Curve)]
+    for el, f in zip(curves, (bb.f_u_hz, bb.f_theta_hz)):
+        np.testing.assert_array_equal(el.dimension_values("energy_J"), bb.energy_J)
+        np.testing.assert_array_equal(el.dimension_values("f_hz"), f)
+        np.testing.assert_array_equal(el.dimension_values("theta_dot0"), bb.theta_dot0)
+    assert list(ov.values()[-1].dimension_values(0)) == [123.0]
+
+
+def test_the_spectrum_view_holds_the_spectrum_and_the_zones_natural_frequencies(case, mods):
+    system, initial = case
+    spec = spectrum(fd.simulate(system, initial, t_end=1.0, n_points=2001))
+    ov = dv.spectrum_view(spec, system.L, hv=mods["hv"])
+    u, th = [e for e in ov.values() if isinstance(e, hv.Curve)]
+    np.testing.assert_array_equal(u.dimension_values("f_hz"), spec.frequency_hz)
+    np.testing.assert_array_equal(u.dimension_values("amplitude"), spec.u_m)
+    np.testing.assert_array_equal(th.dimension_values("amplitude"), system.L * spec.theta_rad)
+    lines = {e.label: sorted(e.dimension_values(0)) for e in ov.values()
+             if isinstance(e, hv.VLines)}
+    assert lines == {f"zone {z}": sorted(fs) for z, fs in spec.natural_frequencies_hz.items()}
+
+
+@pytest.mark.parametrize("kind", dv.VIEWS)
+def test_every_view_exports_as_png_and_svg_without_a_browser(case, kind):
+    system, initial = case
+    data = {"section": poincare(system, initial, 3.0),
+            "lyapunov": (lyapunov(system, initial, 3.0), None),
+            "backbone": (backbone(system, initial, [0.5, 1.0]), None),
+            "spectrum": (spectrum(fd.simulate(system, initial, t_end=0.5, n_points=1001)),
+                         system.L)}[kind]
+    assert dv.export(kind, data, "png")[:8] == b"\x89PNG\r\n\x1a\n"
+    assert b"<svg" in dv.export(kind, data, "svg")[:2000]
+    with pytest.raises(ValueError, match="png or svg"):
+        dv.export(kind, data, "jpg")
+
+
+def _wait(cond, seconds=60.0):
+    end = time.monotonic() + seconds
+    while not cond() and time.monotonic() < end:
+        time.sleep(0.05)
+    assert cond()
+
+
+def test_the_tab_computes_only_while_shown_and_refuses_over_the_page_budget():
+    st = FlangeState(preset="fig22")
+    view = dv.DynamicsView(state=st)
+    time.sleep(0.2)
+    assert all(v is None for v in view.data.values())  # not shown: nothing computed
+    view.active = True
+    _wait(lambda: not view.progress.visible)
+    sec = view.data["section"]
+    np.testing.assert_array_equal(sec.delta1, poincare(*st.build(), 20.0).delta1)
+    lyap, horizon, cls = view.data["lyapunov"]
+    assert horizon == predictability_horizon(*st.build(), 20.0)
+    assert cls.kind == "quasi-periodic" and "quasi-periodic" in view.notes["lyapunov"].object
+    # a click on the backbone loads the nearest impact
+    bb = view.data["backbone"][0]
+    view.tap.event(x=float(bb.energy_J[10]) * 1.01, y=30.0)
+    assert st.theta_dot0 == pytest.approx(bb.theta_dot0[10], rel=1e-11)
+    # far too long for the page: refused before it starts, with the knob named
+    view.t_section = 50_000.0
+    _wait(lambda: not view.progress.visible and "not computed" in view.notes["section"].object)
+    assert "limit of 2 s" in view.notes["section"].object
+    assert view.data["section"] is None
+
+
+def test_the_article_view_shows_the_librarys_claims_and_loads_a_preset(monkeypatch):
+    from app import article_view as av
+    from flangedyn import reproduce
+    fake = [{"id": "x<1>", "figure": "Fig. 17", "article_says": "a & b", "computed": {},
+             "verdict": "holds-partly", "why": "because", "preset": "fig17",
+             "presets": ["fig17"], "group": "g"},
+            {"id": "y", "figure": "Fig. 22", "article_says": "c", "computed": {},
+             "verdict": "does-not-hold", "why": "d", "preset": "fig22", "presets": ["fig22"],
+             "group": "g"}]
+    monkeypatch.setattr(reproduce, "claims", lambda quick=False: fake)
+    st = FlangeState(preset="fig22")
+    shown = []
+    view = av.ArticleView(state=st, on_load=lambda: shown.append(True))
+    _wait(lambda: view.claims is not None)
+    assert view.claims == fake and len(view.rows.objects) == 2
+    html = view.rows.objects[0].objects[0].object
+    assert "x&lt;1&gt;" in html and "a &amp; b" in html and "holds partly" in html
+    assert "2 claims: 1 holds partly, 1 does not hold." == view.status.object
+    view.rows.objects[0].objects[1].clicks += 1
+    assert st.preset == "fig17" and st.model == "quadratic" and shown == [True]
+
+
+# ---- the bifurcation diagram and the linked study views ------------------------
+
+def test_section_returns_are_the_poincare_sections_first_returns():
+    base = PRESETS["fig22"].parameters()
+    out = bif.section_returns({**base, "L": 2.0}, 300)
+    system, state = build({**base, "L": 2.0})
+    ref = poincare(system, state, out["t_end"])
+    assert out["delta1"].size == 300 and out["status"] == "ok"
+    # in pieces, each from the last one's end state: the same returns to round-off
+    np.testing.assert_allclose(out["t"], ref.times[:300], rtol=1e-10)
+    np.testing.assert_allclose(out["delta1"], ref.delta1[:300], rtol=1e-7, atol=1e-12)
+
+
+def test_sections_on_workers_equal_serial_and_fill_the_diagrams_table():
+    base = PRESETS["fig22"].parameters()
+    values = [0.5, 1.0, 1.5]
+    cases = [{**base, "L": v} for v in values]
+    serial = bif.sections(cases, 40, workers=1)
+    pooled = bif.sections(cases, 40, workers=2)
+    for a, b in zip(serial, pooled):
+        np.testing.assert_array_equal(a["delta1"], b["delta1"])
+    table = bif.returns_table(np.array(values), serial)
+    np.testing.assert_array_equal(table["run"], np.repeat([0, 1, 2], 40))
+    np.testing.assert_array_equal(table["x"], np.repeat(values, 40))
+    np.testing.assert_array_equal(table["delta1"], np.concatenate([s["delta1"] for s in serial]))
+    np.testing.assert_array_equal(table["k"], np.tile(np.arange(1, 41), 3))
+
+
+def test_a_diagram_over_its_budget_is_refused_before_it_starts():
+    base = PRESETS["fig22"].parameters()
+    with pytest.raises(ValueError, match="over the diagram's"):
+        bif.check_sections([base] * 3000, 500)
+    with pytest.raises(ValueError, match="limit of"):
+        bif.check_sections([{**base, "theta_dot0": 1.0, "b": 2.9e10}] * 200, 5000)
+    assert bif.check_sections([base] * 10, 100) < bif.BUDGET_SECONDS
+
+
+def test_swept_ratios_set_the_parameter_and_load_back():
+    base = {**PRESETS["fig22"].parameters(), **fd.make_spring("bilinear").coefficients}
+    (v,) = bif.expand(["b/a"], [[1.0, 2.0]], base)
+    assert v.name == "b" and v.values == (base["a"], 2 * base["a"])
+    (w,) = bif.expand(["mL²/J"], [[1.0]], base)
+    assert w.name == "J" and w.values[0] == pytest.approx(base["m"] * base["L"] ** 2)
+    with pytest.raises(ValueError, match="cannot be varied together"):
+        bif.expand(["mL²/J", "L"], [[1.0], [1.0]], base)
+    with pytest.raises(ValueError, match="bilinear"):
+        bif.expand(["b/a"], [[2.0]], {**base, "model": "cubic"})
+    table = sweep(base, [v], t_end=0.2, n_points=201, workers=1)
+    table = bif.relabel(table, ["b/a"], [[1.0, 2.0]])
+    assert table.varied == ("b/a",) and [r["b/a"] for r in table.rows] == [1.0, 2.0]
+    assert bif.case(table, 1) == {"b": 2 * base["a"]}
+
+
+def test_study_plots_draw_the_sweep_table_and_the_returns_linked_on_the_run():
+    base = PRESETS["fig22"].parameters()
+    values = (0.5, 1.0, 2.0)
+    table = sweep(base, [Vary("L", values)], t_end=0.5, n_points=501, workers=1)
+    returns = bif.returns_table(np.array(values), bif.sections(
+        [{**base, "L": v} for v in values], 20, workers=1))
+    loaded = []
+    plots = bif.StudyPlots(load=loaded.append)
+    els = plots.elements(table, "axial_ratio", False, "axial ratio", returns)
+    assert set(els) == {"curves", "metric", "bifurcation"}
+    fu, ft = els["curves"].values()
+    np.testing.assert_array_equal(fu.dimension_values("x"), values)
+    np.testing.assert_array_equal(fu.dimension_values("f_u_hz"), table.column("f_u_hz"))
+    np.testing.assert_array_equal(ft.dimension_values("f_theta_hz"), table.column("f_theta_hz"))
+    np.testing.assert_array_equal(els["metric"].dimension_values("v"),
+                                  table.column("axial_ratio"))
+    # the diagram is rasterized from the returns' points
+    assert isinstance(els["bifurcation"], hv.DynamicMap)
+    pts = plots.points  # what the raster is made of
+    np.testing.assert_array_equal(pts.dimension_values("delta1"), returns["delta1"])
+    np.testing.assert_array_equal(pts.dimension_values("run"), returns["run"])
+    for el in (fu, ft, els["metric"]):
+        np.testing.assert_array_equal(el.dimension_values("run"), [0, 1, 2])
+    plots.show(table, "axial_ratio", False, "axial ratio", returns)
+    assert list(plots.views) == ["curves", "metric", "bifurcation"]
+    # a click anywhere loads the nearest run
+    plots.taps["bifurcation"].event(x=1.9, y=0.0)
+    assert loaded == [2]
+    # two parameters: the map's cells
+    table2 = sweep(base, [Vary("L", (0.5, 1.0)), Vary("theta_dot0", (0.5, 1.0, 2.0))],
+                   t_end=0.3, n_points=301, workers=1)
+    els2 = plots.elements(table2, "zones_visited", True, "zones", None)
+    assert set(els2) == {"map", "curves"}
+    rect = els2["map"]
+    np.testing.assert_array_equal(rect.dimension_values("v"), table2.column("zones_visited"))
+    np.testing.assert_allclose((rect.dimension_values("x0") + rect.dimension_values("x1")) / 2,
+                               table2.column("L"))
+    assert bif.nearest_run(plots.cols, 1.0, 2.0, "map") == 5
