@@ -128,7 +128,7 @@ class ArticleView(pn.viewable.Viewer):
         rows = []
         for c in claims:
             preset = c.get("preset")
-            btn = pn.widgets.Button(name=f"Load {preset}", width=110,
+            btn = pn.widgets.Button(label=f"Load {preset}", width=110,
                                     css_classes=["fd-claim-load"], margin=(8, 5),
                                     disabled=preset not in PRESETS,
                                     description=PRESETS[preset].title if preset in PRESETS

@@ -345,9 +345,9 @@ class DynamicsView(pn.viewable.Viewer):
         self.w_t = pn.widgets.FloatInput.from_param(
             self.param.t_section, name="Section and exponent over [s]", width=220,
             css_classes=["fd-dyn-t"], start=None, end=None)
-        self.w_kind = pn.widgets.Select(name="View", options=list(VIEWS), value="section",
+        self.w_kind = pn.widgets.Select(label="View", options=list(VIEWS), value="section",
                                         width=140, css_classes=["fd-dyn-export-kind"])
-        self.w_fmt = pn.widgets.Select(name="Format", options=["png", "svg"], value="png",
+        self.w_fmt = pn.widgets.Select(label="Format", options=["png", "svg"], value="png",
                                        width=90, css_classes=["fd-dyn-export-fmt"])
         self.download = pn.widgets.FileDownload(
             callback=self._export, filename="flangedyn-section.png", label="Download view",
