@@ -436,6 +436,8 @@ class StudyPlots:
             # however few they are (a pixel column each would vanish)
             ux = np.unique(returns["x"])
             step = float(np.diff(ux).min()) if ux.size > 1 else 1.0
+            # the range half a column beyond the ends: each value in a column's middle
+            pts = pts.redim.range(x=(float(ux[0] - step / 8), float(ux[-1] + step / 8)))
             img = self.mods["rasterize"](pts, aggregator=self.mods["ds"].count(),
                                          x_sampling=step / 4)
             out["bifurcation"] = img.opts(

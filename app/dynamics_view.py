@@ -93,6 +93,8 @@ def _house(name, xscale=1.0, yscale=1.0):
         fig = plot.state
         fig.name = name
         fig.toolbar.logo = None
+        for leg in fig.legend:  # no "Element" heading over a selection's layers
+            leg.title = None
         for axes, scale in ((fig.xaxis, xscale), (fig.yaxis, yscale)):
             for ax in axes:
                 if getattr(ax.formatter, "args", {}).get("scale") != scale:
