@@ -287,7 +287,9 @@ class FlangeState(param.Parameterized):
         else:
             msg, kind = f"{res.status}: {res.message} — showing the motion up to then", "warning"
         self.param.update(result=res, info=info, message=msg, message_kind=kind,
-                          freshness="fresh", generation=self.generation + 1)
+                          generation=self.generation + 1)
+        # after the figures' update, so that a page never says fresh over old figures
+        self.freshness = "fresh"
 
     def parameters(self) -> dict:
         return {k: getattr(self, k) for k in ("preset", *self.CONTROLS)}
