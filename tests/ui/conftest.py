@@ -11,6 +11,7 @@ import subprocess
 import sys
 
 import pytest
+from playwright.sync_api import expect
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "scripts"))
@@ -19,6 +20,10 @@ sys.path.insert(0, str(ROOT / "scripts"))
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 from browser import CHROMIUM_ARGS, free_port, wait_http  # noqa: E402,F401
+
+# a page waits on a condition, never a fixed time; on a loaded 2-core machine a
+# condition can take longer than Playwright's default 5 s to come true
+expect.set_options(timeout=15_000)
 
 
 def serve_env(port: int, origin: str | None = None) -> dict:
