@@ -56,8 +56,7 @@ RASTER_MIN = 20_000
 VIEWS = ("spectrum", "section", "lyapunov", "backbone")
 TITLES = {"section": "Poincaré section (δ2 = 0, δ̇2 > 0)",
           "lyapunov": "largest Lyapunov exponent, running estimate",
-          "backbone": "backbone: dominant frequencies against the impact energy "
-                      "(click to load that impact)",
+          "backbone": "backbone: frequencies against impact energy (click to load)",
           "spectrum": "amplitude spectrum, the zones' natural frequencies marked"}
 HEIGHT = 330
 

@@ -4,10 +4,13 @@ show fig22 at t = 0.3 s (the mechanism turned, the cursors on), save
 * assets/dashboard.png          the desktop, 1600×1000
 * assets/dashboard-present.png  presentation mode (?present=1), 1280×720
 * assets/dashboard-phone.png    a phone, 390×844
+* assets/dynamics.png           the Dynamics tab of fig22, 1600×1250
+* assets/bifurcation.png        a Studies bifurcation diagram (fig22, k−/k+ from 1 to 40,
+                                200 values × 500 returns), 1600×1250
 
 as palette PNGs (small enough for a repository).
 
-Run: python scripts/screenshot.py [--url URL] [--only desktop|present|phone]
+Run: python scripts/screenshot.py [--url URL] [--only desktop|present|phone|dynamics|bifurcation]
 """
 
 from __future__ import annotations
@@ -28,6 +31,30 @@ SHOTS = {  # name: (file, viewport, query)
     "phone": ("dashboard-phone.png", (390, 844), "?preset=fig22"),
 }
 INSTANT = 0.3  # s: the instant shown
+
+
+def _dynamics(page):
+    page.get_by_text("Dynamics", exact=True).click()
+    page.locator(".fd-dyn-backbone-note").filter(has_text="impacts").wait_for(timeout=120000)
+    page.locator(".fd-dynamics").first.evaluate("(e) => e.scrollIntoView()")
+
+
+def _bifurcation(page):
+    page.get_by_text("Studies", exact=True).click()
+    page.locator(".fd-study-p1 select").select_option("b/a")
+    for k, v in {"start1": 1, "stop1": 40, "count1": 200, "returns": 500}.items():
+        page.locator(f".fd-study-{k} input").fill(str(v))
+        page.locator(f".fd-study-{k} input").press("Enter")
+    page.wait_for_timeout(300)
+    page.locator(".fd-study-run button").click()
+    page.locator(".fd-study-bifurcation").first.wait_for(timeout=180000)
+    page.locator(".fd-study-progress").first.wait_for(state="hidden", timeout=180000)
+    page.locator(".fd-study-bifurcation").first.evaluate("(e) => e.scrollIntoView()")
+
+
+#: the tabs' pictures: name -> (file, viewport, query, what to do on the page)
+TABS = {"dynamics": ("dynamics.png", (1600, 1250), "?preset=fig22", _dynamics),
+        "bifurcation": ("bifurcation.png", (1600, 1250), "?preset=fig22", _bifurcation)}
 
 
 def serve(port: int) -> subprocess.Popen:
@@ -52,6 +79,8 @@ def small_png(path: pathlib.Path) -> None:
 
 
 def shoot(browser, url, name):
+    if name in TABS:
+        return shoot_tab(browser, url, name)
     file, (w, h), query = SHOTS[name]
     ctx = browser.new_context(viewport={"width": w, "height": h})
     # a return visit: the introduction was read and hidden
@@ -70,10 +99,26 @@ def shoot(browser, url, name):
     print(out, f"{out.stat().st_size / 1024:.0f} KB")
 
 
+def shoot_tab(browser, url, name):
+    file, (w, h), query, action = TABS[name]
+    ctx = browser.new_context(viewport={"width": w, "height": h})
+    ctx.add_init_script("localStorage.setItem('fd-intro-dismissed', '1')")
+    page = ctx.new_page()
+    page.goto(url + query)
+    page.wait_for_selector(".fd-summary-body", timeout=60000)
+    action(page)
+    page.wait_for_timeout(2500)
+    out = ROOT / "assets" / file
+    page.screenshot(path=str(out), full_page=False)
+    ctx.close()
+    small_png(out)
+    print(out, f"{out.stat().st_size / 1024:.0f} KB")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--url")
-    ap.add_argument("--only", choices=list(SHOTS))
+    ap.add_argument("--only", choices=[*SHOTS, *TABS])
     args = ap.parse_args()
     proc = None
     url = args.url
@@ -85,7 +130,7 @@ def main():
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=shutil.which("chromium"),
                                          args=CHROMIUM_ARGS)
-            for name in ([args.only] if args.only else SHOTS):
+            for name in ([args.only] if args.only else [*SHOTS, *TABS]):
                 shoot(browser, url, name)
             browser.close()
     finally:
