@@ -201,6 +201,25 @@ class StudyState(param.Parameterized):
         return table
 
 
+def bounded_int(study: param.Parameterized, name: str) -> pn.widgets.IntInput:
+    """An entry for the integer ``study.name`` that brings what is typed within the
+    parameter's bounds (the browser lets any number through: 64 workers become the
+    server's cores, not an error)."""
+    lo, hi = study.param[name].bounds
+    w = pn.widgets.IntInput(name=study.param[name].label, value=getattr(study, name),
+                            start=lo, end=hi, css_classes=[f"fd-study-{name}"])
+
+    def typed(event):
+        v = lo if event.new is None else min(max(int(event.new), lo), hi)
+        if v != event.new:
+            w.value = v  # shown as it is taken; this watcher runs again with it
+            return
+        setattr(study, name, v)
+    w.param.watch(typed, "value")
+    study.param.watch(lambda e: setattr(w, "value", e.new), name)
+    return w
+
+
 def proportional_fit(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     """Slope s of y = s·x through the origin and its R²."""
     ok = np.isfinite(x) & np.isfinite(y)
@@ -222,9 +241,10 @@ class StudiesView(pn.viewable.Viewer):
         self._doc = pn.state.curdoc
         self._cancel = threading.Event()
         self._running = False  # one study per session (this view is the session's)
-        w = {k: (pn.widgets.Select if k.startswith(("p", "metric")) else
-                 pn.widgets.IntInput if k.startswith(("count", "workers")) else
-                 pn.widgets.FloatInput).from_param(self.study.param[k], css_classes=[f"fd-study-{k}"])
+        w = {k: bounded_int(self.study, k) if k.startswith(("count", "workers", "returns"))
+             else (pn.widgets.Select if k.startswith(("p", "metric")) else
+                   pn.widgets.FloatInput).from_param(self.study.param[k],
+                                                     css_classes=[f"fd-study-{k}"])
              for k in ("p1", "start1", "stop1", "count1", "p2", "start2", "stop2", "count2",
                        "workers", "metric", "returns")}
         w["returns"].name = "Returns per run (diagram)"
