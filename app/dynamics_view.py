@@ -164,6 +164,29 @@ def section_points(sec, hv=None):
                                 hv.Dimension("t", label="t [s]")])
 
 
+def live_section(pipe, mods):
+    """The tab's section, fed by ``pipe`` (a `PoincareSection` or None): a datashader
+    raster of the mean return number per pixel, re-aggregated on the server at each
+    zoom or pan (10⁵–10⁶ returns stay fluid), under a glyph per return (with its
+    number and instant on hover) while there are fewer than `RASTER_MIN`."""
+    hv = mods["hv"]
+    every = hv.DynamicMap(lambda data: section_points(data, hv), streams=[pipe])
+    raster = mods["rasterize"](every, aggregator=mods["ds"].mean("n_return")).opts(
+        cmap="viridis", colorbar=True, clabel="return number (mean per pixel)",
+        tools=["hover"], responsive=True, height=HEIGHT, hooks=[_house("fd-dyn-section", MM)],
+        show_grid=True)
+
+    def few(data):
+        small = data if data is not None and data.n_returns < RASTER_MIN else None
+        return _opts(section_points(small, hv), "bokeh", color="n_return", cmap="viridis",
+                     size=4, tools=["hover"], colorbar=False, name="fd-dyn-section",
+                     xscale=MM)
+    glyphs = hv.DynamicMap(few, streams=[pipe])
+    return (raster * glyphs).opts(hv.opts.Overlay(
+        responsive=True, height=HEIGHT, title=TITLES["section"], show_grid=True,
+        hooks=[_house("fd-dyn-section", MM)]))
+
+
 def section_view(sec, hv=None, rasterize=None, ds=None, backend="bokeh"):
     """The section as drawn: a glyph per point coloured by return number, or (from
     `RASTER_MIN` returns on) a datashader raster of the mean return number per pixel."""
@@ -478,13 +501,14 @@ class DynamicsView(pn.viewable.Viewer):
     # ---- applying (on the session's loop) --------------------------------------
     def _build(self, mods):
         hv = mods["hv"]
-        makers = {"section": lambda data: section_view(data, **mods),
+        makers = {"section": None,
                   "lyapunov": lambda data: lyapunov_view(*(data or (None, None)), hv=hv),
                   "backbone": lambda data: backbone_view(*(data or (None, None)), hv=hv),
                   "spectrum": lambda data: spectrum_view(*(data or (None, 1.0)), hv=hv)}
         for k, make in makers.items():
             pipe = hv.streams.Pipe(data=self._plotted(k))
-            obj = hv.DynamicMap(make, streams=[pipe])
+            obj = (live_section(pipe, mods) if k == "section"
+                   else hv.DynamicMap(make, streams=[pipe]))
             self.pipes[k] = pipe
             if k == "backbone":
                 layer = tap_layer(hv, ["energy_J", "f_hz"])
