@@ -27,11 +27,13 @@ COPY flangedyn ./flangedyn
 RUN pip install ".[app]"
 COPY app ./app
 COPY assets ./assets
+# the Notes tab renders docs/model.md
+COPY docs ./docs
 
 RUN useradd --create-home --uid 10001 flangedyn
 USER flangedyn
-# numba's JIT cache in a writable place, filled at build time so the first
-# session does not compile
+# numba's JIT cache in a writable place, filled at build time so the server's
+# warm-up (app/warm.py, before it accepts a connection) loads rather than compiles
 ENV NUMBA_CACHE_DIR=/home/flangedyn/.cache/numba \
     FLANGEDYN_ALLOWED_ORIGIN=localhost:5006 \
     FLANGEDYN_ADDRESS=0.0.0.0 \

@@ -22,5 +22,8 @@ fi
 # the project and its test extras in a virtual environment of its own
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q -e ".[test]"
+# numba's on-disk cache filled now, once per install: no test (and no server's
+# warm-up) waits for the kernels to compile
+.venv/bin/python -c "import flangedyn; print('JIT warm-up', round(flangedyn.warmup(), 2), 's')"
 
 exec .venv/bin/python -m pytest "$@"
