@@ -1,5 +1,9 @@
 """The Docker image, built and run with podman on a locally made base (no registry,
-no Docker daemon here: docs/containers.md). Slow: about two minutes from nothing."""
+no Docker daemon here: docs/containers.md). About two minutes from nothing; the base
+image and podman's layer cache are kept between runs (FLANGEDYN_PODMAN_DIR, default
+/var/tmp/flangedyn-podman), so a run with an unchanged pyproject.toml and library
+rebuilds only the last layers. The image is tested like the page: offline, every
+tab, the first page of a freshly started container timed."""
 
 from __future__ import annotations
 
@@ -11,10 +15,14 @@ import urllib.request
 
 import pytest
 
-from conftest import ROOT, free_port, open_app, source, wait_http
+from conftest import ROOT, free_port, open_app, source
+from test_offline import stylesheets_loaded
 
 pytestmark = [pytest.mark.docker, pytest.mark.ui]
 TAG = "localhost/flangedyn:test"
+#: kept between runs: the debootstrapped base and the build's layers
+CACHE = os.environ.get("FLANGEDYN_PODMAN_DIR", "/var/tmp/flangedyn-podman")
+FIRST_PAGE_S = 3.0
 
 
 def ws_handshake(hostport: str, origin: str) -> int:
@@ -30,9 +38,8 @@ def ws_handshake(hostport: str, origin: str) -> int:
 
 
 @pytest.fixture(scope="module")
-def podman(tmp_path_factory):
-    pdir = os.environ.get("FLANGEDYN_PODMAN_DIR") or str(tmp_path_factory.mktemp("podman"))
-    env = {**os.environ, "FLANGEDYN_PODMAN_DIR": pdir}
+def podman():
+    env = {**os.environ, "FLANGEDYN_PODMAN_DIR": CACHE}
     script = str(ROOT / "scripts" / "container.sh")
     build = subprocess.run([script, "build", TAG], cwd=ROOT, env=env, capture_output=True,
                            text=True, timeout=900)
@@ -42,9 +49,7 @@ def podman(tmp_path_factory):
         return subprocess.run([script, "podman", *args], cwd=ROOT, env=env,
                               capture_output=True, text=True, **kw)
     yield pm
-    pm("rm", "-af", timeout=120)
-    pm("rmi", "-af", timeout=120)
-    pm("system", "reset", "-f", timeout=120)  # leave nothing behind
+    pm("rm", "-af", timeout=120)  # no container left running; the caches stay
 
 
 def test_image_is_small_non_root_and_healthchecked(podman):
@@ -73,12 +78,29 @@ def test_container_serves_allows_only_its_origin_and_stops_on_sigterm(podman, pa
     cid = run.stdout.strip()
     try:
         url = f"http://{origin}/dashboard"
-        wait_http(url, timeout=60)
+        end = time.monotonic() + 90
+        while True:  # accepting connections (after its warm-up): /liveness answers
+            try:
+                urllib.request.urlopen(f"http://{origin}/liveness", timeout=5)
+                break
+            except OSError:
+                assert time.monotonic() < end, "the container's server never answered"
+                time.sleep(0.1)
+        # the first page of the fresh container, in a browser with nothing cached,
+        # offline (conftest's `offline`: a request leaving the server fails the test)
+        t0 = time.monotonic()
+        open_app(page, url)
+        first = time.monotonic() - t0
+        print(f"first page of a fresh container: {first:.2f} s")
+        assert len(source(page, "fd-src-time")["data"]["t"]) == 2001
+        # every tab renders from what the image holds
+        for name in [t.strip() for t in page.locator(".fd-tabs .bk-tab").all_inner_texts()]:
+            page.locator(".fd-tabs .bk-tab", has_text=name).first.click()
+            page.wait_for_timeout(500)
+        stylesheets_loaded(page, f"http://{origin}")
+        assert first <= FIRST_PAGE_S, first
         html = urllib.request.urlopen(url, timeout=10).read().decode()
         assert re.search(r"<title>flangedyn", html)
-        # a real browser session from the allowed origin works
-        open_app(page, url)
-        assert len(source(page, "fd-src-time")["data"]["t"]) == 2001
         # the server (PID 1) runs on jemalloc, as app/serve.py sets it up
         maps = podman("exec", cid, "cat", "/proc/1/maps", timeout=30)
         assert "libjemalloc" in maps.stdout, maps.stderr

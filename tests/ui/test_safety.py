@@ -1,0 +1,282 @@
+"""One visitor cannot freeze, flood or crash the server for the others (issue 12).
+
+A server of this module's own (app/serve.py, as the image runs it) is started fresh:
+its first page is timed, then it is attacked with the URLs that used to block its
+event loop for a minute and more, while another client measures /liveness. The
+other tests use the shared server: refused values said in the page and marked
+stale, uploads bounded and their problems one message, studies queued.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import statistics
+import subprocess
+import threading
+import time
+import urllib.request
+
+import pytest
+from playwright.sync_api import expect, sync_playwright
+
+from browser import rss_mb
+from conftest import (CHROMIUM_ARGS, block_external, free_port, generation, open_app,
+                      start_server)
+
+pytestmark = pytest.mark.ui
+
+#: the issue's URL (a minute of bilinear switches, 200 001 points) and a cubic one
+#: inside every plausible range that only the work budget refuses
+ATTACKS = ["?preset=custom&model=bilinear&a=1e15&b=1e15&t_end=120&n_points=200001",
+           "?preset=custom&model=cubic&a=1e15&b=1e12&c=1e12&t_end=120&n_points=100000"]
+#: the requirement: /liveness within this, 95 times in 100, under the attack
+LIVENESS_P95_MS = 100.0
+FIRST_PAGE_S = 3.0
+
+
+@pytest.fixture(scope="module")
+def fresh(tmp_path_factory):
+    """A server started for this module: nothing has visited it yet."""
+    port = free_port()
+    log_path = tmp_path_factory.mktemp("fresh") / "panel.log"
+    with open(log_path, "w") as log:
+        proc = start_server(port, log)
+        base = f"http://127.0.0.1:{port}"
+        try:
+            end = time.monotonic() + 90
+            while True:  # accepting connections: /liveness answers (no session made)
+                try:
+                    urllib.request.urlopen(base + "/liveness", timeout=5)
+                    break
+                except OSError:
+                    if time.monotonic() > end or proc.poll() is not None:
+                        raise RuntimeError(log_path.read_text()[-2000:]) from None
+                    time.sleep(0.05)
+            yield {"base": base, "url": base + "/dashboard", "proc": proc, "log": log_path}
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+def test_the_first_page_of_a_fresh_server_is_quick(fresh, browser):
+    """The server compiled its kernels and built a page before it accepted
+    connections: the first visitor (a browser with nothing cached) waits no longer
+    than the bound for a drawn page."""
+    ctx = browser.new_context()
+    left = block_external(ctx)
+    page = ctx.new_page()
+    t0 = time.monotonic()
+    open_app(page, fresh["url"])
+    seconds = time.monotonic() - t0
+    print(f"first page of a fresh server: {seconds:.2f} s")
+    ctx.close()
+    assert left == []
+    assert seconds <= FIRST_PAGE_S, seconds
+
+
+def _liveness_ms(base: str) -> float:
+    t = time.perf_counter()
+    with urllib.request.urlopen(base + "/liveness", timeout=120) as r:
+        r.read()
+    return (time.perf_counter() - t) * 1e3
+
+
+def test_liveness_answers_while_the_attack_urls_are_hammered(fresh):
+    """Two clients request the attack URLs over and over (a browser loading the
+    pages, and plain GETs that make a session each); /liveness, asked every 50 ms
+    by a third, answers within 100 ms 95 times in 100, and the server's memory
+    stays put. (The first URL used to hold the event loop for 70 s and take the
+    server from 270 MB to 3.7 GB.)"""
+    base, pid = fresh["base"], fresh["proc"].pid
+    stop = threading.Event()
+    loads, refusals, errors = [0], [0], []
+
+    def browser_hammer():
+        with sync_playwright() as p:
+            b = p.chromium.launch(executable_path=shutil.which("chromium"), args=CHROMIUM_ARGS)
+            ctx = b.new_context()
+            block_external(ctx)
+            i = 0
+            while not stop.is_set():
+                page = ctx.new_page()
+                try:
+                    page.goto(fresh["url"] + ATTACKS[i % 2], timeout=30000)
+                    msg = page.locator(".fd-message")
+                    msg.wait_for(timeout=30000)
+                    if "must be" in msg.inner_text() or "over this limit" in msg.inner_text():
+                        refusals[0] += 1
+                    loads[0] += 1
+                except Exception as e:  # recorded: a page that never came is a failure
+                    errors.append(f"{type(e).__name__}: {str(e)[:120]}")
+                finally:
+                    page.close()
+                i += 1
+            b.close()
+
+    def get_hammer():
+        i = 0
+        while not stop.is_set():
+            try:
+                urllib.request.urlopen(fresh["url"] + ATTACKS[i % 2], timeout=60).read()
+                loads[0] += 1
+            except OSError as e:
+                errors.append(f"GET: {e}")
+            i += 1
+
+    _liveness_ms(base)
+    before = rss_mb(pid)
+    threads = [threading.Thread(target=f, daemon=True) for f in (browser_hammer, get_hammer)]
+    for t in threads:
+        t.start()
+    try:
+        time.sleep(3)  # the attack under way
+        lat, peak = [], before
+        end = time.monotonic() + 25
+        while time.monotonic() < end:
+            lat.append(_liveness_ms(base))
+            peak = max(peak, rss_mb(pid))
+            time.sleep(0.05)
+    finally:
+        stop.set()
+        for t in threads:
+            t.join(60)
+    after = rss_mb(pid)
+    lat.sort()
+    p95 = lat[int(0.95 * (len(lat) - 1))]
+    print(f"/liveness under attack: n={len(lat)} median {statistics.median(lat):.1f} ms, "
+          f"p95 {p95:.1f} ms, max {lat[-1]:.1f} ms; {loads[0]} attack requests "
+          f"({refusals[0]} pages refused in the page); server RSS {before:.0f} MB before, "
+          f"{peak:.0f} MB peak, {after:.0f} MB after")
+    assert errors == [], errors[:5]
+    assert refusals[0] >= 2, "the browser never saw an attack page refused"
+    assert p95 <= LIVENESS_P95_MS, (p95, lat[-10:])
+    assert peak - before < 400, (before, peak)
+
+
+def test_a_refused_url_is_said_in_the_page_and_marked_stale(page, server, console_errors):
+    open_app(page, server["url"], ATTACKS[0])
+    msg = page.locator(".fd-message")
+    expect(msg).to_contain_text("n_points must be from 2 to 100000")
+    # what is drawn is not what the URL asked for, and the page says so
+    expect(page.locator(".fd-freshness")).to_contain_text("stale: showing the previous result")
+    expect(page.locator(".fd-summary .fd-status")).to_have_text("stale: not run")
+    opacity = page.locator(".fd-planes").first.evaluate("el => getComputedStyle(el).opacity")
+    assert float(opacity) < 1, opacity
+    # the cubic URL: every value plausible, its work over the page's budget
+    open_app(page, server["url"], ATTACKS[1])
+    expect(msg).to_contain_text("over this limit of 1 s: lower t_end to about")
+    # the page stays usable: a good value is run, and the marks go
+    box = page.locator(".fd-t_end input")
+    box.fill("0.5")
+    box.press("Enter")
+    box = page.locator(".fd-n_points input")
+    box.fill("2001")
+    box.press("Enter")
+    expect(page.locator(".fd-summary .fd-status")).to_have_text("ok", timeout=15000)
+    expect(msg).to_be_hidden()
+    assert page.locator(".fd-planes").first.evaluate(
+        "el => getComputedStyle(el).opacity") == "1"
+    assert console_errors == []
+    assert "Traceback" not in server["log"].read_text()
+
+
+@pytest.mark.parametrize("value", ["-2500", "1e-300", "1e300"])
+def test_a_bad_value_marks_the_figures_stale_and_no_derived_value(page, server, value):
+    open_app(page, server["url"], "?preset=fig22")
+    expect(page.locator(".fd-coupling")).to_contain_text("mL²/J = 0.4")
+    box = page.locator(".fd-J-entry input")
+    box.fill(value)
+    box.press("Enter")
+    expect(page.locator(".fd-message")).to_contain_text("J must")
+    expect(page.locator(".fd-message")).not_to_contain_text("internal error")
+    expect(page.locator(".fd-summary .fd-status")).to_have_text("stale: not run")
+    expect(page.locator(".fd-freshness")).to_contain_text("stale")
+    # no mL²/J = −0.4 (or 4e+302) from a value that was refused
+    expect(page.locator(".fd-coupling")).to_contain_text("undefined")
+    box.fill("2500")
+    box.press("Enter")
+    expect(page.locator(".fd-summary .fd-status")).to_have_text("ok")
+    expect(page.locator(".fd-coupling")).to_contain_text("mL²/J = 0.4")
+
+
+BINARY = b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR" + b"FDSECRET" * 64 + os.urandom(4000)
+
+
+@pytest.mark.parametrize("where, css, info", [
+    ("Response", ".fd-measured-upload", ".fd-measured-info"),
+    ("Flange", ".fd-flange-upload", ".fd-flange-info")])
+def test_an_upload_that_is_no_csv_is_one_message_and_nothing_in_the_log(
+        page, server, tmp_path, where, css, info):
+    open_app(page, server["url"])
+    if where != "Response":
+        page.get_by_text(where, exact=True).click()
+    bad = tmp_path / "photo.csv"
+    bad.write_bytes(BINARY)
+    page.locator(f"{css} input[type=file]").set_input_files(str(bad))
+    expect(page.locator(info)).to_contain_text("upload: the file is not a CSV text file",
+                                               timeout=20000)
+    # a huge file never leaves the browser: refused there, the session goes on
+    huge = tmp_path / "huge.csv"
+    with open(huge, "wb") as f:
+        f.write(b"t,u\n" + b"0.001,0.002\n" * (26_000_000 // 12))
+    page.locator(f"{css} input[type=file]").set_input_files(str(huge))
+    expect(page.locator(css)).to_contain_text("too large", timeout=20000)
+    if where != "Response":
+        page.get_by_text("Response", exact=True).click()
+    g = generation(page)
+    handle = page.locator(".fd-theta_dot0 .noUi-handle")
+    handle.focus()
+    handle.press("ArrowRight")
+    page.wait_for_function(
+        "(g) => { const m = window.Bokeh.documents[0].get_model_by_name('fd-src-time');"
+        " return m && m.tags.length && m.tags[0] > g; }", arg=g, timeout=15000)
+    log = server["log"].read_text(errors="replace")
+    assert "Traceback" not in log and "_csv.Error" not in log
+    assert "FDSECRET" not in log  # no upload's bytes in the log
+
+
+def test_studies_share_the_servers_workers_in_turn(browser, server):
+    """Two visitors each start a study asking for every worker: the second waits,
+    told its place in line, and runs when the first is done (or cancelled); nobody
+    can ask for more workers than the server has."""
+    cores = os.cpu_count() or 1
+    pages = []
+    for _ in range(2):
+        ctx = browser.new_context()
+        block_external(ctx)
+        p = ctx.new_page()
+        open_app(p, server["url"], "?preset=fig22")
+        p.get_by_text("Studies", exact=True).click()
+        workers = p.locator(".fd-study-workers input")
+        workers.fill("64")
+        workers.press("Enter")
+        p.wait_for_timeout(300)
+        assert int(workers.input_value()) <= cores
+        workers.fill(str(cores))
+        workers.press("Enter")
+        for k, v in (("count1", 200), ("count2", 200)):
+            box = p.locator(f".fd-study-{k} input")
+            box.fill(str(v))
+            box.press("Enter")
+        p.locator(".fd-study-p2 select").select_option("theta_dot0")
+        returns = p.locator(".fd-study-returns input")
+        returns.fill("0")
+        returns.press("Enter")
+        p.wait_for_timeout(300)
+        pages.append(p)
+    first, second = pages
+    first.locator(".fd-study-run button").click()
+    expect(first.locator(".fd-study-info")).to_contain_text("running", timeout=20000)
+    second.locator(".fd-study-run button").click()
+    expect(second.locator(".fd-study-info")).to_contain_text("1. in line", timeout=20000)
+    first.locator(".fd-study-cancel button").click()
+    expect(first.locator(".fd-study-info")).to_contain_text("cancelled", timeout=30000)
+    expect(second.locator(".fd-study-info")).to_contain_text("running", timeout=30000)
+    second.locator(".fd-study-cancel button").click()
+    expect(second.locator(".fd-study-info")).to_contain_text("cancelled", timeout=30000)
+    for p in pages:
+        p.context.close()
