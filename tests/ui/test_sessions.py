@@ -19,7 +19,7 @@ import time
 import panel as pn
 import pytest
 
-from conftest import CHROMIUM_ARGS, free_port, start_server, wait_http
+from conftest import CHROMIUM_ARGS, block_external, free_port, start_server, wait_http
 from browser import rss_mb
 
 pytestmark = pytest.mark.ui
@@ -47,18 +47,15 @@ def test_closed_sessions_free_every_session_object(playwright):
         assert live("FlangeState") == 0
         browser = playwright.chromium.launch(executable_path=shutil.which("chromium"),
                                              args=CHROMIUM_ARGS)
-        contexts = []
-        for _ in range(4):
-            ctx = browser.new_context()
-            page = ctx.new_page()
-            page.goto(url)
-            page.locator(".fd-summary-body").wait_for(timeout=30000)
+        opened = open_pages(browser, url, 4)
+        for _, page, _ in opened:
             page.get_by_text("Compare", exact=True).click()  # build a lazy tab too
-            page.wait_for_timeout(300)
-            contexts.append(ctx)
+        for _, page, _ in opened:
+            page.locator(".fd-compare").first.wait_for(timeout=30000)
         assert live("FlangeState") == 4 and live("CompareView") == 4
-        for ctx in contexts:
+        for ctx, _, left in opened:
             ctx.close()
+            assert left == []
         browser.close()
         deadline = time.monotonic() + 30
         while live("FlangeState") and time.monotonic() < deadline:
@@ -86,23 +83,17 @@ def test_server_memory_returns_after_sessions_close(playwright, tmp_path):
                                                  args=CHROMIUM_ARGS)
 
             def wave(n):
-                contexts = []
-                for _ in range(n):
-                    ctx = browser.new_context()
-                    page = ctx.new_page()
-                    page.goto(url)
-                    page.locator(".fd-summary-body").wait_for(timeout=60000)
-                    contexts.append((ctx, page))
+                opened = open_pages(browser, url, n)
                 for k in range(3):
-                    for _, page in contexts:
+                    for _, page, _ in opened:
                         page.locator(".fd-theta_dot0 .noUi-handle").press("ArrowRight")
-                    contexts[-1][1].wait_for_timeout(300)
-                for ctx, _ in contexts:
+                    opened[-1][1].wait_for_timeout(300)
+                for ctx, _, left in opened:
                     ctx.close()
-                time.sleep(6)  # unused sessions are cleaned up every 2 s; 1 s decay
+                    assert left == []
 
             wave(2)  # warm: every kernel, model class and cache loaded once
-            before = rss_mb(proc.pid)
+            before = settled_rss(proc.pid)
             wave(12)
             browser.close()
             deadline = time.monotonic() + 20  # sessions cleaned, pages purged
@@ -116,3 +107,32 @@ def test_server_memory_returns_after_sessions_close(playwright, tmp_path):
                 proc.wait(10)
             except subprocess.TimeoutExpired:
                 proc.kill()
+
+
+def open_pages(browser, url: str, n: int) -> list:
+    """``n`` sessions, each in a fresh offline context, loaded side by side (the
+    server builds them one after the other while the browser loads the others):
+    [(context, page, requests that left the server)]."""
+    opened = []
+    for _ in range(n):
+        ctx = browser.new_context()
+        left = block_external(ctx)
+        page = ctx.new_page()
+        page.goto(url, wait_until="commit")
+        opened.append((ctx, page, left))
+    for _, page, _ in opened:
+        page.locator(".fd-summary-body").wait_for(timeout=90000)
+    return opened
+
+
+def settled_rss(pid: int, timeout: float = 30.0) -> float:
+    """The server's resident memory once it stops falling: closed sessions are
+    discarded within ~4 s (checked every 2 s, unused for 2 s), then jemalloc
+    returns their pages within ~1 s."""
+    readings, end = [], time.monotonic() + timeout
+    while time.monotonic() < end:
+        readings.append(rss_mb(pid))
+        if len(readings) >= 12 and max(readings[-4:]) - min(readings[-4:]) < 2.0:
+            break
+        time.sleep(0.5)
+    return readings[-1]
