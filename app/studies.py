@@ -193,9 +193,12 @@ class StudyState(param.Parameterized):
             except ValueError as e:
                 note = f"No bifurcation diagram: {e}."
             else:
+                t0 = time.perf_counter()
                 secs = sections(cases, self.returns, workers=self.workers, progress=step(n),
                                 cancel=cancel)
                 returns = returns_table(table.column(names[0]).astype(float), secs)
+                note = (f"Bifurcation diagram: {n} runs × {self.returns} returns in "
+                        f"{time.perf_counter() - t0:.1f} s on {self.workers} workers.")
         self.param.update(returns_data=returns, note=note)
         self.table = table
         return table
