@@ -49,7 +49,9 @@ class EnergyView(pn.viewable.Viewer):
     def __init__(self, **params):
         super().__init__(**params)
         self.source = ColumnDataSource(name="fd-src-energy", data={
-            k: np.zeros(0, np.float32) for k in ("t", "T", "V1", "V2", "E", "EW")})
+            k: np.zeros(0, np.float32) for k in ("t", "T", "V1", "V2", "E")})
+        # E + W of a damped run: its own source, sent only for a damped run
+        self.balance_src = ColumnDataSource(data={"t": [], "EW": []})
         p = make_figure("fd-time-energy", height=230, x_range=self.x_range or Range1d(0, 1),
                         title="energy (E = T + V(δ1) + V(δ2))")
         self.y_follow = FollowRange()
@@ -58,7 +60,7 @@ class EnergyView(pn.viewable.Viewer):
                  for _, col, color in BARS[:3]]
         total = p.line("t", "E", source=self.source, color=TOTAL, line_width=2.5,
                        line_dash="dashed")
-        self.balance = p.line("t", "EW", source=self.source, color=TOTAL, line_width=1.5,
+        self.balance = p.line("t", "EW", source=self.balance_src, color=TOTAL, line_width=1.5,
                               line_dash="dotted", visible=False)
         legend(p, [("T (kinetic)", lines[0]), ("V(δ1)", lines[1]), ("V(δ2)", lines[2]),
                    ("E", total)], place="above", orientation="horizontal",
@@ -103,11 +105,13 @@ class EnergyView(pn.viewable.Viewer):
         k = max(1, math.ceil(res.t.size / MAX_PLOT_POINTS))
         e = energies(res)
         f = np.float32
-        data = {"t": res.t[::k].astype(f), **{c: v[::k].astype(f) for c, v in e.items()}}
-        if "EW" not in data:
-            data["EW"] = np.full(data["t"].size, np.nan, f)
-        self.source.data = data
+        t = res.t[::k].astype(f)
+        self.source.data = {"t": t, **{c: e[c][::k].astype(f) for c in ("T", "V1", "V2", "E")}}
         self.source.tags = [generation]
+        if "EW" in e:
+            self.balance_src.data = {"t": t, "EW": e["EW"][::k].astype(f)}
+        elif len(self.balance_src.data["t"]):
+            self.balance_src.data = {"t": [], "EW": []}
         self.balance.visible = "EW" in e
         cols = [e[c] for c in ("T", "V1", "V2", "E")] + ([e["EW"]] if "EW" in e else [])
         self.y_follow.follow(*cols, [0.0])

@@ -242,6 +242,7 @@ class MechanismView(pn.viewable.Viewer):
                                     styles={"font-size": "16px", "color": "#444"})
         self._auto = 1.0
         self._res = None
+        self._L = None
         self._layout = pn.Column(
             self.heading,
             pn.pane.Bokeh(p, sizing_mode="stretch_width"),
@@ -274,7 +275,8 @@ class MechanismView(pn.viewable.Viewer):
         if self._res is None:
             return
         info = self._info(self._res)
-        self.info.data = info
+        if info != dict(self.info.data):  # most slider steps change none of it
+            self.info.data = info
         auto = " (auto)" if self.exaggeration == "auto" else ""
         self.heading.object = f"<b>mechanism (u and θ drawn ×{self.factor:g}{auto})</b>"
         self.note.object = ("<span style='font-size:13px;line-height:1.2'>"
@@ -285,7 +287,11 @@ class MechanismView(pn.viewable.Viewer):
     def update(self, res, generation):
         self._res = res
         self._auto = auto_factor(res)
+        self._set_info()
         L = res.system.L
+        if L == self._L:  # the ground and the body at rest are drawn to L only
+            return
+        self._L = L
         g = GEOMETRY
         w = g["half_w"] * L
         self.frame.data = {"x": [-(g["half_w"] + 0.25) * L, (g["half_w"] + 0.25) * L],
@@ -295,8 +301,6 @@ class MechanismView(pn.viewable.Viewer):
         self.hatch.data = {"xs": [[x, x - 0.08 * L] for x in hatch_x],
                            "ys": [[0.0, -0.08 * L] for _ in hatch_x]}
         self.rest.data = dict(zip(("x", "y"), body_outline(0.0, 0.0, L, 1.0)))
-        self._set_info()
-        self.info.tags = [generation]
 
     def present(self, on: bool):
         self.heading.styles = {"font-size": "17px" if on else "16px", "color": "#444"}
