@@ -24,9 +24,11 @@ import panel as pn
 import param
 from bokeh.models import Arrow, ColumnDataSource, DataRange1d, VeeHead
 
+from flangedyn.analysis import zone_modes
 from flangedyn.system import ZONE_NAMES, ZONE_SPRINGS
 
 from .plotting import COMPRESSION, TENSION, ZONE_COLORS, make_figure
+from .response import MAX_PLOT_POINTS
 from .state import FlangeState
 
 #: the drawing's proportions in units of L, the same picture for every L
@@ -62,6 +64,21 @@ def auto_factor(res) -> float:
     limits = [x for x in (AUTO_STRETCH * spring / d if d > 0 else None,
                           AUTO_TURN / th if th > 0 else None) if x and math.isfinite(x)]
     return nice_floor(min(limits)) if limits else 1.0
+
+
+def coarse_sampling(res) -> str:
+    """A warning when the instants the page has are too few for the fastest natural
+    frequency (fewer than 8 a period: the picture moves by jumps, or aliases), else ""."""
+    n = min(res.t.size, MAX_PLOT_POINTS)  # what the page plots (and plays)
+    if n < 2:
+        return ""
+    dt = (res.t[-1] - res.t[0]) / (n - 1)
+    f = max(float(np.max(m.frequencies_hz)) for m in zone_modes(res.system).values())
+    if not (f > 0 and dt * f > 1 / 8):
+        return ""
+    fix = "shorten the run" if res.t.size >= MAX_PLOT_POINTS else "add output points"
+    return (f"sampled every {dt * 1e3:.3g} ms, {1 / (dt * f):.1f} instants per period of the "
+            f"{f:.3g} Hz mode: too few to follow it ({fix})")
 
 
 def _rotate(x, y, phi):
@@ -279,10 +296,13 @@ class MechanismView(pn.viewable.Viewer):
             self.info.data = info
         auto = " (auto)" if self.exaggeration == "auto" else ""
         self.heading.object = f"<b>mechanism (u and θ drawn ×{self.factor:g}{auto})</b>"
+        coarse = coarse_sampling(self._res)
         self.note.object = ("<span style='font-size:13px;line-height:1.2'>"
                             f"<span style='color:{TENSION};font-weight:bold'>━ tension</span> "
                             f"<span style='color:{COMPRESSION};font-weight:bold'>━ compression"
-                            "</span> · dashed: at rest</span>")
+                            "</span> · dashed: at rest"
+                            + (f"<br><span class='fd-coarse' style='color:#b35900'>{coarse}</span>"
+                               if coarse else "") + "</span>")
 
     def update(self, res, generation):
         self._res = res

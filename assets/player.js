@@ -406,14 +406,15 @@ export function render({model, el, view}) {
   model.on("loop", syncControls)
 
   // a click in the u–θ plane (app/dashboard.py) asks to play the new motion from its start
-  const onRestart = () => { restart = true }
+  // (only the next response within a few seconds: a click the server refused asks nothing)
+  const onRestart = () => { restart = performance.now() }
   document.addEventListener("fd-restart", onRestart)
 
   function dataChanged() {
     // a new response: the instant stays (clamped), unless a click asked to restart
     fresh()
     setScrubRange()
-    if (restart) {
+    if (restart && performance.now() - restart < 5000) {
       restart = false
       self._fd_t = range()[0]
       if (!model.playing) model.playing = true

@@ -13,8 +13,8 @@ import pytest
 
 import flangedyn as fd
 from app.energy import energies
-from app.mechanism import (FACTORS, GEOMETRY, auto_factor, body_outline, geometry, nice_floor,
-                           spring_ends, zigzag, zone_picture)
+from app.mechanism import (FACTORS, GEOMETRY, auto_factor, body_outline, coarse_sampling,
+                           geometry, nice_floor, spring_ends, zigzag, zone_picture)
 from app.player import SPEEDS, Flag
 from app.response import PLANES, PhaseView, response_source
 from app.state import FlangeState, clean
@@ -149,3 +149,11 @@ def test_numbers_without_float_noise():
     assert st.J == 1440.0 and st.coupling == 1.0
     assert [Flag.deserialize(v) for v in ("1", "true", "0", "no", True)] == \
         [True, True, False, False, True]
+
+
+def test_a_run_sampled_too_coarsely_to_play_says_so():
+    p = PRESETS["fig22"]
+    run = lambda t_end, n: fd.simulate(p.system(), p.initial(), t_end=t_end, n_points=n)  # noqa: E731
+    assert coarse_sampling(run(1.0, 2001)) == ""
+    assert "add output points" in coarse_sampling(run(1.0, 101))
+    assert "shorten the run" in coarse_sampling(run(60.0, 20001))
