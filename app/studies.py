@@ -244,6 +244,9 @@ class StudiesView(pn.viewable.Viewer):
         self._doc = pn.state.curdoc
         self._cancel = threading.Event()
         self._running = False  # one study per session (this view is the session's)
+        if self._doc is not None and self._doc.session_context is not None:
+            # a closed page's study gives its workers back to the others' at once
+            self._doc.on_session_destroyed(lambda ctx: self._cancel.set())
         w = {k: bounded_int(self.study, k) if k.startswith(("count", "workers", "returns"))
              else (pn.widgets.Select if k.startswith(("p", "metric")) else
                    pn.widgets.FloatInput).from_param(self.study.param[k],
