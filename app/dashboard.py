@@ -25,7 +25,7 @@ from app.flange_view import FlangeView
 from app.intro import Intro, model_notes
 from app.mechanism import MechanismView
 from app.player import PageMode, Player
-from app.serve import local_stylesheets
+from app.serve import local_stylesheets, page_query
 from app.state import SOLVE_POOL, CUSTOM, FlangeState, coefficient_label, free_session_memory
 from app.studies import StudiesView
 from app.response import PLANES, PhaseView, SummaryView, TimeView, response_source
@@ -430,6 +430,7 @@ def serve_app():
     st = FlangeState()
     app = FlangeApp(state=st)
     if pn.state.location is not None:
+        page_query(pn.state.location)  # a session made at its websocket's connection
         pn.state.location.sync(st, {k: k for k in ("preset", *FlangeState.CONTROLS)})
         pn.state.location.sync(app.page_mode, {"present": "present"})
     return app.template()

@@ -52,7 +52,9 @@ def command() -> list[str]:
     cmd = [sys.executable, "-m", "panel", "serve", str(ROOT / "app" / "dashboard.py"),
            "--address", address, "--port", port, "--liveness", "--num-procs", "1",
            # closed sessions are cleaned up within seconds
-           "--check-unused-sessions", "2000", "--unused-session-lifetime", "2000",
+           # (5 s: a page whose scripts take longer than that to connect is given a
+           # session made at its websocket's connection instead, built a second time)
+           "--check-unused-sessions", "1000", "--unused-session-lifetime", "5000",
            "--websocket-max-message-size", str(MAX_MESSAGE_BYTES),
            "--setup", str(ROOT / "app" / "warm.py")]
     for o in origin_list:
@@ -80,6 +82,30 @@ def local_stylesheets(doc) -> None:
     _never_to_the_cdn()
     rel = state.rel_path
     doc._template_variables.setdefault("dist_url", f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST)
+
+
+def page_query(location) -> None:
+    """Give ``location`` the query of the page its session serves, when it has none.
+
+    A session is normally made by the page's request and its Location parses that
+    request's query. One made when the page's websocket connects (the page's own
+    session expired before its scripts ran: a slow network, a busy server) has
+    only the websocket's request, without the query; the query the page was asked
+    with is in the session's arguments all the same."""
+    from urllib.parse import urlencode
+
+    from panel.io.state import state
+
+    if location is None or location.search:
+        return
+    pairs = []
+    for k, values in (state.session_args or {}).items():
+        if k.startswith("bokeh-") or not values:
+            continue
+        v = values[-1]
+        pairs.append((k, v.decode("utf-8", "replace") if isinstance(v, bytes) else str(v)))
+    if pairs:
+        location.search = "?" + urlencode(pairs)
 
 
 def _never_to_the_cdn() -> None:
