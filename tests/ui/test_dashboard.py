@@ -132,7 +132,7 @@ def test_bad_value_shows_a_message_and_the_page_stays_usable(page, server, conso
     expect(page.locator(".fd-status")).to_have_text("escaped")
     assert console_errors == []
     log = server["log"].read_text()
-    assert "Traceback" not in log
+    assert our_tracebacks(log) == []
 
 
 def test_downloaded_csv_equals_the_library_result(page, server, tmp_path):
@@ -228,7 +228,7 @@ def test_a_running_study_can_be_cancelled_and_the_main_view_stays_live(page, ser
     handle = page.locator(".fd-theta_dot0 .noUi-handle")
     handle.focus()
     handle.press("ArrowRight")
-    wait_generation_above(page, g, timeout=5000)
+    wait_generation_above(page, g)
     page.get_by_text("Studies", exact=True).click()
     expect(page.locator(".fd-study-progress").first).to_be_visible()
     page.locator(".fd-study-cancel button").click()

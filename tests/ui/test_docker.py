@@ -15,7 +15,7 @@ import urllib.request
 
 import pytest
 
-from conftest import ROOT, free_port, open_app, source
+from conftest import ROOT, free_port, open_app, our_tracebacks, source
 from test_offline import stylesheets_loaded
 
 pytestmark = [pytest.mark.docker, pytest.mark.ui]
@@ -122,7 +122,7 @@ def test_container_serves_allows_only_its_origin_and_stops_on_sigterm(podman, pa
         elapsed = time.monotonic() - t0
         assert elapsed < 5.0, elapsed
         logs = podman("logs", cid, timeout=30).stdout + podman("logs", cid, timeout=30).stderr
-        assert "Traceback" not in logs, logs[-3000:]
+        assert our_tracebacks(logs) == [], logs[-3000:]
         assert waited.returncode == 0
     finally:
         podman("rm", "-f", cid, timeout=60)

@@ -123,15 +123,18 @@ def test_every_tab_and_interaction_stays_on_the_server_and_is_styled(page, serve
 def test_a_session_made_when_its_websocket_connects_is_styled_from_the_server(
         page, server, offline):
     """A page whose own session expired before its scripts ran (a slow network, a
-    busy server: the server keeps an unconnected session 2 s) gets a session made
+    busy server: the server keeps an unconnected session 5 s) gets a session made
     when its websocket connects, which never saw the page's HTML being rendered:
     its stylesheets must be the server's all the same."""
     origin = server["url"].rsplit("/", 1)[0]
 
     def slow(route):
-        time.sleep(3.5)  # longer than the server keeps a session nobody connected to
+        time.sleep(7.0)  # longer than the server keeps a session nobody connected to
         route.continue_()
     page.route("**/panel.min.js*", slow)
     open_app(page, server["url"], "?preset=fig12")
     stylesheets_loaded(page, origin)
+    # ... and it shows what the page's query asked for (the websocket's request has
+    # no query: the session's arguments do)
+    expect(page.locator(".fd-model select")).to_have_value("linear")
     assert offline == []
