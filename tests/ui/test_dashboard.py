@@ -10,7 +10,7 @@ from playwright.sync_api import expect
 
 import flangedyn as fd
 from flangedyn.presets import PRESETS
-from conftest import figure_data, generation, open_app, source
+from conftest import figure_data, generation, open_app, our_tracebacks, source
 
 pytestmark = pytest.mark.ui
 
