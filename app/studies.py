@@ -215,7 +215,13 @@ def bounded_int(study: param.Parameterized, name: str) -> pn.widgets.IntInput:
     def typed(event):
         v = lo if event.new is None else min(max(int(event.new), lo), hi)
         if v != event.new:
-            w.value = v  # shown as it is taken; this watcher runs again with it
+            # shown as it is taken (this watcher runs again with it), once the
+            # browser's change is handled: Panel sends no value back meanwhile
+            doc = pn.state.curdoc
+            if doc is not None and doc.session_context is not None:
+                doc.add_next_tick_callback(lambda: setattr(w, "value", v))
+            else:
+                w.value = v
             return
         setattr(study, name, v)
     w.param.watch(typed, "value")
