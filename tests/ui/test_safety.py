@@ -255,8 +255,7 @@ def test_studies_share_the_servers_workers_in_turn(browser, server):
         workers = p.locator(".fd-study-workers input")
         workers.fill("64")
         workers.press("Enter")
-        p.wait_for_timeout(300)
-        assert int(workers.input_value()) <= cores
+        expect(workers).to_have_value(str(cores))  # brought within the server's cores
         workers.fill(str(cores))
         workers.press("Enter")
         for k, v in (("count1", 200), ("count2", 200)):
