@@ -240,6 +240,11 @@ def test_an_upload_that_is_no_csv_is_one_message_and_nothing_in_the_log(
     assert "FDSECRET" not in log  # no upload's bytes in the log
 
 
+JS_WORKERS = """(() => { for (const m of window.Bokeh.documents[0].all_models)
+  if (m.css_classes && Array.from(m.css_classes).includes('fd-study-workers')) return m.value;
+  return null; })()"""
+
+
 def test_studies_share_the_servers_workers_in_turn(browser, server):
     """Two visitors each start a study asking for every worker: the second waits,
     told its place in line, and runs when the first is done (or cancelled); nobody
@@ -255,7 +260,8 @@ def test_studies_share_the_servers_workers_in_turn(browser, server):
         workers = p.locator(".fd-study-workers input")
         workers.fill("64")
         workers.press("Enter")
-        expect(workers).to_have_value(str(cores))  # brought within the server's cores
+        # taken as the server's cores (the browser's entry keeps the typed text)
+        p.wait_for_function("(n) => " + JS_WORKERS + " === n", arg=cores)
         workers.fill(str(cores))
         workers.press("Enter")
         for k, v in (("count1", 200), ("count2", 200)):
