@@ -42,7 +42,8 @@ class Player(pn.custom.JSComponent):
 .fd-play { min-width: 96px; padding: 4px 12px; font-size: 15px; border-radius: 4px;
   border: 1px solid #0b3d5c; background: #0b3d5c; color: white; cursor: pointer; }
 .fd-play:focus-visible { outline: 3px solid #E69F00; }
-.fd-time-readout { font-variant-numeric: tabular-nums; min-width: 15em; }
+.fd-time-readout { font-variant-numeric: tabular-nums; display: inline-block; width: 15.5em;
+  height: 1.5em; overflow: hidden; white-space: nowrap; contain: strict; }
 .fd-time-cursor { flex: 1 1 200px; min-width: 140px; }
 .fd-speed { font-size: 14px; }
 :host(.fd-present) .fd-player-bar, :host(.fd-present) .fd-play,
