@@ -37,6 +37,23 @@ def start_server(port: int, log, origin: str | None = None) -> subprocess.Popen:
                             stderr=subprocess.STDOUT, text=True, env=serve_env(port, origin))
 
 
+def wait_ready(base: str, proc: subprocess.Popen, log_path, timeout: float = 180.0) -> None:
+    """Until the server accepts connections: /liveness answers (it warms up first,
+    app/warm.py; no page is built to find out). A server that exits says why."""
+    import time
+    import urllib.request
+    end = time.monotonic() + timeout
+    while True:
+        try:
+            urllib.request.urlopen(base + "/liveness", timeout=10)
+            return
+        except OSError:
+            if proc.poll() is not None or time.monotonic() > end:
+                raise RuntimeError(f"the server at {base} did not start:\n"
+                                   + pathlib.Path(log_path).read_text()[-3000:]) from None
+            time.sleep(0.1)
+
+
 @pytest.fixture(scope="session")
 def server(tmp_path_factory):
     port = free_port()
@@ -45,7 +62,7 @@ def server(tmp_path_factory):
     proc = start_server(port, log)
     url = f"http://127.0.0.1:{port}/dashboard"
     try:
-        wait_http(url)
+        wait_ready(f"http://127.0.0.1:{port}", proc, log_path)
         yield {"url": url, "proc": proc, "port": port, "log": log_path}
     finally:
         log.close()

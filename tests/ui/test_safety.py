@@ -22,7 +22,7 @@ from playwright.sync_api import expect, sync_playwright
 
 from browser import rss_mb
 from conftest import (CHROMIUM_ARGS, block_external, free_port, generation, open_app,
-                      our_tracebacks, start_server)
+                      our_tracebacks, start_server, wait_ready)
 
 pytestmark = pytest.mark.ui
 
@@ -44,15 +44,7 @@ def fresh(tmp_path_factory):
         proc = start_server(port, log)
         base = f"http://127.0.0.1:{port}"
         try:
-            end = time.monotonic() + 90
-            while True:  # accepting connections: /liveness answers (no session made)
-                try:
-                    urllib.request.urlopen(base + "/liveness", timeout=5)
-                    break
-                except OSError:
-                    if time.monotonic() > end or proc.poll() is not None:
-                        raise RuntimeError(log_path.read_text()[-2000:]) from None
-                    time.sleep(0.05)
+            wait_ready(base, proc, log_path)
             yield {"base": base, "url": base + "/dashboard", "proc": proc, "log": log_path}
         finally:
             proc.terminate()

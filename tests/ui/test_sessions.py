@@ -19,7 +19,8 @@ import time
 import panel as pn
 import pytest
 
-from conftest import CHROMIUM_ARGS, block_external, free_port, start_server, wait_http
+from conftest import (CHROMIUM_ARGS, block_external, free_port, start_server, wait_http,
+                      wait_ready)
 from browser import rss_mb
 
 pytestmark = pytest.mark.ui
@@ -76,7 +77,7 @@ def test_server_memory_returns_after_sessions_close(playwright, tmp_path):
         proc = start_server(port, log)
         try:
             url = f"http://127.0.0.1:{port}/dashboard"
-            wait_http(url)
+            wait_ready(f"http://127.0.0.1:{port}", proc, tmp_path / "server.log")
             maps = pathlib.Path(f"/proc/{proc.pid}/maps").read_text()
             assert "libjemalloc" in maps
             browser = playwright.chromium.launch(executable_path=shutil.which("chromium"),
