@@ -260,3 +260,57 @@ def test_article_tab_shows_every_claim_and_a_row_loads_its_preset(page, server, 
     expect(page.locator(".fd-model select")).to_have_value("quadratic")
     expect(page.locator(".fd-summary-body").first).to_be_visible(timeout=15000)
     assert console_errors == []
+
+
+def test_closed_sessions_free_the_dynamics_studies_and_article_views(playwright):
+    """A session that opened the three tabs (HoloViews objects, streams, linked
+    selections, threads) leaves nothing behind once closed."""
+    import gc
+    import shutil
+    import time
+
+    import panel as pn
+    from conftest import CHROMIUM_ARGS, ROOT, block_external, free_port, wait_http
+
+    def live(name):
+        gc.collect()
+        return sum(type(o).__name__ == name for o in gc.get_objects())
+    port = free_port()
+    server = pn.serve({"dashboard": str(ROOT / "app" / "dashboard.py")}, port=port,
+                      address="127.0.0.1", threaded=True, show=False,
+                      websocket_origin=[f"127.0.0.1:{port}"],
+                      check_unused_sessions_milliseconds=500,
+                      unused_session_lifetime_milliseconds=500)
+    names = ("FlangeState", "DynamicsView", "StudiesView", "StudyPlots", "ArticleView",
+             "DynamicMap", "PoincareSection")
+    try:
+        url = f"http://127.0.0.1:{port}/dashboard"
+        wait_http(url, 120)
+        browser = playwright.chromium.launch(executable_path=shutil.which("chromium"),
+                                             args=CHROMIUM_ARGS)
+        ctx = browser.new_context()
+        left = block_external(ctx)
+        page = ctx.new_page()
+        page.goto(url + "?preset=fig22")
+        page.locator(".fd-summary-body").wait_for(timeout=60000)
+        page.get_by_text("Dynamics", exact=True).click()
+        expect(page.locator(".fd-dyn-backbone-note")).to_contain_text("impacts", timeout=120000)
+        page.get_by_text("Studies", exact=True).click()
+        for k, v in (("count1", 4), ("returns", 50)):
+            page.locator(f".fd-study-{k} input").fill(str(v))
+            page.locator(f".fd-study-{k} input").press("Enter")
+        page.wait_for_timeout(300)
+        page.locator(".fd-study-run button").click()
+        wait_figures(page, ("fd-study-bifurcation",), timeout=120000)
+        page.get_by_text("Article", exact=True).click()
+        page.locator(".fd-claim").first.wait_for(timeout=180000)
+        assert all(live(n) for n in names[:5])
+        assert left == []
+        ctx.close()
+        browser.close()
+        deadline = time.monotonic() + 30
+        while live("FlangeState") and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert {n: live(n) for n in names} == dict.fromkeys(names, 0)
+    finally:
+        server.stop()
