@@ -424,10 +424,15 @@ class DynamicsView(pn.viewable.Viewer):
                          daemon=True, name="fd-dynamics").start()
 
     def _later(self, fn):
-        if self._doc is not None and self._doc.session_context is not None:
-            self._doc.add_next_tick_callback(fn)
-        else:
+        """Run ``fn`` on the session's loop (called from a worker thread); at once
+        without a served document (tests); never once the session is gone."""
+        if self._doc is None:
             fn()
+        elif self._doc.session_context is not None:
+            try:
+                self._doc.add_next_tick_callback(fn)
+            except Exception:  # closed meanwhile: nothing to show it in
+                pass
 
     def _say(self, token, text):
         self._later(lambda: token == self._token and setattr(self.status, "object", text))
