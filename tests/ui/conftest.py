@@ -167,10 +167,12 @@ def our_tracebacks(log: str) -> list[str]:
 
 
 def wait_settled(page, timeout=30000):
-    """Until no computation is pending (the figures are of the controls, or the
-    controls were refused)."""
-    page.locator(".fd-freshness [data-freshness='computing']").wait_for(
-        state="detached", timeout=timeout)
+    """Until no computation is pending: the badge says the figures are of the
+    controls, or that the controls were refused (the badge itself, not the absence
+    of a "computing" one: the page may not have drawn it yet)."""
+    page.locator(".fd-freshness [data-freshness='fresh'], "
+                 ".fd-freshness [data-freshness='stale']").first.wait_for(
+        state="attached", timeout=timeout)
 
 
 JS_FIGURE = """(name) => {
