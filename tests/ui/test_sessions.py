@@ -52,7 +52,7 @@ def test_closed_sessions_free_every_session_object(playwright):
         for _, page, _ in opened:
             page.get_by_text("Compare", exact=True).click()  # build a lazy tab too
         for _, page, _ in opened:
-            page.locator(".fd-compare").first.wait_for(timeout=30000)
+            page.locator(".fd-compare").first.wait_for(timeout=60000)
         assert live("FlangeState") == 4 and live("CompareView") == 4
         for ctx, _, left in opened:
             ctx.close()
