@@ -167,13 +167,14 @@ def build_sessions_beside_the_loop() -> None:
     is told it belongs to the loop's thread. Run once per server process (by
     app/warm.py, the ``--setup`` script)."""
     import asyncio
+    import contextvars
     import weakref
     from concurrent.futures import ThreadPoolExecutor
 
     import bokeh.io.doc
     from bokeh.server.session import ServerSession, _needs_document_lock
     from panel.io.application import Application
-    from panel.io.state import state
+    from panel.io.state import set_curdoc, state
 
     if getattr(Application, "_flangedyn_beside_the_loop", False):
         return
@@ -182,10 +183,16 @@ def build_sessions_beside_the_loop() -> None:
     created, initialize = Application.on_session_created, Application.initialize_document
     built = weakref.WeakSet()
 
+    def build(app, doc):
+        # the thread is reused: the document is its current one for this build only
+        with set_curdoc(doc):
+            initialize(app, doc)
+
     async def on_session_created(self, session_context):
         await created(self, session_context)
         doc = session_context._document
-        await asyncio.get_running_loop().run_in_executor(builder, initialize, self, doc)
+        await asyncio.get_running_loop().run_in_executor(
+            builder, contextvars.Context().run, build, self, doc)
         built.add(doc)
         # the document's changes are made on the loop's thread from now on
         state._thread_id_[doc] = threading.get_ident()
