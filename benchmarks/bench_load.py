@@ -358,6 +358,21 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def free_ports(n: int) -> int:
+    """A port p with p .. p+n-1 all free (the proxy and the servers of a cluster)."""
+    import socket
+    for _ in range(50):
+        base = free_port()
+        try:
+            for p in range(base, base + n):
+                with socket.socket() as s:
+                    s.bind(("127.0.0.1", p))
+            return base
+        except OSError:
+            continue
+    raise RuntimeError(f"no {n} consecutive free ports")
+
+
 def wait_http(url: str, timeout: float = 90.0):
     import urllib.request
     end = time.monotonic() + timeout
@@ -391,7 +406,7 @@ class Servers:
                 [self.gc_dir] + [p for p in [os.environ.get("PYTHONPATH")] if p]),
                 "FD_GC_TRACE_DIR": self.gc_dir}
         if args.cluster:
-            port = args.port or free_port()
+            port = args.port or free_ports(args.cluster + 1)
             self.cluster_dir = tempfile.mkdtemp(prefix="fd-bench-cluster.")
             env = {**os.environ, **extra, "FLANGEDYN_CLUSTER_DIR": self.cluster_dir}
             subprocess.run(["bash", str(ROOT / "scripts" / "cluster.sh"), "start",
@@ -417,7 +432,9 @@ class Servers:
             self.pids = [self.proc.pid]
             self.url = f"http://127.0.0.1:{port}/dashboard"
             try:
-                wait_http(f"http://127.0.0.1:{port}/liveness")
+                # a first start compiles every kernel (app/warm.py) before it listens
+                wait_http(f"http://127.0.0.1:{port}/liveness",
+                          timeout=float(os.environ.get("FLANGEDYN_START_TIMEOUT", 300)))
             except RuntimeError:
                 self.stop()
                 raise
@@ -427,6 +444,16 @@ class Servers:
         self.ps = [psutil.Process(p) for p in self.pids]
         proxy = [psutil.Process(p) for p in self.proxy_pids]
         self.proxy_ps = proxy + [c for p in proxy for c in p.children(recursive=True)]
+
+    def renice(self, value: int):
+        """Every thread of the servers, the proxy and this process at ``value``
+        (Linux: nice is per thread)."""
+        for p in [*self.ps, *self.proxy_ps, psutil.Process()]:
+            for t in p.threads():
+                try:
+                    os.setpriority(os.PRIO_PROCESS, t.id, value)
+                except (PermissionError, ProcessLookupError) as e:
+                    raise SystemExit(f"--nice {value}: {e}") from None
 
     def cpu(self) -> list[float]:
         return [sum(p.cpu_times()[:2]) for p in self.ps]
@@ -604,9 +631,14 @@ def show(r: dict, goal_ms: float):
 
 
 async def main_async(args):
+    # TERM (like Ctrl-C) ends the run and stops the servers started here
+    task = asyncio.current_task()
+    asyncio.get_running_loop().add_signal_handler(signal.SIGTERM, task.cancel)
     servers = Servers(args)
     results = []
     try:
+        if args.nice is not None:
+            servers.renice(args.nice)
         if not args.no_warmup:  # the first session compiles what numba caches not
             await trial(servers, 1, 0.5, 2.0, seed=-1)
             await asyncio.sleep(args.settle)
@@ -686,6 +718,9 @@ def main(argv=None):
                     help="repeat a trial (up to --retries times) during which other "
                          "processes used more than CORES")
     ap.add_argument("--retries", type=int, default=4)
+    ap.add_argument("--nice", type=int, metavar="N",
+                    help="run the servers, the proxy and the clients at nice N (negative: "
+                         "root; on a shared machine, ahead of the other work)")
     ap.add_argument("--gc-trace", action="store_true",
                     help="log the servers' garbage collections (a sitecustomize on their "
                          "PYTHONPATH) and report the pauses")
@@ -695,8 +730,11 @@ def main(argv=None):
         ap.error("--server-pid goes with --url")
     if args.cluster and args.url:
         ap.error("--cluster starts its own proxy: no --url")
-    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))  # stop the servers on TERM
-    results = asyncio.run(main_async(args))
+    try:
+        results = asyncio.run(main_async(args))
+    except (asyncio.CancelledError, KeyboardInterrupt):
+        print("interrupted (servers stopped)", file=sys.stderr)
+        return 143
     trials = [r for r in results if "clients" in r]
     failed = any(r["errors"] or r["p95_ms"] is None or r["p95_ms"] > args.goal_ms
                  for r in trials)

@@ -17,6 +17,8 @@
 #                           is not 127.0.0.1:PORT / localhost:PORT (allowed websocket origins)
 #   FLANGEDYN_STICKY        cookie (default) or ip (ip_hash); see the template
 #   FLANGEDYN_NGINX_WORKERS nginx worker processes (default 1)
+#   FLANGEDYN_START_TIMEOUT s to wait for each server's /liveness (default 300: a
+#                           first start compiles the kernels)
 #   PYTHON                  the interpreter (default .venv/bin/python, else python3)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -186,7 +188,7 @@ cmd_start() {
   done
   for ((i = 1; i <= k; i++)); do
     p=$((port + i))
-    if ! http_ok "http://127.0.0.1:$p/liveness" 90; then
+    if ! http_ok "http://127.0.0.1:$p/liveness" "${FLANGEDYN_START_TIMEOUT:-300}"; then
       tail -20 "$RUN/logs/server-$i.log" >&2 || true
       cmd_stop >&2
       die "server $i (port $p) did not answer /liveness"

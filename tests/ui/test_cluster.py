@@ -11,7 +11,7 @@ import subprocess
 
 import pytest
 
-from conftest import free_port, generation, open_app, source
+from conftest import block_external, free_port, generation, open_app, source
 
 pytestmark = pytest.mark.ui
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -79,9 +79,10 @@ def _step(page):
 
 
 def test_two_sessions_through_the_proxy_each_on_its_own_server(browser, cluster):
-    pages, errors = [], []
+    pages, errors, left = [], [], []
     for _ in range(2):  # two users: separate contexts, separate cookies
         ctx = browser.new_context()
+        left.append(block_external(ctx))  # offline, as every browser test
         page = ctx.new_page()
         page.on("pageerror", lambda e: errors.append(str(e)))
         page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
@@ -99,4 +100,4 @@ def test_two_sessions_through_the_proxy_each_on_its_own_server(browser, cluster)
         assert log.count("WebSocket connection opened") == 1, f"server {i}:\n{log[-2000:]}"
     for page in pages:
         page.context.close()
-    assert errors == []
+    assert errors == [] and left == [[], []], (errors, left)
