@@ -295,6 +295,10 @@ PLOTS = ("map", "curves", "metric", "bifurcation")
 #: the colour of what is not selected (the selected keeps its own)
 UNSELECTED = "#c8c8c8"
 HEIGHTS = {"map": 380, "curves": 300, "metric": 260, "bifurcation": 380}
+#: a two-parameter study of more runs is drawn as one image (a glyph per cell and
+#: per frequency point would take seconds to draw), without the frequency curves and
+#: without linked selections (a click still loads a cell's case)
+LINK_MAX = 2500
 
 
 def study_columns(table, metric: str, categorical: bool) -> dict[str, np.ndarray]:
@@ -384,7 +388,13 @@ class StudyPlots:
         out = {}
         tips = ["hover", "tap", "box_select", "lasso_select"]
         kv = hv.Dimension("v", label=label)
-        if len(names) > 1:
+        self.unlinked = set()
+        big = len(names) > 1 and cols["run"].size > LINK_MAX
+        if big:
+            out["map"] = self._image(cols, kx, hv.Dimension("y", label=swept_label(names[1])),
+                                     kv, label, categorical)
+            self.unlinked.add("map")
+        elif len(names) > 1:
             ky = hv.Dimension("y", label=swept_label(names[1]))
             x0, y0, x1, y1 = _cells(cols["x"], cols["y"])
             rect = hv.Rectangles({"x0": x0, "y0": y0, "x1": x1, "y1": y1, "v": cols["v"],
@@ -413,10 +423,11 @@ class StudyPlots:
                         label="axial f_u").opts(color=FIRST, **curve)
         ft = hv.Scatter(ds, kx, [hv.Dimension("f_theta_hz", label="f_θ [Hz]"), krun],
                         label="transverse f_θ").opts(color=SECOND, **curve)
-        out["curves"] = (fu * ft).opts(
-            responsive=True, height=HEIGHTS["curves"],
-            title="dominant frequencies (click a point to load that case)",
-            ylabel=kf.label, legend_position="right")
+        if not big:
+            out["curves"] = (fu * ft).opts(
+                responsive=True, height=HEIGHTS["curves"],
+                title="dominant frequencies (click a point to load that case)",
+                ylabel=kf.label, legend_position="right")
         if len(names) == 1 and metric_view:
             vd = [kv, krun]
             if categorical:
@@ -448,6 +459,37 @@ class StudyPlots:
                        f"({int(returns['k'].max())} returns per run; click to load that case)"))
         return out
 
+    def _image(self, cols, kx, ky, kv, label, categorical):
+        """A large two-parameter map as one hv.Image on the swept grid (a category as
+        its index in the sequences met, with a legend of them on the colour bar)."""
+        hv = self.mods["hv"]
+        ux, uy = np.unique(cols["x"]), np.unique(cols["y"])
+        grid = np.full((uy.size, ux.size), np.nan)
+        ix, iy = np.searchsorted(ux, cols["x"]), np.searchsorted(uy, cols["y"])
+        opts = dict(responsive=True, height=HEIGHTS["map"], hooks=[_hook("fd-study-map")],
+                    tools=["hover", "tap"], colorbar=True, xlabel=kx.label, ylabel=ky.label,
+                    title=f"{label} (click a cell to load that case)")
+        if categorical:
+            from bokeh.models import FixedTicker
+
+            from .plotting import CATEGORY_COLORS
+            factors = sorted(set(cols["v"]), key=lambda v: (len(v), v))
+            code = {f: i for i, f in enumerate(factors)}
+            grid[iy, ix] = [code[v] for v in cols["v"]]
+            opts.update(cmap=[CATEGORY_COLORS[i % len(CATEGORY_COLORS)]
+                              for i in range(len(factors))],
+                        clim=(-0.5, len(factors) - 0.5), clabel="zones visited",
+                        colorbar_opts={"ticker": FixedTicker(ticks=list(range(len(factors)))),
+                                       "major_label_overrides": dict(enumerate(factors))})
+        else:
+            grid[iy, ix] = cols["v"]
+            opts.update(cmap="viridis", clabel=label)
+        dx = float(np.diff(ux).min()) if ux.size > 1 else 1.0
+        dy = float(np.diff(uy).min()) if uy.size > 1 else 1.0
+        bounds = (ux[0] - dx / 2, uy[0] - dy / 2, ux[-1] + dx / 2, uy[-1] + dy / 2)
+        # an Image's first row is its top (the largest y)
+        return hv.Image(grid[::-1], kdims=[kx, ky], vdims=[kv], bounds=bounds).opts(**opts)
+
     def show(self, table, metric: str, categorical: bool, label: str,
              returns: dict | None = None, fit: tuple | None = None, metric_view: bool = True):
         """Draw ``table`` (and the diagram's ``returns``, see `returns_table`; the fit
@@ -464,7 +506,7 @@ class StudyPlots:
         for name in PLOTS:
             if name not in els:
                 continue
-            obj = self.selection(els[name])
+            obj = els[name] if name in self.unlinked else self.selection(els[name])
             if name == "curves" and fit is not None:
                 from .plotting import SECOND
                 obj = obj * hv.Curve(fit, "x", "f_theta_hz", label="fit f_θ = s·L").opts(

@@ -381,6 +381,7 @@ class StudiesView(pn.viewable.Viewer):
                      "(the article's Fig. 25 claim).")
         if self.study.note:
             text += " " + self.study.note
+        self.info.object = text  # before the plots, which take a moment to draw
         if self.plots is None:
             from .bifurcation import StudyPlots
             self.plots = StudyPlots(load=self._load_run)
@@ -388,7 +389,6 @@ class StudiesView(pn.viewable.Viewer):
         returns = self.study.returns_data if table is self.study.table else None
         self.plots.show(table, self.study.metric, how.categorical, how.label, returns, fit,
                         metric_view=how.one is not None)
-        self.info.object = text
 
     def _load_run(self, i: int):
         """Load run ``i`` of the last study into the current case."""

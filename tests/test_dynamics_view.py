@@ -256,3 +256,27 @@ def test_study_plots_draw_the_sweep_table_and_the_returns_linked_on_the_run():
     np.testing.assert_allclose((rect.dimension_values("x0") + rect.dimension_values("x1")) / 2,
                                table2.column("L"))
     assert bif.nearest_run(plots.cols, 1.0, 2.0, "map") == 5
+
+
+def test_a_large_map_is_one_image_of_the_table_and_still_loads_a_cell(monkeypatch):
+    from flangedyn.sweep import SweepTable
+    monkeypatch.setattr(bif, "LINK_MAX", 10)
+    Ls, ws = np.linspace(0.5, 2.0, 4), np.linspace(0.5, 3.0, 6)
+    rows = [{"L": L, "theta_dot0": w, "f_u_hz": 1.0, "f_theta_hz": L * w, "axial_ratio": 0.1,
+             "switches": 3, "energy_drift": 0.0, "status": "ok",
+             "zones_visited": "II-IV" if w < 1 else "II-I-IV"} for L in Ls for w in ws]
+    table = SweepTable(("L", "theta_dot0"), rows)
+    loaded = []
+    plots = bif.StudyPlots(load=loaded.append)
+    img = plots.elements(table, "f_theta_hz", False, "f", None)["map"]
+    assert isinstance(img, hv.Image) and "map" in plots.unlinked
+    for L in Ls:  # each cell holds its run's value, the right way up
+        for w in ws:
+            assert img[L, w] == pytest.approx(L * w)
+    cat = plots.elements(table, "zones_visited", True, "zones", None)
+    assert set(cat) == {"map"}  # no frequency curves of so many runs
+    # the sequences' codes, shortest first: "II-IV" below θ̇0 = 1
+    assert [cat["map"][0.5, w] for w in ws] == [0, 1, 1, 1, 1, 1]
+    plots.show(table, "zones_visited", True, "zones", None)
+    plots.taps["map"].event(x=1.0, y=2.0)
+    assert loaded == [1 * 6 + 3]  # L = 1.0, θ̇0 = 2.0
