@@ -313,7 +313,7 @@ export function render({model, el, view}) {
     if (was != null && was.name === name && was.showing === showing &&
         pixels(M.mechanism, "x", was.x, bx) < MIN_PX &&
         pixels(M.mechanism, "y", was.y, by) < MIN_PX) return
-    drawn.body = {x: bx, y: by, name, showing}
+    drawn.body = {x: bx, y: by, name, showing, t}
     put(M.body, {x: bx, y: by})
     const row = M.zoneTable ? Array.from(col(M.zoneTable, "zone")).indexOf(name) : -1
     const tension = row >= 0
@@ -436,6 +436,8 @@ export function render({model, el, view}) {
   // a small hook for the tests and the benchmark (reading the page, never driving it)
   window.fdPlayer = {
     get t() { return self._fd_t },
+    // the instant the mechanism shows (it is redrawn only when it moves by half a pixel)
+    get mechanismT() { return drawn.body ? drawn.body.t : null },
     get frames() { return frames },
     get redrawn() { return redrawn },
     get playing() { return model.playing },

@@ -5,6 +5,7 @@ document, and it recognises the response data among the server's messages."""
 from __future__ import annotations
 
 import asyncio
+import concurrent.futures
 import pathlib
 import sys
 
@@ -27,7 +28,10 @@ def decode(parts):
         for p in parts:
             msg = await rec.consume(p)
         return msg
-    return asyncio.run(run())
+    # in a thread of its own: an event loop may be running in this one (a browser
+    # test's Playwright, run before in the same worker)
+    with concurrent.futures.ThreadPoolExecutor(1) as ex:
+        return ex.submit(asyncio.run, run()).result()
 
 
 def a_document():

@@ -48,7 +48,7 @@ def evaluate(g, lam, tau, damped):
     return d, v, a
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def polish(g, lam, sgn, lo, hi, on_derivative, damped):
     """Safeguarded Newton for the root of h in [lo, hi], h(lo) > 0 >= h(hi), where
     h = sgn·δ, or h = −sgn·δ̇ (locating a minimum of sgn·δ). Returns hi once the
@@ -75,7 +75,7 @@ def polish(g, lam, sgn, lo, hi, on_derivative, damped):
     return hi
 
 
-@njit(cache=True, nogil=True, inline="always")
+@njit(cache=True, nogil=True)
 def first_exit(g, lam, sgn, tau_max, scale, h, damped):
     """First τ in (0, tau_max] where g = sgn·δ becomes <= 0 (beyond round-off when
     it starts on the boundary), or inf."""

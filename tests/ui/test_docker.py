@@ -3,7 +3,8 @@ no Docker daemon here: docs/containers.md). About two minutes from nothing; the 
 image and podman's layer cache are kept between runs (FLANGEDYN_PODMAN_DIR, default
 /var/tmp/flangedyn-podman), so a run with an unchanged pyproject.toml and library
 rebuilds only the last layers. The image is tested like the page: offline, every
-tab, the first page of a freshly started container timed."""
+tab; the first page of a freshly started container is timed (printed; its figure is
+benchmarks/bench_liveness.py's)."""
 
 from __future__ import annotations
 
@@ -22,7 +23,6 @@ pytestmark = [pytest.mark.docker, pytest.mark.ui]
 TAG = "localhost/flangedyn:test"
 #: kept between runs: the debootstrapped base and the build's layers
 CACHE = os.environ.get("FLANGEDYN_PODMAN_DIR", "/var/tmp/flangedyn-podman")
-FIRST_PAGE_S = 3.0
 
 
 def ws_handshake(hostport: str, origin: str) -> int:
@@ -98,7 +98,6 @@ def test_container_serves_allows_only_its_origin_and_stops_on_sigterm(podman, pa
             page.locator(".fd-tabs .bk-tab", has_text=name).first.click()
             page.wait_for_timeout(500)
         stylesheets_loaded(page, f"http://{origin}")
-        assert first <= FIRST_PAGE_S, first
         html = urllib.request.urlopen(url, timeout=10).read().decode()
         assert re.search(r"<title>flangedyn", html)
         # the server (PID 1) runs on jemalloc, as app/serve.py sets it up

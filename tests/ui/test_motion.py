@@ -40,7 +40,7 @@ FRAME_JS = """() => {
   }
   const dot = (n) => { const m = d.get_model_by_name(n); return [m.x, m.y]; };
   const bars = ['T', 'V1', 'V2', 'E'].map((c) => d.get_model_by_name('fd-energy-bar-' + c).top);
-  return {t: window.fdPlayer.t, frames: window.fdPlayer.frames, playing: window.fdPlayer.playing,
+  return {t: window.fdPlayer.t, mechanismT: window.fdPlayer.mechanismT, frames: window.fdPlayer.frames, playing: window.fdPlayer.playing,
           body: data('fd-src-mech-body'), springs: data('fd-src-mech-springs'),
           info: data('fd-src-mech-info'), bars, spans, figs,
           dots: {'u-theta': dot('fd-cursor-dot-u-theta'), delta: dot('fd-cursor-dot-delta')}};
@@ -77,7 +77,10 @@ def test_the_mechanism_moves_as_the_result_says_while_playing(page, server, cons
     assert seen[1]["t"] > seen[0]["t"] > 0  # it moves
     L = res.system.L
     for f in seen:
-        t, factor = f["t"], f["info"]["factor"][0]
+        # the mechanism is redrawn only when it moves by half a pixel: it shows the
+        # instant it was last drawn at, at most a frame or two before the player's
+        t, factor = f["mechanismT"], f["info"]["factor"][0]
+        assert 0 < t <= f["t"]
         u, th = at(res, t, res.u), at(res, t, res.theta)
         # the drawn body is the result's (u, θ) at the player's instant, exaggerated
         # by the stated factor (float32 data: a relative 1e-5 of the picture)

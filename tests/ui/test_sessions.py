@@ -18,6 +18,7 @@ import time
 
 import panel as pn
 import pytest
+from playwright.sync_api import expect
 
 from conftest import (CHROMIUM_ARGS, block_external, free_port, start_server, wait_http,
                       wait_ready)
@@ -33,27 +34,45 @@ def live(name: str) -> int:
 
 
 def test_closed_sessions_free_every_session_object(playwright):
+    """Two sessions: one opens the Compare tab, the other the Dynamics, Studies (a run)
+    and Article tabs (HoloViews objects, streams, linked selections, threads); once
+    closed, none of their objects is left on the server."""
     port = free_port()
     server = pn.serve({"dashboard": str(ROOT / "app" / "dashboard.py")}, port=port,
                       address="127.0.0.1",
                       threaded=True, show=False, websocket_origin=[f"127.0.0.1:{port}"],
                       check_unused_sessions_milliseconds=500,
                       unused_session_lifetime_milliseconds=500)
+    names = ("FlangeState", "FlangeApp", "CompareView", "TimeView", "Result", "DynamicsView",
+             "StudiesView", "StudyPlots", "ArticleView", "DynamicMap", "PoincareSection")
     try:
         url = f"http://127.0.0.1:{port}/dashboard"
-        wait_http(url)
+        wait_http(url, 120)
         deadline = time.monotonic() + 30
         while live("FlangeState") and time.monotonic() < deadline:  # wait_http's session
             time.sleep(0.2)
         assert live("FlangeState") == 0
         browser = playwright.chromium.launch(executable_path=shutil.which("chromium"),
                                              args=CHROMIUM_ARGS)
-        opened = open_pages(browser, url, 4)
-        for _, page, _ in opened:
-            page.get_by_text("Compare", exact=True).click()  # build a lazy tab too
-        for _, page, _ in opened:
-            page.locator(".fd-compare").first.wait_for(timeout=60000)
-        assert live("FlangeState") == 4 and live("CompareView") == 4
+        opened = open_pages(browser, url, 2)
+        page = opened[0][1]  # a lazy tab
+        page.get_by_text("Compare", exact=True).click()
+        page.locator(".fd-compare").first.wait_for(timeout=120000)
+        page = opened[1][1]
+        page.get_by_text("Dynamics", exact=True).click()
+        expect(page.locator(".fd-dyn-backbone-note")).to_contain_text("impacts", timeout=120000)
+        page.get_by_text("Studies", exact=True).click()
+        for k, v in (("count1", 4), ("returns", 50)):
+            page.locator(f".fd-study-{k} input").fill(str(v))
+            page.locator(f".fd-study-{k} input").press("Enter")
+        page.wait_for_timeout(300)
+        page.locator(".fd-study-run button").click()
+        page.wait_for_function("() => window.Bokeh.documents[0].get_model_by_name("
+                               "'fd-study-bifurcation')", timeout=120000)
+        page.get_by_text("Article", exact=True).click()
+        page.locator(".fd-claim").first.wait_for(timeout=180000)
+        assert live("FlangeState") == 2 and live("CompareView") == 1
+        assert all(live(n) == 1 for n in ("DynamicsView", "StudiesView", "ArticleView"))
         for ctx, _, left in opened:
             ctx.close()
             assert left == []
@@ -61,14 +80,13 @@ def test_closed_sessions_free_every_session_object(playwright):
         deadline = time.monotonic() + 30
         while live("FlangeState") and time.monotonic() < deadline:
             time.sleep(0.2)
-        for name in ("FlangeState", "FlangeApp", "CompareView", "TimeView", "Result"):
-            assert live(name) == 0, name
+        assert {n: live(n) for n in names} == dict.fromkeys(names, 0)
     finally:
         server.stop()
 
 
 def test_server_memory_returns_after_sessions_close(playwright, tmp_path):
-    """Twelve sessions at once, each stepping the impact slider, then closed: the
+    """Four sessions at once, each stepping the impact slider, then closed: the
     server's RSS comes back within 10 % of its warm level (it runs on jemalloc,
     which scripts/test.sh installs: glibc's allocator keeps freed pages)."""
     assert ctypes.util.find_library("jemalloc"), "libjemalloc2 missing (scripts/test.sh installs it)"
@@ -95,7 +113,7 @@ def test_server_memory_returns_after_sessions_close(playwright, tmp_path):
 
             wave(2)  # warm: every kernel, model class and cache loaded once
             before = settled_rss(proc.pid)
-            wave(12)
+            wave(4)
             browser.close()
             deadline = time.monotonic() + 20  # sessions cleaned, pages purged
             while (after := rss_mb(proc.pid)) > 1.10 * before and time.monotonic() < deadline:

@@ -1,0 +1,168 @@
+"""A fresh server (app/serve.py, as the image runs it): its first page, and /liveness
+while the attack URLs are hammered (issue 12).
+
+Run: ``python benchmarks/bench_liveness.py [--seconds 25]``
+
+Two figures, each with its baseline measured in the same run:
+
+- the first page of the fresh server (a browser with nothing cached: the time until
+  the figures show the result of the controls) against the same page a second time
+  (warm: what a later visitor waits). Goal: the first page within 3 s.
+- /liveness, asked every 50 ms: its p95 while two clients request the attack URLs
+  over and over (a browser loading the pages, plain GETs that make a session each)
+  against its p95 on the idle server. Goal: p95 under attack within 100 ms. The
+  server's resident memory before, at its peak and after is printed beside it.
+
+tests/ui/test_safety.py checks what must hold whatever the machine's speed (every
+attack page refused with a message, no answer held for seconds, no traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import pathlib
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import urllib.request
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path[:0] = [str(ROOT / "scripts"), str(ROOT / "tests"), str(ROOT / "tests" / "ui")]
+
+from browser import CHROMIUM_ARGS, free_port, rss_mb  # noqa: E402
+from conftest import block_external, open_app, start_server, wait_ready  # noqa: E402
+from test_safety import ATTACKS  # noqa: E402
+
+FIRST_PAGE_GOAL_S = 3.0
+LIVENESS_GOAL_MS = 100.0
+
+
+def liveness_ms(base: str) -> float:
+    t = time.perf_counter()
+    with urllib.request.urlopen(base + "/liveness", timeout=120) as r:
+        r.read()
+    return (time.perf_counter() - t) * 1e3
+
+
+def p95(xs: list[float]) -> float:
+    xs = sorted(xs)
+    return xs[int(0.95 * (len(xs) - 1))]
+
+
+def sample(base: str, pid: int, seconds: float) -> tuple[list[float], float]:
+    lat, peak, end = [], rss_mb(pid), time.monotonic() + seconds
+    while time.monotonic() < end:
+        lat.append(liveness_ms(base))
+        peak = max(peak, rss_mb(pid))
+        time.sleep(0.05)
+    return lat, peak
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--seconds", type=float, default=25.0, help="each liveness sample [s]")
+    args = ap.parse_args(argv)
+    from playwright.sync_api import sync_playwright
+
+    port = free_port()
+    base = f"http://127.0.0.1:{port}"
+    log_path = pathlib.Path(tempfile.mkdtemp()) / "panel.log"
+    with open(log_path, "w") as log, sync_playwright() as p:
+        t_start = time.monotonic()
+        proc = start_server(port, log)
+        try:
+            wait_ready(base, proc, log_path)
+            print(f"server start (warm-up included) to /liveness: {time.monotonic() - t_start:.1f} s")
+            browser = p.chromium.launch(executable_path=shutil.which("chromium"),
+                                        args=CHROMIUM_ARGS)
+            pages = []
+            for _ in range(2):
+                ctx = browser.new_context()  # nothing cached
+                block_external(ctx)
+                page = ctx.new_page()
+                t0 = time.monotonic()
+                open_app(page, base + "/dashboard")
+                pages.append(time.monotonic() - t0)
+                ctx.close()
+            first, warm = pages
+            print(f"first page of the fresh server {first:.2f} s; the second (baseline) "
+                  f"{warm:.2f} s; ratio {first / warm:.2f}x (goal: first <= "
+                  f"{FIRST_PAGE_GOAL_S:g} s: {'met' if first <= FIRST_PAGE_GOAL_S else 'NOT met'})")
+
+            idle, _ = sample(base, proc.pid, min(args.seconds, 10.0))
+            stop = threading.Event()
+            count = [0]
+
+            def browser_hammer():
+                ctx = browser.new_context()
+                block_external(ctx)
+                i = 0
+                while not stop.is_set():
+                    page = ctx.new_page()
+                    try:
+                        page.goto(base + "/dashboard" + ATTACKS[i % 2], timeout=30000)
+                        page.locator(".fd-message").wait_for(timeout=30000)
+                        count[0] += 1
+                    except Exception:
+                        pass
+                    finally:
+                        page.close()
+                    i += 1
+
+            def get_hammer():
+                i = 0
+                while not stop.is_set():
+                    try:
+                        urllib.request.urlopen(base + "/dashboard" + ATTACKS[i % 2],
+                                               timeout=60).read()
+                        count[0] += 1
+                    except OSError:
+                        pass
+                    i += 1
+
+            before = rss_mb(proc.pid)
+            # playwright's sync API is bound to its thread: the browser hammer runs
+            # here, between liveness samples, through a second thread of GETs
+            threads = [threading.Thread(target=get_hammer, daemon=True)]
+            for t in threads:
+                t.start()
+            lat, peak = [], before
+            sampler_done = threading.Event()
+
+            def sampler():
+                nonlocal lat, peak
+                time.sleep(2.0)
+                lat, peak = sample(base, proc.pid, args.seconds)
+                sampler_done.set()
+                stop.set()
+            s = threading.Thread(target=sampler, daemon=True)
+            s.start()
+            browser_hammer()
+            s.join()
+            for t in threads:
+                t.join(60)
+            after = rss_mb(proc.pid)
+            browser.close()
+            idle95, att95 = p95(idle), p95(lat)
+            print(f"/liveness idle (baseline): n={len(idle)} median {statistics.median(idle):.1f} ms, "
+                  f"p95 {idle95:.1f} ms")
+            print(f"/liveness under attack: n={len(lat)} median {statistics.median(lat):.1f} ms, "
+                  f"p95 {att95:.1f} ms, max {max(lat):.1f} ms; ratio p95 {att95 / idle95:.1f}x "
+                  f"the idle one; {count[0]} attack requests (goal: p95 <= {LIVENESS_GOAL_MS:g} ms: "
+                  f"{'met' if att95 <= LIVENESS_GOAL_MS else 'NOT met'})")
+            print(f"server RSS {before:.0f} MB before the attack, {peak:.0f} MB peak, "
+                  f"{after:.0f} MB after")
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+
+
+if __name__ == "__main__":
+    main()
