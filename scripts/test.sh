@@ -19,6 +19,14 @@ if [ ${#need[@]} -gt 0 ]; then
     || { apt-get update -qq && apt-get install -y -qq "${need[@]}"; }
 fi
 
+# the Docker image (tests/ui/test_docker.py) is built beside the install and the
+# first tests: mostly downloads (a debootstrapped base, the image's own pip
+# install). The test waits for it; its log is in $FLANGEDYN_IMAGE_BUILD/log.
+export FLANGEDYN_PODMAN_DIR=${FLANGEDYN_PODMAN_DIR:-/var/tmp/flangedyn-podman}
+export FLANGEDYN_IMAGE_BUILD=$(mktemp -d /tmp/flangedyn-image.XXXXXX)
+( bash scripts/container.sh build localhost/flangedyn:test >"$FLANGEDYN_IMAGE_BUILD/log" 2>&1
+  echo $? >"$FLANGEDYN_IMAGE_BUILD/rc" ) &
+
 # the project and its test extras in a virtual environment of its own
 [ -x .venv/bin/python ] || python3 -m venv .venv
 .venv/bin/python -m pip install -q -e ".[test]"
@@ -26,4 +34,6 @@ fi
 # warm-up) waits for the kernels to compile
 .venv/bin/python -c "import flangedyn; print('JIT warm-up', round(flangedyn.warmup(), 2), 's')"
 
-exec .venv/bin/python -m pytest "$@"
+# two workers (2 cores): a file stays on one worker (its module fixtures: one
+# server, one image); CPU-bound tests share the cores, browser tests overlap waits
+exec .venv/bin/python -m pytest -n 2 --dist loadfile "$@"

@@ -9,6 +9,7 @@ benchmarks/bench_liveness.py's)."""
 from __future__ import annotations
 
 import os
+import pathlib
 import re
 import subprocess
 import time
@@ -41,9 +42,18 @@ def ws_handshake(hostport: str, origin: str) -> int:
 def podman():
     env = {**os.environ, "FLANGEDYN_PODMAN_DIR": CACHE}
     script = str(ROOT / "scripts" / "container.sh")
-    build = subprocess.run([script, "build", TAG], cwd=ROOT, env=env, capture_output=True,
-                           text=True, timeout=900)
-    assert build.returncode == 0, build.stdout[-3000:] + build.stderr[-3000:]
+    started = os.environ.get("FLANGEDYN_IMAGE_BUILD")
+    if started:  # scripts/test.sh started the build beside the install: wait for it
+        rc, log = pathlib.Path(started, "rc"), pathlib.Path(started, "log")
+        end = time.monotonic() + 900
+        while not rc.exists():
+            assert time.monotonic() < end, "the image build started by scripts/test.sh never ended"
+            time.sleep(1)
+        assert rc.read_text().strip() == "0", log.read_text()[-6000:]
+    else:
+        build = subprocess.run([script, "build", TAG], cwd=ROOT, env=env,
+                               capture_output=True, text=True, timeout=900)
+        assert build.returncode == 0, build.stdout[-3000:] + build.stderr[-3000:]
 
     def pm(*args, **kw):
         return subprocess.run([script, "podman", *args], cwd=ROOT, env=env,
