@@ -36,4 +36,4 @@ export FLANGEDYN_IMAGE_BUILD=$(mktemp -d /tmp/flangedyn-image.XXXXXX)
 
 # two workers (2 cores): a file stays on one worker (its module fixtures: one
 # server, one image); CPU-bound tests share the cores, browser tests overlap waits
-exec .venv/bin/python -m pytest -n 2 --dist loadfile "$@"
+exec .venv/bin/python -m pytest -n 2 --dist loadfile --durations=25 "$@"
