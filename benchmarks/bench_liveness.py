@@ -35,7 +35,7 @@ sys.path[:0] = [str(ROOT / "scripts"), str(ROOT / "tests"), str(ROOT / "tests" /
 
 from browser import CHROMIUM_ARGS, free_port, rss_mb  # noqa: E402
 from conftest import block_external, open_app, start_server, wait_ready  # noqa: E402
-from test_safety import ATTACKS  # noqa: E402
+from test_safety import hammer_gets, hammer_pages  # noqa: E402
 
 FIRST_PAGE_GOAL_S = 3.0
 LIVENESS_GOAL_MS = 100.0
@@ -95,53 +95,26 @@ def main(argv=None) -> None:
 
             idle, _ = sample(base, proc.pid, min(args.seconds, 10.0))
             stop = threading.Event()
-            count = [0]
-
-            def browser_hammer():
-                ctx = browser.new_context()
-                block_external(ctx)
-                i = 0
-                while not stop.is_set():
-                    page = ctx.new_page()
-                    try:
-                        page.goto(base + "/dashboard" + ATTACKS[i % 2], timeout=30000)
-                        page.locator(".fd-message").wait_for(timeout=30000)
-                        count[0] += 1
-                    except Exception:
-                        pass
-                    finally:
-                        page.close()
-                    i += 1
-
-            def get_hammer():
-                i = 0
-                while not stop.is_set():
-                    try:
-                        urllib.request.urlopen(base + "/dashboard" + ATTACKS[i % 2],
-                                               timeout=60).read()
-                        count[0] += 1
-                    except OSError:
-                        pass
-                    i += 1
+            counts, errors = {"loads": 0, "refused": 0}, []
+            url = base + "/dashboard"
 
             before = rss_mb(proc.pid)
-            # playwright's sync API is bound to its thread: the browser hammer runs
-            # here, between liveness samples, through a second thread of GETs
-            threads = [threading.Thread(target=get_hammer, daemon=True)]
+            # playwright's sync API is bound to its thread: the browser hammer runs in
+            # this one; the GETs and the /liveness sampler in two others
+            threads = [threading.Thread(target=hammer_gets, args=(url, stop, counts, errors),
+                                        daemon=True)]
             for t in threads:
                 t.start()
             lat, peak = [], before
-            sampler_done = threading.Event()
 
             def sampler():
                 nonlocal lat, peak
                 time.sleep(2.0)
                 lat, peak = sample(base, proc.pid, args.seconds)
-                sampler_done.set()
                 stop.set()
             s = threading.Thread(target=sampler, daemon=True)
             s.start()
-            browser_hammer()
+            hammer_pages(browser, url, stop, counts, errors)
             s.join()
             for t in threads:
                 t.join(60)
@@ -152,7 +125,8 @@ def main(argv=None) -> None:
                   f"p95 {idle95:.1f} ms")
             print(f"/liveness under attack: n={len(lat)} median {statistics.median(lat):.1f} ms, "
                   f"p95 {att95:.1f} ms, max {max(lat):.1f} ms; ratio p95 {att95 / idle95:.1f}x "
-                  f"the idle one; {count[0]} attack requests (goal: p95 <= {LIVENESS_GOAL_MS:g} ms: "
+                  f"the idle one; {counts['loads']} attack requests, {counts['refused']} pages refused, "
+                  f"{len(errors)} errors (goal: p95 <= {LIVENESS_GOAL_MS:g} ms: "
                   f"{'met' if att95 <= LIVENESS_GOAL_MS else 'NOT met'})")
             print(f"server RSS {before:.0f} MB before the attack, {peak:.0f} MB peak, "
                   f"{after:.0f} MB after")

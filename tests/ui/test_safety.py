@@ -37,6 +37,43 @@ ATTACKS = ["?preset=custom&model=bilinear&a=1e15&b=1e15&t_end=120&n_points=20000
 LIVENESS_MAX_S = 5.0
 
 
+#: what an attack page says (the alert's text is in its shadow root: expect() reads it)
+REFUSED = re.compile("must be from 2 to|over this limit of")
+
+
+def hammer_pages(browser, url: str, stop, counts: dict, errors: list) -> None:
+    """Load the attack URLs one after the other in a fresh offline context of
+    ``browser`` until ``stop`` is set; each page must say it refused the URL."""
+    ctx = browser.new_context()
+    block_external(ctx)
+    i = 0
+    while not stop.is_set():
+        page = ctx.new_page()
+        try:
+            page.goto(url + ATTACKS[i % 2], timeout=30000)
+            expect(page.locator(".fd-message")).to_contain_text(REFUSED, timeout=30000)
+            counts["refused"] += 1
+            counts["loads"] += 1
+        except Exception as e:  # recorded: a page that never came is a failure
+            errors.append(f"{type(e).__name__}: {str(e)[:160]}")
+        finally:
+            page.close()
+        i += 1
+    ctx.close()
+
+
+def hammer_gets(url: str, stop, counts: dict, errors: list) -> None:
+    """GET the attack URLs (a session built each time) until ``stop`` is set."""
+    i = 0
+    while not stop.is_set():
+        try:
+            urllib.request.urlopen(url + ATTACKS[i % 2], timeout=60).read()
+            counts["loads"] += 1
+        except OSError as e:
+            errors.append(f"GET: {e}")
+        i += 1
+
+
 @pytest.fixture(scope="module")
 def fresh(tmp_path_factory):
     """A server started for this module: nothing has visited it yet."""
@@ -87,51 +124,26 @@ def test_liveness_answers_while_the_attack_urls_are_hammered(fresh):
     70 s and take the server from 270 MB to 3.7 GB.)"""
     base, pid = fresh["base"], fresh["proc"].pid
     stop = threading.Event()
-    loads, refusals, errors = [0], [0], []
-    refused = re.compile("must be from 2 to|over this limit of")
+    counts, errors = {"loads": 0, "refused": 0}, []
 
     def browser_hammer():
         with sync_playwright() as p:
             b = p.chromium.launch(executable_path=shutil.which("chromium"), args=CHROMIUM_ARGS)
-            ctx = b.new_context()
-            block_external(ctx)
-            i = 0
-            while not stop.is_set():
-                page = ctx.new_page()
-                try:
-                    page.goto(fresh["url"] + ATTACKS[i % 2], timeout=30000)
-                    # the alert's text is in its shadow root: expect() reads it there
-                    expect(page.locator(".fd-message")).to_contain_text(refused,
-                                                                       timeout=30000)
-                    refusals[0] += 1
-                    loads[0] += 1
-                except Exception as e:  # recorded: a page that never came is a failure
-                    errors.append(f"{type(e).__name__}: {str(e)[:160]}")
-                finally:
-                    page.close()
-                i += 1
+            hammer_pages(b, fresh["url"], stop, counts, errors)
             b.close()
-
-    def get_hammer():
-        i = 0
-        while not stop.is_set():
-            try:
-                urllib.request.urlopen(fresh["url"] + ATTACKS[i % 2], timeout=60).read()
-                loads[0] += 1
-            except OSError as e:
-                errors.append(f"GET: {e}")
-            i += 1
 
     _liveness_s(base)
     before = rss_mb(pid)
-    threads = [threading.Thread(target=f, daemon=True) for f in (browser_hammer, get_hammer)]
+    threads = [threading.Thread(target=browser_hammer, daemon=True),
+               threading.Thread(target=hammer_gets, args=(fresh["url"], stop, counts, errors),
+                                daemon=True)]
     for t in threads:
         t.start()
     try:
         time.sleep(2)  # the attack under way
         lat, peak = [], before
         end = time.monotonic() + 10
-        while time.monotonic() < end or refusals[0] < 2:
+        while time.monotonic() < end or counts["refused"] < 2:
             lat.append(_liveness_s(base))
             peak = max(peak, rss_mb(pid))
             time.sleep(0.05)
@@ -143,11 +155,11 @@ def test_liveness_answers_while_the_attack_urls_are_hammered(fresh):
     after = rss_mb(pid)
     lat.sort()
     print(f"/liveness under attack: n={len(lat)} median {1e3 * statistics.median(lat):.1f} ms, "
-          f"max {1e3 * lat[-1]:.1f} ms; {loads[0]} attack requests ({refusals[0]} pages "
+          f"max {1e3 * lat[-1]:.1f} ms; {counts['loads']} attack requests ({counts['refused']} pages "
           f"refused in the page); server RSS {before:.0f} MB before, {peak:.0f} MB peak, "
           f"{after:.0f} MB after")
     assert errors == [], errors[:5]
-    assert refusals[0] >= 2
+    assert counts["refused"] >= 2
     assert our_tracebacks(fresh["log"].read_text()) == []
     assert lat[-1] <= LIVENESS_MAX_S, lat[-10:]
     assert peak - before < 400, (before, peak)
