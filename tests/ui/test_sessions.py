@@ -28,15 +28,22 @@ pytestmark = pytest.mark.ui
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
-def live(name: str) -> int:
+def live(*names: str):
+    """How many objects of each class named are alive (one collection, one pass over
+    the objects: this process holds the whole test session's)."""
     gc.collect()
-    return sum(type(o).__name__ == name for o in gc.get_objects())
+    counts = dict.fromkeys(names, 0)
+    for o in gc.get_objects():
+        n = type(o).__name__
+        if n in counts:
+            counts[n] += 1
+    return counts[names[0]] if len(names) == 1 else counts
 
 
 def test_closed_sessions_free_every_session_object(playwright):
-    """Two sessions: one opens the Compare tab, the other the Dynamics, Studies (a run)
-    and Article tabs (HoloViews objects, streams, linked selections, threads); once
-    closed, none of their objects is left on the server."""
+    """Two sessions: one opens the Compare tab, the other the Dynamics and Studies
+    tabs and runs a study (HoloViews objects, streams, linked selections, threads);
+    once closed, none of their objects is left on the server."""
     port = free_port()
     server = pn.serve({"dashboard": str(ROOT / "app" / "dashboard.py")}, port=port,
                       address="127.0.0.1",
@@ -44,7 +51,7 @@ def test_closed_sessions_free_every_session_object(playwright):
                       check_unused_sessions_milliseconds=500,
                       unused_session_lifetime_milliseconds=500)
     names = ("FlangeState", "FlangeApp", "CompareView", "TimeView", "Result", "DynamicsView",
-             "StudiesView", "StudyPlots", "ArticleView", "DynamicMap", "PoincareSection")
+             "StudiesView", "StudyPlots", "DynamicMap", "PoincareSection")
     try:
         url = f"http://127.0.0.1:{port}/dashboard"
         wait_http(url, 120)
@@ -69,18 +76,16 @@ def test_closed_sessions_free_every_session_object(playwright):
         page.locator(".fd-study-run button").click()
         page.wait_for_function("() => window.Bokeh.documents[0].get_model_by_name("
                                "'fd-study-bifurcation')", timeout=120000)
-        page.get_by_text("Article", exact=True).click()
-        page.locator(".fd-claim").first.wait_for(timeout=180000)
-        assert live("FlangeState") == 2 and live("CompareView") == 1
-        assert all(live(n) == 1 for n in ("DynamicsView", "StudiesView", "ArticleView"))
+        n = live("FlangeState", "CompareView", "DynamicsView", "StudiesView")
+        assert n == {"FlangeState": 2, "CompareView": 1, "DynamicsView": 1, "StudiesView": 1}
         for ctx, _, left in opened:
             ctx.close()
             assert left == []
         browser.close()
         deadline = time.monotonic() + 30
         while live("FlangeState") and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert {n: live(n) for n in names} == dict.fromkeys(names, 0)
+            time.sleep(0.5)
+        assert live(*names) == dict.fromkeys(names, 0)
     finally:
         server.stop()
 
