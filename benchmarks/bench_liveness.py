@@ -31,7 +31,7 @@ import time
 import urllib.request
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path[:0] = [str(ROOT / "scripts"), str(ROOT / "tests"), str(ROOT / "tests" / "ui")]
+sys.path[:0] = [str(ROOT / "scripts"), str(ROOT / "tests" / "ui"), str(ROOT / "tests")]
 
 from browser import CHROMIUM_ARGS, free_port, rss_mb  # noqa: E402
 from conftest import block_external, open_app, start_server, wait_ready  # noqa: E402
