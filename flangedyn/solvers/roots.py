@@ -10,6 +10,12 @@ close together) is still caught; each root is then polished by a safeguarded
 Newton iteration until the bracket is a few ulps wide.
 """
 
+# numba's on-disk cache of a kernel checks only its own file: modal.propagate and
+# damped.propagate inline `evaluate`, `segment` and `switch` from here, so after an
+# edit of this file clear their caches (find flangedyn -name "*.nb[ic]" -delete).
+# `polish` and `first_exit` are plain calls: IR-inlining them into both propagates
+# took the JIT warm-up from 18 s to 98 s.
+
 from __future__ import annotations
 
 import math
