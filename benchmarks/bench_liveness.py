@@ -23,7 +23,6 @@ import argparse
 import pathlib
 import shutil
 import statistics
-import subprocess
 import sys
 import tempfile
 import threading
@@ -33,7 +32,7 @@ import urllib.request
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "scripts"), str(ROOT / "tests" / "ui"), str(ROOT / "tests")]
 
-from browser import CHROMIUM_ARGS, free_port, rss_mb  # noqa: E402
+from browser import CHROMIUM_ARGS, free_port, rss_mb, stop_server  # noqa: E402
 from conftest import block_external, open_app, start_server, wait_ready  # noqa: E402
 from test_safety import hammer_gets, hammer_pages  # noqa: E402
 
@@ -131,11 +130,7 @@ def main(argv=None) -> None:
             print(f"server RSS {before:.0f} MB before the attack, {peak:.0f} MB peak, "
                   f"{after:.0f} MB after")
         finally:
-            proc.terminate()
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+            stop_server(proc)
 
 
 if __name__ == "__main__":

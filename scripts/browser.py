@@ -5,6 +5,7 @@ launch flags, a free port, waiting for the server, the server's memory. Used by 
 from __future__ import annotations
 
 import socket
+import subprocess
 import time
 import urllib.request
 
@@ -39,3 +40,12 @@ def wait_http(url: str, timeout: float = 60.0) -> None:
         except OSError:
             time.sleep(0.1)
     raise RuntimeError(f"{url} did not answer within {timeout} s")
+
+
+def stop_server(proc: subprocess.Popen, timeout: float = 10.0) -> None:
+    """Stop a server started with subprocess: SIGTERM, then SIGKILL if it lingers."""
+    proc.terminate()
+    try:
+        proc.wait(timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()

@@ -43,7 +43,8 @@ def test_near_a_quadratic_barrier_the_scaled_drift_is_up_to_5x_smaller(name, for
         assert r.energy_drift == pytest.approx(literal(r) / ratio, rel=1e-12)
         assert r.energy_drift <= r.energy_drift_over_e0
         # the documented bound for a quadratic law that has not passed its barrier
-        assert 1 - 1e-12 <= ratio <= 5 * (1 + 1e-9)
+        assert ratio >= 1 - 1e-12, ratio
+        assert ratio <= 5 * (1 + 1e-9), ratio
         # the summary's headline figure is the literal one, the scale beside it
         info = summary(r, predictability_horizon=False)
         assert info["energy_drift_over_E0"] == pytest.approx(literal(r), rel=1e-12)
@@ -74,4 +75,6 @@ def test_article_cubic_scale_is_within_its_documented_bound(formulation, bound):
     for theta_dot0 in (0.5, 5.0, 50.0, 500.0):
         r = fd.simulate(s, theta_dot0=theta_dot0)
         assert r.ok
-        assert 1 - 1e-12 <= r.energy_scale / r.energy0 <= terms_over_v * (1 + 1e-9)
+        scale = r.energy_scale / r.energy0
+        assert scale >= 1 - 1e-12, scale
+        assert scale <= terms_over_v * (1 + 1e-9), (scale, terms_over_v)

@@ -19,7 +19,7 @@ sys.path.insert(0, str(ROOT / "scripts"))
 # process, which finds it where `python -m panel serve` in the repository does
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
-from browser import CHROMIUM_ARGS, free_port, wait_http  # noqa: E402,F401
+from browser import CHROMIUM_ARGS, free_port, stop_server, wait_http  # noqa: E402,F401
 
 # a page waits on a condition, never a fixed time; on a loaded 2-core machine a
 # condition can take longer than Playwright's default 5 s to come true
@@ -66,11 +66,7 @@ def server(tmp_path_factory):
         yield {"url": url, "proc": proc, "port": port, "log": log_path}
     finally:
         log.close()
-        proc.terminate()
-        try:
-            proc.wait(10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        stop_server(proc)
 
 
 @pytest.fixture(scope="session")
@@ -199,3 +195,15 @@ def figure_data(page, name):
     """Each renderer of the figure ``name`` (HoloViews plots are named by a hook): its
     glyph type and its source's columns, as the browser has them; None if absent."""
     return page.evaluate(JS_FIGURE, name)
+
+
+def step_impact(page, timeout: float = 20000) -> None:
+    """One keyboard step of the θ̇0 slider, then until the page holds the newer
+    response (a higher generation tag on the response source)."""
+    g = generation(page)
+    handle = page.locator(".fd-theta_dot0 .noUi-handle")
+    handle.focus()
+    handle.press("ArrowRight")
+    page.wait_for_function(
+        "(g) => { const m = window.Bokeh.documents[0].get_model_by_name('fd-src-time');"
+        " return m && m.tags.length && m.tags[0] > g; }", arg=g, timeout=timeout)

@@ -11,7 +11,7 @@ import subprocess
 
 import pytest
 
-from conftest import block_external, free_port, generation, open_app, source
+from conftest import block_external, free_port, open_app, source, step_impact
 
 pytestmark = pytest.mark.ui
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -65,13 +65,7 @@ def cluster(tmp_path):
 
 def _step(page):
     before = source(page, "fd-src-time")["data"]
-    g = generation(page)
-    handle = page.locator(".fd-theta_dot0 .noUi-handle")
-    handle.focus()
-    handle.press("ArrowRight")
-    page.wait_for_function(
-        "(g) => { const m = window.Bokeh.documents[0].get_model_by_name('fd-src-time');"
-        " return m.tags.length && m.tags[0] > g; }", arg=g, timeout=20000)
+    step_impact(page, timeout=20000)
     after = source(page, "fd-src-time")["data"]
     amp = lambda d: max(abs(x) for x in d["Ltheta"])  # noqa: E731
     # linear springs: the rotation amplitude is proportional to θ̇0 (1.0 -> 1.1)

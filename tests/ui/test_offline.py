@@ -11,7 +11,7 @@ import time
 import pytest
 from playwright.sync_api import expect
 
-from conftest import generation, open_app, wait_settled
+from conftest import open_app, step_impact, wait_settled
 
 pytestmark = pytest.mark.ui
 
@@ -67,13 +67,7 @@ def test_every_tab_and_interaction_stays_on_the_server_and_is_styled(page, serve
     assert primary not in ("", "rgba(0, 0, 0, 0)", "rgb(239, 239, 239)"), primary
 
     # interactions on the Response tab: a slider step, a model, a refused value
-    g = generation(page)
-    handle = page.locator(".fd-theta_dot0 .noUi-handle")
-    handle.focus()
-    handle.press("ArrowRight")
-    page.wait_for_function(
-        "(g) => { const m = window.Bokeh.documents[0].get_model_by_name('fd-src-time');"
-        " return m.tags.length && m.tags[0] > g; }", arg=g, timeout=15000)
+    step_impact(page, timeout=15000)
     page.locator(".fd-model select").select_option("cubic")
     wait_settled(page)
     box = page.locator(".fd-J-entry input")

@@ -13,7 +13,6 @@ import os
 import re
 import shutil
 import statistics
-import subprocess
 import threading
 import time
 import urllib.request
@@ -21,9 +20,9 @@ import urllib.request
 import pytest
 from playwright.sync_api import expect, sync_playwright
 
-from browser import rss_mb
-from conftest import (CHROMIUM_ARGS, block_external, free_port, generation, open_app,
-                      our_tracebacks, source, start_server, wait_ready)
+from browser import rss_mb, stop_server
+from conftest import (CHROMIUM_ARGS, block_external, free_port, open_app,
+                      our_tracebacks, source, start_server, step_impact, wait_ready)
 
 pytestmark = pytest.mark.ui
 
@@ -86,11 +85,7 @@ def fresh(tmp_path_factory):
             wait_ready(base, proc, log_path)
             yield {"base": base, "url": base + "/dashboard", "proc": proc, "log": log_path}
         finally:
-            proc.terminate()
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+            stop_server(proc)
 
 
 def test_the_first_page_of_a_fresh_server_needs_no_compilation(fresh, browser):
@@ -235,13 +230,7 @@ def test_an_upload_that_is_no_csv_is_one_message_and_nothing_in_the_log(
     expect(page.locator(css)).to_contain_text("too large", timeout=20000)
     if where != "Response":
         page.get_by_text("Response", exact=True).click()
-    g = generation(page)
-    handle = page.locator(".fd-theta_dot0 .noUi-handle")
-    handle.focus()
-    handle.press("ArrowRight")
-    page.wait_for_function(
-        "(g) => { const m = window.Bokeh.documents[0].get_model_by_name('fd-src-time');"
-        " return m && m.tags.length && m.tags[0] > g; }", arg=g, timeout=15000)
+    step_impact(page, timeout=15000)
     log = server["log"].read_text(errors="replace")
     assert our_tracebacks(log) == [] and "_csv.Error" not in log
     assert "FDSECRET" not in log  # no upload's bytes in the log

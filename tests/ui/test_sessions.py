@@ -13,7 +13,6 @@ import ctypes.util
 import gc
 import pathlib
 import shutil
-import subprocess
 import time
 
 import panel as pn
@@ -22,7 +21,7 @@ from playwright.sync_api import expect
 
 from conftest import (CHROMIUM_ARGS, block_external, free_port, start_server, wait_http,
                       wait_ready)
-from browser import rss_mb
+from browser import rss_mb, stop_server
 
 pytestmark = pytest.mark.ui
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -126,11 +125,7 @@ def test_server_memory_returns_after_sessions_close(playwright, tmp_path):
             print(f"server RSS {before:.0f} MB -> {after:.0f} MB")
             assert after <= 1.10 * before, (before, after)
         finally:
-            proc.terminate()
-            try:
-                proc.wait(10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
+            stop_server(proc)
 
 
 def open_pages(browser, url: str, n: int) -> list:
