@@ -457,11 +457,11 @@ class DynamicsView(pn.viewable.Viewer):
                                 f"{c.seconds:.2g} s of solver work (motion up to "
                                 f"{c.frequency_hz:.3g} Hz), over this limit of "
                                 f"{PAGE_SECONDS:g} s: a smaller impact or a softer law")
-                        check_budget(c, t_end, seconds=PAGE_SECONDS)
+                        # the duration this tab looks over is the field above
+                        check_budget(c, t_end, seconds=PAGE_SECONDS,
+                                     duration="the duration above")
                 except ValueError as e:
-                    # the duration this tab looks over is the field above, not the case's t_end
-                    m = str(e).replace("lower t_end to", "lower the duration above to")
-                    self._later(lambda k=kind, m=m: self._refused(token, k, m))
+                    self._later(lambda k=kind, m=str(e): self._refused(token, k, m))
                     continue
                 self._say(token, f"computing {i} of {len(tasks)}: the {kind}…")
                 t0 = time.perf_counter()

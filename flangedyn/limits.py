@@ -92,9 +92,10 @@ def check_parameters(params) -> None:
 
 
 def check_budget(cost, t_end: float, *, seconds: float, points: int | None = None,
-                 knob: str = "") -> None:
+                 knob: str = "", duration: str = "t_end") -> None:
     """Refuse a run whose `estimate_cost` is over the budget, saying what to lower
-    (ValueError). ``knob`` names how the caller raises the budget, if it can."""
+    (ValueError). ``knob`` names how the caller raises the budget, if it can;
+    ``duration``, what the caller calls the run's duration."""
     raise_it = f", or raise {knob}" if knob else ""
     if points is not None and cost.points > points:
         raise ValueError(f"{cost.points} output points is over this limit of {points}: "
@@ -108,5 +109,5 @@ def check_budget(cost, t_end: float, *, seconds: float, points: int | None = Non
         raise ValueError(
             f"this run needs about {cost.seconds:.2g} s of solver work ({work}; motion up "
             f"to {cost.frequency_hz:.3g} Hz over {t_end:g} s), over this limit of "
-            f"{seconds:g} s: lower t_end to about {t_ok:.3g} s, or the stiffness or "
+            f"{seconds:g} s: lower {duration} to about {t_ok:.3g} s, or the stiffness or "
             f"impact{raise_it}")
