@@ -10,7 +10,7 @@ from playwright.sync_api import expect
 
 import flangedyn as fd
 from flangedyn.presets import PRESETS
-from conftest import figure_data, generation, open_app, our_tracebacks, source
+from conftest import figure_data, generation, open_app, our_tracebacks, source, wait_settled
 
 pytestmark = pytest.mark.ui
 
@@ -97,7 +97,11 @@ def test_url_round_trip_restores_the_state(page, server):
     g = generation(page)
     set_entry(page, ".fd-J-entry", 1234)
     wait_generation_above(page, g)
+    g = generation(page)
     page.locator(".fd-model select").select_option("quadratic")
+    # the URL follows the control at once; the data only when the quadratic run is in
+    wait_generation_above(page, g)
+    wait_settled(page)
     page.wait_for_function("() => location.search.includes('model=quadratic')")
     page.wait_for_function("() => location.search.includes('J=1234')")
     url = page.url
