@@ -1,8 +1,10 @@
 """flangedyn dashboard: wiring and template only.
 
-Serve from the repository root with ``python -m panel serve app/dashboard.py``
-(``-m`` puts the working directory, the repository, on the import path, where the
-``app`` package lives; the package is not installed) or ``python app/serve.py``.
+Serve from the repository root with ``python app/serve.py``: it runs
+``python -m panel serve app/dashboard.py`` (``-m`` puts the working directory, the
+repository, on the import path, where the ``app`` package lives; the package is not
+installed) with the server's options: the warm start, the limits, and the static
+route of assets/ that the page loads assets/bokeh-paint.js from.
 """
 
 from __future__ import annotations
@@ -34,12 +36,29 @@ from flangedyn.presets import PRESETS
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 ASSETS = ROOT / "assets"
 MIN_INTERVAL = 0.04  # s: at most ~25 recomputations a second while a slider is dragged
+#: Panel waits 50 ms (``Syncable._debounce``) before it processes a change that
+#: comes from the browser, gathering a burst into one; the controls here wait this
+#: long [ms] instead: a slider step's two messages (value, value_throttled) arrive
+#: within a few ms, and the bursts of a drag are gathered by `_schedule` itself
+CONTROL_DEBOUNCE_MS = 10
 #: the badge over figures that are not of the current controls (FlangeState.freshness)
 FRESHNESS = {"fresh": "",
              "computing": "computing… (the figures show the previous result)",
              "stale": "stale: showing the previous result (the values above were not run)"}
+#: A computation answered within this delay [s] shows no "computing" state: the
+#: badge's text waits for it in the browser (CSS; its data-freshness attribute says
+#: "computing" at once) and the figures are dimmed only after it, so a slider step
+#: neither flashes the page nor makes the browser restyle and repaint it twice.
+COMPUTING_DELAY_S = 0.3
 #: how the figures of a result that is not current are drawn
 DIMMED = {"opacity": "0.45"}
+#: The badge keeps its height whatever it says (an empty badge is one line high): a
+#: badge that grew and shrank at every step would make the browser lay out the whole
+#: Response tab again twice a step (Bokeh re-lays out a layout whose size changed)
+BADGE_CSS = (":host { min-height: 1.5em }"
+             f" .fd-freshness-badge[data-freshness='computing'] {{"
+             f" animation: fd-badge-show 0s linear {COMPUTING_DELAY_S}s both }}"
+             " @keyframes fd-badge-show { from { visibility: hidden } to { visibility: visible } }")
 
 MODEL_TEXT = """
 ### The model (article sections 4–5)
@@ -89,6 +108,8 @@ class FlangeApp(pn.viewable.Viewer):
         self._again = False    # ... and another request came in meanwhile
         self._doc = pn.state.curdoc
         self._last_done = 0.0
+        self._dimmed = False    # the figures are drawn dimmed (not of the controls)
+        self._dim_later = None  # the timeout that dims them if a computation takes long
         if self._doc is not None and self._doc.session_context is not None:
             st.scheduler = self._schedule
         src = response_source()
@@ -193,10 +214,14 @@ class FlangeApp(pn.viewable.Viewer):
         self.message = pn.pane.Alert("", alert_type="info", visible=False,
                                      css_classes=["fd-message"], sizing_mode="stretch_width")
         self.freshness = pn.pane.HTML(self._freshness_html(), css_classes=["fd-freshness"],
-                                      sizing_mode="stretch_width", margin=(0, 10))
+                                      sizing_mode="stretch_width", margin=(0, 10),
+                                      stylesheets=[BADGE_CSS])
         self.sidebar = [self.w_preset, self.w_model, *self.w_coeffs.values(),
                         self.w_formulation, self.formulation_help, *rows, self.w_uncouple,
                         self.coupling, self.init_card, self.dl_csv, self.dl_json]
+        for w in (*self.w_coeffs.values(), *(w for pair in self.w_sliders.values() for w in pair),
+                  *init, self.w_dd1, self.w_damping, self.w_t_end, self.w_n):
+            w._debounce = CONTROL_DEBOUNCE_MS
 
     def _coupling_html(self, *_):  # bound to m, J, L so it redraws with them
         ratio = self.state.coupling
@@ -228,10 +253,35 @@ class FlangeApp(pn.viewable.Viewer):
                 f"font-weight:bold'>{FRESHNESS[f]}</span>")
 
     def _show_freshness(self, *_):
-        """Figures that are not of the current controls are dimmed and say so."""
+        """Figures that are not of the current controls say so, and are dimmed: at
+        once when the values were refused, after COMPUTING_DELAY_S while computing."""
+        f = self.state.freshness
+        self.freshness.object = self._freshness_html()
+        if self._dim_later is not None:
+            try:
+                self._doc.remove_timeout_callback(self._dim_later)
+            except ValueError:  # it has run
+                pass
+            self._dim_later = None
+        if f == "computing" and self._doc is not None and self._doc.session_context is not None:
+            self._dim_later = self._doc.add_timeout_callback(
+                self._dim_if_computing, int(COMPUTING_DELAY_S * 1000))
+        else:
+            self._dim(f != "fresh")
+
+    def _dim_if_computing(self):
+        self._dim_later = None
+        if self.state.freshness == "computing":
+            self._dim(True)
+
+    def _dim(self, on: bool):
+        if on != self._dimmed:
+            self._dimmed = on
+            self._apply_dim()
+
+    def _apply_dim(self):
+        dim = DIMMED if self._dimmed else {k: "1" for k in DIMMED}
         with pn.io.hold(self._doc):
-            self.freshness.object = self._freshness_html()
-            dim = DIMMED if self.state.freshness != "fresh" else {k: "1" for k in DIMMED}
             parts = getattr(self, "_parts", {})
             for view in (parts.get("planes"), self.summary.pane, self.time_view.__panel__(),
                          self.energy.__panel__()):
@@ -365,6 +415,7 @@ class FlangeApp(pn.viewable.Viewer):
                              sizing_mode="stretch_width")}
         response = self._response = pn.Column(sizing_mode="stretch_width")
         self._arrange()
+        self._apply_dim()  # dimmed already if the values were refused before this
         # The other tabs are built when first opened (most sessions never open
         # them: less memory per session, a faster first render); dynamic: a tab is
         # only rendered while shown. Compare computes only while it is shown.
@@ -437,7 +488,10 @@ def serve_app():
 
 
 # filedropper: the uploads (app/upload.py), whose scripts the page loads from the start
-pn.extension("filedropper", "mathjax", notifications=False, sizing_mode="stretch_width")
+# assets/bokeh-paint.js: BokehJS without its CSS lookups of plot styles (the server
+# serves assets/ at fd-assets, app/serve.py); a page served otherwise does without
+pn.extension("filedropper", "mathjax", notifications=False, sizing_mode="stretch_width",
+             js_files={"fd_bokeh_paint": "fd-assets/bokeh-paint.js"})
 
 if pn.state.served:
     serve_app().servable()

@@ -365,8 +365,14 @@ class SummaryView(pn.viewable.Viewer):
         self.modes = pn.pane.HTML("", css_classes=["fd-modes-pane"], sizing_mode="stretch_width")
         self._layout = pn.Column(self.pane, self.modes, sizing_mode="stretch_width")
         self._shown = None  # the (result, generation) on show
-        # a refused or pending request: the status line says the result is stale
-        self.state.param.watch(lambda e: self._shown and self.update(*self._shown), "freshness")
+        # refused values: the status line says the result shown is stale (until a
+        # new result is drawn). A pending request changes nothing here: the badge
+        # above says "computing" if it takes long (app/dashboard.py)
+        self.state.param.watch(self._freshness_changed, "freshness")
+
+    def _freshness_changed(self, event):
+        if self._shown and event.new == "stale":
+            self.update(*self._shown)
 
     def update(self, res, generation):
         self._shown = (res, generation)
@@ -391,9 +397,8 @@ class SummaryView(pn.viewable.Viewer):
         mx = info["max_abs"]
         status_color = {"ok": "#1a7f37"}.get(res.status, "#b35900")
         status = res.status
-        if self.state.freshness != "fresh":  # never "ok" for values that were not run
-            status, status_color = {"computing": "computing…", "stale": "stale: not run"}[
-                self.state.freshness], "#6e4b00"
+        if self.state.freshness == "stale":  # never "ok" for values that were not run
+            status, status_color = "stale: not run", "#6e4b00"
         coupled = "uncoupled (J = mL²)" if info["uncoupled"] else "inertially coupled"
         if s.damping > 0:
             energy = (f"<b>damped</b>, c = {s.damping:.4g} N·s/m per spring: "

@@ -40,6 +40,8 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 #: the largest websocket message the server takes (Bokeh's default is 20 MB): an
 #: upload chunk (1 MB, app/upload.py) with room to spare
 MAX_MESSAGE_BYTES = 4 * 1024 * 1024
+#: the page's own scripts (assets/bokeh-paint.js, which the dashboard lists), at /fd-assets
+STATIC_ARGS = ["--static-dirs", f"fd-assets={ROOT / 'assets'}"]
 
 
 def command() -> list[str]:
@@ -56,7 +58,7 @@ def command() -> list[str]:
            # session made at its websocket's connection instead, built a second time)
            "--check-unused-sessions", "1000", "--unused-session-lifetime", "5000",
            "--websocket-max-message-size", str(MAX_MESSAGE_BYTES),
-           "--setup", str(ROOT / "app" / "warm.py")]
+           "--setup", str(ROOT / "app" / "warm.py"), *STATIC_ARGS]
     for o in origin_list:
         cmd.append(f"--allow-websocket-origin={o}")
     return cmd

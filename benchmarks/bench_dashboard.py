@@ -43,7 +43,7 @@ sys.path.insert(0, str(ROOT / "scripts"))
 from browser import CHROMIUM_ARGS as ARGS, free_port, rss_mb, wait_http  # noqa: E402
 
 sys.path.insert(0, str(ROOT / "app"))
-from serve import server_env  # noqa: E402
+from serve import STATIC_ARGS, server_env  # noqa: E402
 # fd-src-time feeds the time histories and both planes; fd-src-zones the zone bands
 DASH_SOURCES = ["fd-src-time", "fd-src-zones", "fd-summary"]
 MIN_SOURCES = ["fd-src-minimal"]
@@ -279,7 +279,7 @@ def main():
     cmd = [sys.executable, "-m", "panel", "serve", "app/dashboard.py", "benchmarks/minimal_app.py",
            "--address", "127.0.0.1", "--port", str(port), f"--allow-websocket-origin={env_origin}",
            "--num-procs", "1", "--check-unused-sessions", "2000",
-           "--unused-session-lifetime", "2000"]
+           "--unused-session-lifetime", "2000", *STATIC_ARGS]
     env = server_env()  # the environment app/serve.py gives the server (allocator)
     print(f"server allocator: {env.get('LD_PRELOAD') or 'default (no jemalloc)'}")
     server = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,

@@ -10,7 +10,8 @@ from playwright.sync_api import expect
 
 import flangedyn as fd
 from flangedyn.presets import PRESETS
-from conftest import figure_data, generation, open_app, our_tracebacks, source, wait_settled
+from conftest import (figure_data, generation, open_app, our_tracebacks, source, step_impact,
+                      wait_settled)
 
 pytestmark = pytest.mark.ui
 
@@ -56,6 +57,48 @@ def test_stepping_the_impact_slider_changes_the_plotted_data(page, server):
     # linear springs: the rotation amplitude is proportional to θ̇0 (1.0 -> 1.1)
     assert amp_after / amp_before == pytest.approx(1.1, rel=1e-6)
     expect(page.locator(".fd-theta_dot0-entry input")).to_have_value(re.compile(r"^1\.1"))
+
+
+#: every animation frame while a step is computed: the badge's height and the
+#: figures' opacity, and how often a layout of the page reported a new size
+WATCH_A_STEP = """([badge, planes]) => {
+  window.__fdStep = {heights: [], opacities: [], resized: 0, frames: 0};
+  const seen = window.__fdStep;
+  // Bokeh lays a layout out again when its size changes
+  const ro = new ResizeObserver(() => { seen.resized += 1; });
+  ro.observe(badge);
+  const frame = () => {
+    if (!window.__fdStep) return;
+    seen.frames += 1;
+    seen.heights.push(badge.getBoundingClientRect().height);
+    seen.opacities.push(getComputedStyle(planes).opacity);
+    requestAnimationFrame(frame);
+  };
+  requestAnimationFrame(frame);
+  window.__fdStepStop = () => { ro.disconnect(); const s = window.__fdStep; window.__fdStep = null; return s; };
+  return true;
+}"""
+
+
+def test_a_slider_step_neither_dims_nor_moves_the_page(page, server):
+    """A step answered at once shows no "computing" state: the figures are not
+    dimmed and the badge above them keeps its height (a badge that grew and shrank
+    made the browser lay the Response tab out twice a step), while its
+    data-freshness attribute says "computing" at once for whoever waits on it.
+    BokehJS runs without its CSS lookups of plot styles (assets/bokeh-paint.js)."""
+    open_app(page, server["url"], "?preset=fig22")
+    assert page.evaluate("() => window.__fdCssVisualsOff === true")
+    page.evaluate(WATCH_A_STEP, [page.locator(".fd-freshness").first.element_handle(),
+                                 page.locator(".fd-planes").first.element_handle()])
+    page.wait_for_timeout(300)  # the ResizeObserver's first report (on observe)
+    for _ in range(3):
+        step_impact(page)
+        page.wait_for_timeout(200)
+    seen = page.evaluate("() => window.__fdStepStop()")
+    assert seen["frames"] > 10, seen
+    assert len(set(seen["heights"])) == 1 and seen["heights"][0] > 0, seen["heights"]
+    assert set(seen["opacities"]) == {"1"}, seen["opacities"]
+    assert seen["resized"] <= 1, seen  # the report that observe() itself makes
 
 
 def test_switching_to_bilinear_shows_the_four_zones(page, server):
