@@ -26,6 +26,7 @@ from app.energy import EnergyView
 from app.flange_view import FlangeView
 from app.intro import Intro, model_notes
 from app.mechanism import MechanismView
+from app.panes import LiveAlert, LiveHTML
 from app.player import PageMode, Player
 from app.serve import local_stylesheets, page_query
 from app.state import SOLVE_POOL, CUSTOM, FlangeState, coefficient_label, free_session_memory
@@ -50,6 +51,8 @@ FRESHNESS = {"fresh": "",
 #: "computing" at once) and the figures are dimmed only after it, so a slider step
 #: neither flashes the page nor makes the browser restyle and repaint it twice.
 COMPUTING_DELAY_S = 0.3
+#: a card's header: set apart from its content (Bootstrap's design draws it plain)
+CARD_HEADER = "#eef1f4"
 #: how the figures of a result that is not current are drawn
 DIMMED = {"opacity": "0.45"}
 #: The badge keeps its height whatever it says (an empty badge is one line high): a
@@ -180,7 +183,7 @@ class FlangeApp(pn.viewable.Viewer):
                                             css_classes=_css("uncouple"),
                                             sizing_mode="stretch_width")
         self.w_uncouple.on_click(lambda e: st.make_uncoupled())
-        self.coupling = pn.pane.HTML(pn.bind(self._coupling_html, st.param.m, st.param.J,
+        self.coupling = LiveHTML(pn.bind(self._coupling_html, st.param.m, st.param.J,
                                              st.param.L), css_classes=["fd-coupling"])
         init = [pn.widgets.FloatInput.from_param(st.param[k], name=lab, css_classes=_css(k),
                                                  sizing_mode="stretch_width")
@@ -204,6 +207,7 @@ class FlangeApp(pn.viewable.Viewer):
         self.init_card = pn.Card(*init, self.w_spring1, self.w_dd1, self.w_damping,
                                  self.w_t_end, self.w_n,
                                  title="Initial state and duration", collapsed=False,
+                                 header_background=CARD_HEADER,
                                  css_classes=["fd-initial"], sizing_mode="stretch_width")
         self.dl_csv = pn.widgets.FileDownload(
             callback=self._csv, filename="flangedyn-response.csv", label="Download response (CSV)",
@@ -211,9 +215,9 @@ class FlangeApp(pn.viewable.Viewer):
         self.dl_json = pn.widgets.FileDownload(
             callback=self._json, filename="flangedyn-summary.json", label="Download summary (JSON)",
             css_classes=_css("download-json"), sizing_mode="stretch_width")
-        self.message = pn.pane.Alert("", alert_type="info", visible=False,
+        self.message = LiveAlert("", alert_type="info", visible=False,
                                      css_classes=["fd-message"], sizing_mode="stretch_width")
-        self.freshness = pn.pane.HTML(self._freshness_html(), css_classes=["fd-freshness"],
+        self.freshness = LiveHTML(self._freshness_html(), css_classes=["fd-freshness"],
                                       sizing_mode="stretch_width", margin=(0, 10),
                                       stylesheets=[BADGE_CSS])
         self.sidebar = [self.w_preset, self.w_model, *self.w_coeffs.values(),
@@ -410,8 +414,10 @@ class FlangeApp(pn.viewable.Viewer):
             "planes": planes,
             "modes": pn.Card(summ.modes, title="Each zone's stiffnesses, natural frequencies "
                              "and mode shapes", collapsed=False, css_classes=["fd-modes-card"],
+                             header_background=CARD_HEADER,
                              sizing_mode="stretch_width"),
             "about": pn.Card(about, title="About the model", collapsed=True,
+                             header_background=CARD_HEADER,
                              sizing_mode="stretch_width")}
         response = self._response = pn.Column(sizing_mode="stretch_width")
         self._arrange()

@@ -15,6 +15,7 @@ import panel as pn
 import param
 from bokeh.models import BoxAnnotation, ColumnDataSource, FixedTicker, HoverTool, Range1d
 
+from .panes import LiveHTML
 from .plotting import (FIRST, SECOND, THIRD, T_FORMAT, FollowRange, cursor_span, lean, legend,
                        make_figure, set_fonts, set_ticks, ticks)
 from .state import FlangeState
@@ -92,7 +93,7 @@ class EnergyView(pn.viewable.Viewer):
         b.yaxis.formatter = ticks()
         b.xgrid.visible = False
         self.bar_fig = b
-        self.note = pn.pane.HTML("", css_classes=["fd-energy-note"], sizing_mode="stretch_width",
+        self.note = LiveHTML("", css_classes=["fd-energy-note"], sizing_mode="stretch_width",
                                  margin=(0, 10))
         self._layout = pn.Column(
             pn.FlexBox(pn.pane.Bokeh(p, sizing_mode="stretch_width",

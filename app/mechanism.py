@@ -27,6 +27,7 @@ from bokeh.models import Arrow, ColumnDataSource, DataRange1d, VeeHead
 from flangedyn.analysis import zone_modes
 from flangedyn.system import ZONE_NAMES, ZONE_SPRINGS
 
+from .panes import LiveHTML
 from .plotting import COMPRESSION, TENSION, ZONE_COLORS, make_figure
 from .response import MAX_PLOT_POINTS
 from .state import FlangeState
@@ -252,9 +253,9 @@ class MechanismView(pn.viewable.Viewer):
         self.w_factor = pn.widgets.Select.from_param(
             self.param.exaggeration, name="", width=90, sizing_mode="fixed",
             css_classes=["fd-exaggeration"], margin=(0, 4))
-        self.note = pn.pane.HTML("", css_classes=["fd-mechanism-note"],
+        self.note = LiveHTML("", css_classes=["fd-mechanism-note"],
                                  sizing_mode="stretch_width", margin=(0, 4))
-        self.heading = pn.pane.HTML("<b>mechanism</b>", css_classes=["fd-mechanism-title"],
+        self.heading = LiveHTML("<b>mechanism</b>", css_classes=["fd-mechanism-title"],
                                     sizing_mode="stretch_width", margin=(2, 10, 0, 10),
                                     styles={"font-size": "16px", "color": "#444"})
         self._auto = 1.0

@@ -20,6 +20,7 @@ from flangedyn.analysis import zone_modes
 from flangedyn.system import ZONE_NAMES, ZONE_SPRINGS
 
 from .measured import MeasuredOverlay
+from .panes import LiveHTML
 from .plotting import (FIRST, MM, MRAD, SECOND, SWITCH_T_FORMAT, T_FORMAT, THIRD,
                        ZONE_COLORS, FollowRange, cursor_dot, cursor_span, following, lean, legend,
                        make_figure, nan_row, scaled_hover, set_fonts, set_ticks, swatch)
@@ -356,13 +357,13 @@ class SummaryView(pn.viewable.Viewer):
     def __init__(self, **params):
         super().__init__(**params)
         # the details fold away in compact mode (a class on the pane, no new HTML)
-        self.pane = pn.pane.HTML("", css_classes=["fd-summary"], sizing_mode="stretch_width",
+        self.pane = LiveHTML("", css_classes=["fd-summary"], sizing_mode="stretch_width",
                                  stylesheets=[":host(.fd-compact) .fd-details {display: none}"
                                               " :host(.fd-compact) .fd-summary-body "
                                               "{font-size: 17px !important}"])
         # the zones' modes depend on m, J, L and the springs only: a step of the
         # impact leaves this HTML unchanged, and an unchanged string is not re-sent
-        self.modes = pn.pane.HTML("", css_classes=["fd-modes-pane"], sizing_mode="stretch_width")
+        self.modes = LiveHTML("", css_classes=["fd-modes-pane"], sizing_mode="stretch_width")
         self._layout = pn.Column(self.pane, self.modes, sizing_mode="stretch_width")
         self._shown = None  # the (result, generation) on show
         # refused values: the status line says the result shown is stale (until a

@@ -186,8 +186,11 @@ def build_sessions_beside_the_loop() -> None:
     built = weakref.WeakSet()
 
     def build(app, doc):
-        # the thread is reused: the document is its current one for this build only
-        with set_curdoc(doc):
+        # the thread is reused: the document is its current one for this build only.
+        # Frozen: Bokeh walks the document's whole model graph again at every root
+        # added and at every model that gains references (the template adds seven
+        # roots, Panel's design hooks restyle each model); once, at the end, is enough
+        with set_curdoc(doc), doc.models.freeze():
             initialize(app, doc)
 
     async def on_session_created(self, session_context):

@@ -1,0 +1,73 @@
+"""The dashboard's document, built in this process: what a new result changes in it.
+
+A pane that took new stylesheet models at its first update made Bokeh walk the
+session's whole document again on the event loop (0.1-0.2 s for each such pane of
+each new session: the /liveness stalls of issue 12); a build that was not frozen
+walked it once for every root the template adds.
+"""
+
+from __future__ import annotations
+
+import sys
+import pathlib
+
+import pytest
+from bokeh.document import Document
+from panel.io.state import set_curdoc
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from app.dashboard import FlangeApp  # noqa: E402
+from app.state import FlangeState  # noqa: E402
+
+
+def stylesheets(doc):
+    return {m.id: [s.id if hasattr(s, "id") else s for s in m.stylesheets]
+            for m in doc.models if hasattr(m, "stylesheets")}
+
+
+@pytest.fixture
+def page():
+    doc = Document()
+    with set_curdoc(doc):
+        app = FlangeApp(state=FlangeState(preset="fig22"))
+        app.template().server_doc(doc)
+    return doc, app
+
+
+def test_new_results_change_no_stylesheet_and_no_model_graph(page, monkeypatch):
+    doc, app = page
+    before = stylesheets(doc)
+    walks = []
+    recompute = type(doc.models).recompute
+    monkeypatch.setattr(type(doc.models), "recompute",
+                        lambda self: (walks.append(1), recompute(self))[1])
+    g = app.state.generation
+    with set_curdoc(doc):
+        for value in (1.1, 1.2, -1.0):  # two results, then a refused value (J < 0)
+            if value > 0:
+                app.state.theta_dot0 = value
+            else:
+                app.state.J = value
+    assert app.state.generation == g + 2
+    assert app.state.freshness == "stale"
+    assert "J must" in app.state.message
+    after = stylesheets(doc)
+    changed = [k for k in before if before[k] != after.get(k)]
+    assert changed == [], f"{len(changed)} models got new stylesheets"
+    assert walks == [], "a result made Bokeh walk the whole document"
+
+
+def test_the_page_shows_the_results_it_computed(page):
+    """The other half of the test above: the updates themselves arrive."""
+    doc, app = page
+    src = app.time_view.source
+    summary = app.summary.pane
+    with set_curdoc(doc):
+        app.state.theta_dot0 = 1.5
+    assert src.tags == [app.state.generation]
+    assert f'data-generation="{app.state.generation}"' in summary.object
+    model = next(iter(summary._models.values()))[0]
+    assert f"data-generation=&quot;{app.state.generation}&quot;" in model.text or \
+        f'data-generation="{app.state.generation}"' in model.text
