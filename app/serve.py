@@ -82,6 +82,7 @@ def local_stylesheets(doc) -> None:
     from panel.io.state import state
 
     _never_to_the_cdn()
+    _page_css_patch_only_when_needed()
     rel = state.rel_path
     doc._template_variables.setdefault("dist_url", f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST)
 
@@ -125,6 +126,37 @@ def _never_to_the_cdn() -> None:
     patch_stylesheet._flangedyn = True
     # theme/base.py imports it from resources where it uses it; reactive.py by name
     resources.patch_stylesheet = reactive.patch_stylesheet = patch_stylesheet
+
+
+def _page_css_patch_only_when_needed() -> None:
+    """Panel's rewrite of stylesheet addresses when it renders a session's page
+    (``patch_model_css``) walks the document's whole model graph, on the event
+    loop, for every page (0.1-0.2 s of this page's). With the addresses local from
+    the start (`local_stylesheets`) it has nothing to rewrite: it runs only when a
+    stylesheet of the document would change (a CDN address, a local one without
+    Panel's version suffix, or a page served under a prefix)."""
+    import panel.io.server as server
+    from bokeh.models import ImportedStyleSheet
+    from panel.io.resources import CDN_DIST, JS_VERSION, LOCAL_DIST
+
+    original = server.patch_model_css
+    if getattr(original, "_flangedyn", False):
+        return
+    suffix = f"?v={JS_VERSION}"
+
+    def unchanged(url) -> bool:
+        url = str(url)
+        return not url.startswith(CDN_DIST) and (
+            not url.startswith(LOCAL_DIST) or url.endswith(suffix))
+
+    def patch_model_css(root, dist_url):
+        doc = root.document
+        if doc is not None and dist_url == LOCAL_DIST and all(
+                unchanged(m.url) for m in doc.models if isinstance(m, ImportedStyleSheet)):
+            return
+        return original(root, dist_url)
+    patch_model_css._flangedyn = True
+    server.patch_model_css = patch_model_css
 
 
 class _CurdocStacks:

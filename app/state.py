@@ -19,6 +19,7 @@ import json
 import logging
 import math
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from functools import partial
 from typing import NamedTuple
@@ -41,15 +42,38 @@ except (OSError, AttributeError):
     _LIBC = None
 
 
-def free_session_memory(session_context):
-    """On session close: collect the session's figures and results at once and
-    hand the freed pages back to the OS (glibc keeps them otherwise).
+#: sessions closing within this many seconds of one another share one collection
+COLLECT_AFTER_S = 2.0
+_collect_timer: threading.Timer | None = None
+_collect_lock = threading.Lock()
 
-    Lives here, not in dashboard.py: Bokeh runs dashboard.py as a throw-away
-    module whose globals are gone by the time a session is destroyed."""
+
+def _collect() -> None:
+    global _collect_timer
+    with _collect_lock:
+        _collect_timer = None
     gc.collect()
     if _LIBC is not None:
         _LIBC.malloc_trim(0)
+
+
+def free_session_memory(session_context):
+    """On session close: collect the session's figures and results soon and hand
+    the freed pages back to the OS (glibc keeps them otherwise).
+
+    One full collection for a burst of closing sessions (a class leaving, the
+    unused sessions of a crawler), COLLECT_AFTER_S after the first, on a timer
+    thread: not one per session on the event loop (0.05-0.3 s each, the loop
+    stopped meanwhile).
+
+    Lives here, not in dashboard.py: Bokeh runs dashboard.py as a throw-away
+    module whose globals are gone by the time a session is destroyed."""
+    global _collect_timer
+    with _collect_lock:
+        if _collect_timer is None:
+            _collect_timer = threading.Timer(COLLECT_AFTER_S, _collect)
+            _collect_timer.daemon = True
+            _collect_timer.start()
 
 CUSTOM = "custom"
 
