@@ -59,6 +59,9 @@ DIMMED = {"opacity": "0.45"}
 #: badge that grew and shrank at every step would make the browser lay out the whole
 #: Response tab again twice a step (Bokeh re-lays out a layout whose size changed)
 BADGE_CSS = (":host { min-height: 1.5em }"
+             # one line on a phone too: a long text ends in an ellipsis, never wraps
+             " .fd-freshness-badge { display: block; white-space: nowrap; overflow: hidden;"
+             " text-overflow: ellipsis }"
              f" .fd-freshness-badge[data-freshness='computing'] {{"
              f" animation: fd-badge-show 0s linear {COMPUTING_DELAY_S}s both }}"
              " @keyframes fd-badge-show { from { visibility: hidden } to { visibility: visible } }")
@@ -260,18 +263,20 @@ class FlangeApp(pn.viewable.Viewer):
         """Figures that are not of the current controls say so, and are dimmed: at
         once when the values were refused, after COMPUTING_DELAY_S while computing."""
         f = self.state.freshness
-        self.freshness.object = self._freshness_html()
-        if self._dim_later is not None:
-            try:
-                self._doc.remove_timeout_callback(self._dim_later)
-            except ValueError:  # it has run
-                pass
-            self._dim_later = None
-        if f == "computing" and self._doc is not None and self._doc.session_context is not None:
-            self._dim_later = self._doc.add_timeout_callback(
-                self._dim_if_computing, int(COMPUTING_DELAY_S * 1000))
-        else:
-            self._dim(f != "fresh")
+        with pn.io.hold(self._doc):  # the badge and the dimming in one message
+            self.freshness.object = self._freshness_html()
+            if self._dim_later is not None:
+                try:
+                    self._doc.remove_timeout_callback(self._dim_later)
+                except ValueError:  # it has run
+                    pass
+                self._dim_later = None
+            if (f == "computing" and self._doc is not None
+                    and self._doc.session_context is not None):
+                self._dim_later = self._doc.add_timeout_callback(
+                    self._dim_if_computing, int(COMPUTING_DELAY_S * 1000))
+            else:
+                self._dim(f != "fresh")
 
     def _dim_if_computing(self):
         self._dim_later = None
@@ -495,7 +500,8 @@ def serve_app():
 
 # filedropper: the uploads (app/upload.py), whose scripts the page loads from the start
 # assets/bokeh-paint.js: BokehJS without its CSS lookups of plot styles (the server
-# serves assets/ at fd-assets, app/serve.py); a page served otherwise does without
+# serves assets/ at fd-assets, app/serve.py); a page served without that route does
+# without it (and its console says the script was not found)
 pn.extension("filedropper", "mathjax", notifications=False, sizing_mode="stretch_width",
              js_files={"fd_bokeh_paint": "fd-assets/bokeh-paint.js"})
 

@@ -16,7 +16,10 @@ import panel as pn
 
 
 class _KeepStylesheets:
+    # HTMLBasePane._update without its "stylesheets" (and without its streaming of
+    # text, which these panes do not use: enable_streaming stays False)
     def _update(self, ref, model):
+        assert not self.enable_streaming, "a live pane sends its whole text"
         props = self._get_properties(model.document)
         props.pop("stylesheets", None)
         model.update(**props)

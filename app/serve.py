@@ -134,7 +134,7 @@ def _page_css_patch_only_when_needed() -> None:
     loop, for every page (0.1-0.2 s of this page's). With the addresses local from
     the start (`local_stylesheets`) it has nothing to rewrite: it runs only when a
     stylesheet of the document would change (a CDN address, a local one without
-    Panel's version suffix, or a page served under a prefix)."""
+    Panel's version suffix, a page whose static route is not the plain local one)."""
     import panel.io.server as server
     from bokeh.models import ImportedStyleSheet
     from panel.io.resources import CDN_DIST, JS_VERSION, LOCAL_DIST

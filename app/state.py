@@ -63,8 +63,9 @@ def free_session_memory(session_context):
 
     One full collection for a burst of closing sessions (a class leaving, the
     unused sessions of a crawler), COLLECT_AFTER_S after the first, on a timer
-    thread: not one per session on the event loop (0.05-0.3 s each, the loop
-    stopped meanwhile).
+    thread, instead of one per session. A collection holds the GIL throughout, so
+    the event loop waits for it wherever it runs (0.05-0.3 s): the gain is the
+    number of them. (Collections already run on any thread: the automatic ones.)
 
     Lives here, not in dashboard.py: Bokeh runs dashboard.py as a throw-away
     module whose globals are gone by the time a session is destroyed."""

@@ -25,6 +25,20 @@ log = logging.getLogger("flangedyn.app")
 DASHBOARD = pathlib.Path(__file__).resolve().parent / "dashboard.py"
 
 
+def discard(doc) -> None:
+    """Free a page built outside a session (no session's end will): Panel's
+    records of its components and template, and the document."""
+    from panel.io.document import _destroy_document
+    from panel.io.state import state
+
+    for viewable, root, root_doc, _ in list(state._views.values()):
+        if root_doc is doc:
+            viewable._cleanup(root)
+    state._templates.pop(doc, None)
+    doc.destroy = lambda session=None: _destroy_document(doc, session)  # as Panel does
+    doc.destroy(None)
+
+
 def warm() -> dict:
     """Warm this process; returns the seconds each step took."""
     seconds = {}
@@ -35,8 +49,7 @@ def warm() -> dict:
 
     t = time.perf_counter()
     from bokeh.document import Document
-    from panel.io.document import _destroy_document
-    from panel.io.state import set_curdoc, state
+    from panel.io.state import set_curdoc
 
     doc = Document()
     with set_curdoc(doc):
@@ -44,13 +57,7 @@ def warm() -> dict:
         ns = runpy.run_path(str(DASHBOARD), run_name="flangedyn_warmup")
         ns["serve_app"]().server_doc(doc)
         doc.to_json()
-        # nothing of the throw-away document stays behind
-        for viewable, root, root_doc, _ in list(state._views.values()):
-            if root_doc is doc:
-                viewable._cleanup(root)
-        state._templates.pop(doc, None)
-        doc.destroy = lambda session=None: _destroy_document(doc, session)  # as Panel does
-        doc.destroy(None)
+        discard(doc)  # nothing of the throw-away document stays behind
     del ns
     gc.collect()
     seconds["first document"] = time.perf_counter() - t

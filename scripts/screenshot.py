@@ -60,7 +60,8 @@ TABS = {"dynamics": ("dynamics.png", (1600, 1250), "?preset=fig22", _dynamics),
 def serve(port: int) -> subprocess.Popen:
     proc = subprocess.Popen(
         [sys.executable, "-m", "panel", "serve", "app/dashboard.py", "--port", str(port),
-         "--address", "127.0.0.1", f"--allow-websocket-origin=127.0.0.1:{port}"],
+         "--address", "127.0.0.1", f"--allow-websocket-origin=127.0.0.1:{port}",
+         "--static-dirs", f"fd-assets={ROOT / 'assets'}"],  # as app/serve.py serves it
         cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         wait_http(f"http://127.0.0.1:{port}/dashboard")

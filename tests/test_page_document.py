@@ -2,8 +2,7 @@
 
 A pane that took new stylesheet models at its first update made Bokeh walk the
 session's whole document again on the event loop (0.1-0.2 s for each such pane of
-each new session: the /liveness stalls of issue 12); a build that was not frozen
-walked it once for every root the template adds.
+each new session: the /liveness stalls of issue 12).
 """
 
 from __future__ import annotations
@@ -20,6 +19,7 @@ sys.path.insert(0, str(ROOT))
 
 from app.dashboard import FlangeApp  # noqa: E402
 from app.state import FlangeState  # noqa: E402
+from app.warm import discard  # noqa: E402
 
 
 def stylesheets(doc):
@@ -33,7 +33,8 @@ def page():
     with set_curdoc(doc):
         app = FlangeApp(state=FlangeState(preset="fig22"))
         app.template().server_doc(doc)
-    return doc, app
+    yield doc, app
+    discard(doc)  # no session ends here to free it (tests/ui/test_sessions.py counts)
 
 
 def test_new_results_change_no_stylesheet_and_no_model_graph(page, monkeypatch):

@@ -59,33 +59,34 @@ def test_stepping_the_impact_slider_changes_the_plotted_data(page, server):
     expect(page.locator(".fd-theta_dot0-entry input")).to_have_value(re.compile(r"^1\.1"))
 
 
-#: every animation frame while a step is computed: the badge's height and the
-#: figures' opacity, and how often a layout of the page reported a new size
+#: every animation frame while the slider is stepped: its instant, the badge's
+#: height and the figures' opacity; the instants of the keys; and how often the
+#: badge's layout reported a new size (Bokeh lays a layout out again when it does)
 WATCH_A_STEP = """([badge, planes]) => {
-  window.__fdStep = {heights: [], opacities: [], resized: 0, frames: 0};
-  const seen = window.__fdStep;
-  // Bokeh lays a layout out again when its size changes
+  const seen = {frames: [], keys: [], resized: 0};
+  window.__fdStep = seen;
+  document.addEventListener('keydown', () => seen.keys.push(performance.now()), true);
   const ro = new ResizeObserver(() => { seen.resized += 1; });
   ro.observe(badge);
-  const frame = () => {
-    if (!window.__fdStep) return;
-    seen.frames += 1;
-    seen.heights.push(badge.getBoundingClientRect().height);
-    seen.opacities.push(getComputedStyle(planes).opacity);
+  const frame = (t) => {
+    if (window.__fdStep !== seen) return;
+    seen.frames.push([performance.now(), badge.getBoundingClientRect().height,
+                      getComputedStyle(planes).opacity]);
     requestAnimationFrame(frame);
   };
   requestAnimationFrame(frame);
-  window.__fdStepStop = () => { ro.disconnect(); const s = window.__fdStep; window.__fdStep = null; return s; };
+  window.__fdStepStop = () => { ro.disconnect(); window.__fdStep = null; return seen; };
   return true;
 }"""
 
 
 def test_a_slider_step_neither_dims_nor_moves_the_page(page, server):
     """A step answered at once shows no "computing" state: the figures are not
-    dimmed and the badge above them keeps its height (a badge that grew and shrank
-    made the browser lay the Response tab out twice a step), while its
-    data-freshness attribute says "computing" at once for whoever waits on it.
-    BokehJS runs without its CSS lookups of plot styles (assets/bokeh-paint.js)."""
+    dimmed within COMPUTING_DELAY_S of the key (on a loaded machine a step may take
+    longer, and then dims, as it should), and the badge above them keeps its height
+    (a badge that grew and shrank made the browser lay the Response tab out twice a
+    step). BokehJS runs without its CSS lookups of plot styles (assets/bokeh-paint.js)."""
+    from app.dashboard import COMPUTING_DELAY_S
     open_app(page, server["url"], "?preset=fig22")
     assert page.evaluate("() => window.__fdCssVisualsOff === true")
     page.evaluate(WATCH_A_STEP, [page.locator(".fd-freshness").first.element_handle(),
@@ -95,9 +96,13 @@ def test_a_slider_step_neither_dims_nor_moves_the_page(page, server):
         step_impact(page)
         page.wait_for_timeout(200)
     seen = page.evaluate("() => window.__fdStepStop()")
-    assert seen["frames"] > 10, seen
-    assert len(set(seen["heights"])) == 1 and seen["heights"][0] > 0, seen["heights"]
-    assert set(seen["opacities"]) == {"1"}, seen["opacities"]
+    frames, keys = seen["frames"], seen["keys"]
+    assert len(keys) == 3 and len(frames) > 10, seen
+    heights = {h for _, h, _ in frames}
+    assert len(heights) == 1 and heights.pop() > 0, frames
+    early = [o for t, _, o in frames
+             if any(0 <= t - k < 1000 * COMPUTING_DELAY_S for k in keys)]
+    assert early and set(early) == {"1"}, frames
     assert seen["resized"] <= 1, seen  # the report that observe() itself makes
 
 

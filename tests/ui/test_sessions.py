@@ -43,21 +43,26 @@ def test_closed_sessions_free_every_session_object(playwright):
     """Two sessions: one opens the Compare tab, the other the Dynamics and Studies
     tabs and runs a study (HoloViews objects, streams, linked selections, threads);
     once closed, none of their objects is left on the server."""
+    names = ("FlangeState", "FlangeApp", "CompareView", "TimeView", "Result", "DynamicsView",
+             "StudiesView", "StudyPlots", "DynamicMap", "PoincareSection")
+    # what this process held before (another test of the worker may have built
+    # pages without a session, tests/test_page_document.py): the sessions' objects
+    # are counted above it
+    base = live(*names)
     port = free_port()
     server = pn.serve({"dashboard": str(ROOT / "app" / "dashboard.py")}, port=port,
                       address="127.0.0.1",
                       threaded=True, show=False, websocket_origin=[f"127.0.0.1:{port}"],
                       check_unused_sessions_milliseconds=500,
-                      unused_session_lifetime_milliseconds=500)
-    names = ("FlangeState", "FlangeApp", "CompareView", "TimeView", "Result", "DynamicsView",
-             "StudiesView", "StudyPlots", "DynamicMap", "PoincareSection")
+                      unused_session_lifetime_milliseconds=500,
+                      static_dirs={"fd-assets": str(ROOT / "assets")})
     try:
         url = f"http://127.0.0.1:{port}/dashboard"
         wait_http(url, 120)
         deadline = time.monotonic() + 30
-        while live("FlangeState") and time.monotonic() < deadline:  # wait_http's session
-            time.sleep(0.2)
-        assert live("FlangeState") == 0
+        while live("FlangeState") > base["FlangeState"] and time.monotonic() < deadline:
+            time.sleep(0.2)  # wait_http's session
+        assert live("FlangeState") == base["FlangeState"]
         browser = playwright.chromium.launch(executable_path=shutil.which("chromium"),
                                              args=CHROMIUM_ARGS)
         opened = open_pages(browser, url, 2)
@@ -76,15 +81,16 @@ def test_closed_sessions_free_every_session_object(playwright):
         page.wait_for_function("() => window.Bokeh.documents[0].get_model_by_name("
                                "'fd-study-bifurcation')", timeout=120000)
         n = live("FlangeState", "CompareView", "DynamicsView", "StudiesView")
-        assert n == {"FlangeState": 2, "CompareView": 1, "DynamicsView": 1, "StudiesView": 1}
+        assert {k: v - base[k] for k, v in n.items()} == {
+            "FlangeState": 2, "CompareView": 1, "DynamicsView": 1, "StudiesView": 1}
         for ctx, _, left in opened:
             ctx.close()
             assert left == []
         browser.close()
         deadline = time.monotonic() + 30
-        while live("FlangeState") and time.monotonic() < deadline:
+        while live("FlangeState") > base["FlangeState"] and time.monotonic() < deadline:
             time.sleep(0.5)
-        assert live(*names) == dict.fromkeys(names, 0)
+        assert live(*names) == base
     finally:
         server.stop()
 
