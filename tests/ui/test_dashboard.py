@@ -344,7 +344,9 @@ def test_flange_view_upload_fit_and_simulate(page, server, tmp_path, console_err
     page.wait_for_function("() => { const m = window.Bokeh.documents[0]"
                            ".get_model_by_name('fd-src-time'); return m && m.tags.length; }",
                            timeout=15000)
-    wait_generation_above(page, g)
+    # the Response tab is drawn again (tabs render on demand) and the fitted law
+    # is run: on a loaded 2-core machine that took over 15 s once
+    wait_generation_above(page, g, timeout=40000)
     expect(page.locator(".fd-model select")).to_have_value("bilinear")
     a = float(page.locator(".fd-a input").input_value())
     b = float(page.locator(".fd-b input").input_value())
