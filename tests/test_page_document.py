@@ -72,3 +72,20 @@ def test_the_page_shows_the_results_it_computed(page):
     model = next(iter(summary._models.values()))[0]
     assert f"data-generation=&quot;{app.state.generation}&quot;" in model.text or \
         f'data-generation="{app.state.generation}"' in model.text
+
+
+def test_the_controls_wait_less_than_panels_default_before_a_change(page):
+    """Panel gathers changes from the browser for ``Syncable._debounce`` ms before it
+    handles them; the sidebar's controls set their own (app/dashboard.py). Should
+    Panel rename the knob, this fails instead of the setting silently doing nothing."""
+    import inspect
+
+    from panel.reactive import Syncable
+
+    from app.dashboard import CONTROL_DEBOUNCE_MS
+    assert "self._debounce" in inspect.getsource(Syncable._server_change)
+    assert CONTROL_DEBOUNCE_MS < Syncable._debounce
+    _, app = page
+    slider, entry = app.w_sliders["theta_dot0"]
+    for w in (slider, entry, app.w_t_end, *app.w_coeffs.values()):
+        assert w._debounce == CONTROL_DEBOUNCE_MS, w
