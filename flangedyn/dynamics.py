@@ -344,28 +344,16 @@ class _ZoneMotion:
         self.omega, self.phi, self.proj = zone_modes_delta(system, kt, kc)
 
     def __call__(self, zone, y, tau):
-        z = np.asarray(zone, dtype=int) - 1
-        P, F, w = self.proj[z], self.phi[z], self.omega[z]
-        s, d = 0.5 * (y[:, 0] + y[:, 1]), 0.5 * (y[:, 0] - y[:, 1])
-        vs, vd = 0.5 * (y[:, 2] + y[:, 3]), 0.5 * (y[:, 2] - y[:, 3])
-        q = P[:, :, 0] * s[:, None] + P[:, :, 1] * d[:, None]
-        qd = P[:, :, 0] * vs[:, None] + P[:, :, 1] * vd[:, None]
-        wt = w * np.asarray(tau, dtype=float)[:, None]
-        c, sn = np.cos(wt), np.sin(wt)
-        a = q * c + qd / w * sn
-        ad = qd * c - q * w * sn
-        out = np.empty((z.size, 4))
-        out[:, :2] = np.einsum("nij,nj->ni", F, a)
-        out[:, 2:] = np.einsum("nij,nj->ni", F, ad)
-        return out
+        from .solvers.modal import advance
+        z = np.asarray(zone, dtype=np.int64) - 1
+        tau = np.broadcast_to(np.asarray(tau, dtype=float), z.shape)
+        return advance(self.omega, self.phi, self.proj, z,
+                       np.ascontiguousarray(y, dtype=float), np.ascontiguousarray(tau))
 
 
 def _switch_arrays(r: Result):
     sw = r.switches
-    ts = np.fromiter((w.t for w in sw), float, len(sw))
-    fz = np.fromiter((w.from_zone for w in sw), np.int8, len(sw))
-    tz = np.fromiter((w.to_zone for w in sw), np.int8, len(sw))
-    return ts, fz, tz
+    return sw.t, sw.from_zone, sw.to_zone
 
 
 def _tension(zone, spring: int) -> np.ndarray:

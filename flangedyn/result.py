@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -31,6 +32,53 @@ class Switch(NamedTuple):
         return {"t": self.t, "from": ZONE_NAMES[self.from_zone], "to": ZONE_NAMES[self.to_zone]}
 
 
+class Switches(Sequence):
+    """The zone switches of a run, in time order: a sequence of `Switch`, kept as
+    three arrays (``t`` [s], ``from_zone``, ``to_zone``, 1-4) so that a run with
+    10⁵ switches costs no Python objects until they are read."""
+
+    __slots__ = ("t", "from_zone", "to_zone")
+
+    def __init__(self, t=(), from_zone=(), to_zone=()):
+        self.t = np.asarray(t, dtype=float)
+        self.from_zone = np.asarray(from_zone, dtype=np.int8)
+        self.to_zone = np.asarray(to_zone, dtype=np.int8)
+        if not self.t.shape == self.from_zone.shape == self.to_zone.shape:
+            raise ValueError("switch arrays must have one shape")
+
+    @classmethod
+    def of(cls, switches) -> Switches:
+        """From `Switch` tuples (or a `Switches`, returned as it is)."""
+        if isinstance(switches, Switches):
+            return switches
+        rows = list(switches)
+        return cls([w[0] for w in rows], [w[1] for w in rows], [w[2] for w in rows])
+
+    def __len__(self) -> int:
+        return self.t.size
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return Switches(self.t[i], self.from_zone[i], self.to_zone[i])
+        return Switch(float(self.t[i]), int(self.from_zone[i]), int(self.to_zone[i]))
+
+    def __iter__(self):
+        return map(Switch._make, zip(self.t.tolist(), self.from_zone.tolist(),
+                                     self.to_zone.tolist()))
+
+    def __eq__(self, other) -> bool:
+        if isinstance(other, Switches):
+            return (np.array_equal(self.t, other.t)
+                    and np.array_equal(self.from_zone, other.from_zone)
+                    and np.array_equal(self.to_zone, other.to_zone))
+        if isinstance(other, (list, tuple)):
+            return list(self) == list(other)
+        return NotImplemented
+
+    def __repr__(self) -> str:
+        return f"Switches({len(self)} switches)"
+
+
 @dataclass
 class Result:
     """A computed motion.
@@ -47,7 +95,7 @@ class Result:
     delta_dot1: np.ndarray
     delta_dot2: np.ndarray
     zone: np.ndarray
-    switches: list[Switch]
+    switches: Switches
     initial_zone: int
     status: str
     message: str

@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..result import Result, Switch
+from ..result import Result, Switches
 from ..system import State, System
 
 DEFAULT_RTOL = 1e-12
@@ -69,8 +69,8 @@ def grow_until_fits(run, capacity: int, limit: int, full_status):
         capacity = min(capacity * 4, limit + 1)
 
 
-def switches(t, fr, to, n) -> list[Switch]:
-    return [Switch(float(t[i]), int(fr[i]), int(to[i])) for i in range(n)]
+def switches(t, fr, to, n) -> Switches:
+    return Switches(t[:n].copy(), fr[:n].copy(), to[:n].copy())
 
 
 def make_result(p: Problem, solver, outs, zone, sw, status, message, seconds, n=None,
@@ -79,7 +79,7 @@ def make_result(p: Problem, solver, outs, zone, sw, status, message, seconds, n=
     n = p.t.size if n is None else n
     return Result(system=p.system, initial=p.initial, t=p.t[:n].copy(),
                   delta1=outs[0][:n], delta2=outs[1][:n], delta_dot1=outs[2][:n],
-                  delta_dot2=outs[3][:n], zone=zone[:n], switches=sw,
+                  delta_dot2=outs[3][:n], zone=zone[:n], switches=Switches.of(sw),
                   initial_zone=p.zone0, status=status, message=message,
                   solver=solver, solve_seconds=seconds, t_requested=p.t_end,
                   t_stop=t_stop, stats=stats)

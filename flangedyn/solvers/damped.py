@@ -7,7 +7,7 @@ Inside a zone the motion is linear, ``y' = A_z y`` with y = (u, θ, u̇, θ̇) a
 so ``y(τ) = V e^{Λτ} V⁻¹ y0`` from the eigen-decomposition of A_z (the matrix
 exponential, evaluated exactly at any τ). Each spring's deformation is then a
 sum of (damped) complex exponentials, ``δi(τ) = Re Σ_k g_ik e^{λ_k τ}``; its
-sign changes are found by `roots.first_exit`, the same root finding as the
+sign changes are found by `roots.first_exits`, the same root finding as the
 undamped solver's (sampling at 1/32 of the fastest time scale |λ|, extremum
 checks for grazes, Newton polished to a few ulps), the stiffness is switched and the next
 segment starts there. No time stepping.
@@ -66,6 +66,7 @@ def propagate(lam, V, W, L, y0, zone0, t_out, t_end, scale, same, sw_t, sw_from,
     nsw = 0
     nseg = 0
     tension = np.empty(2, dtype=np.bool_)
+    work = np.empty((2, 4), dtype=np.complex128)  # the root scan's exponentials
     tension[0] = z == 0 or z == 1
     tension[1] = z == 0 or z == 3
     g = np.empty((2, 4), dtype=np.complex128)
@@ -83,7 +84,7 @@ def propagate(lam, V, W, L, y0, zone0, t_out, t_end, scale, same, sw_t, sw_from,
                 g[i, j] = (V[z, 0, j] + s * L * V[z, 1, j]) * q[j]
         tau, flip1, flip2, k, d1, w1, d2, w2 = segment(
             g, lam[z], tension, z, t0, t_end, scale, h, same, t_out, k,
-            out_d1, out_d2, out_v1, out_v2, out_zone)
+            out_d1, out_d2, out_v1, out_v2, out_zone, work)
         if tau == math.inf:
             return OK, nsw, nseg
         if nsw >= max_switches:

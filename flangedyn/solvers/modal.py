@@ -8,7 +8,7 @@ stepping: the cost grows with the number of switches, and the result is exact to
 round-off.
 
 Each spring's deformation in a zone is written as ``Re Σ g e^{iωτ}`` and its first
-crossing found by `roots.first_exit` (the root finding shared with the damped
+crossing found by `roots.first_exits` (the root finding shared with the damped
 solver: sampling at 1/32 of the shortest period, extremum checks for grazes,
 Newton polished to a few ulps).
 
@@ -85,6 +85,7 @@ def propagate(omega, phi, proj, y0, v0, zone0, t_out, t_end, scale, same,
     g = np.empty((2, 2), dtype=np.complex128)
     lam = np.empty(2, dtype=np.complex128)
     tension = np.empty(2, dtype=np.bool_)
+    work = np.empty((2, 2), dtype=np.complex128)  # the root scan's exponentials
     tension[0] = z == 0 or z == 1
     tension[1] = z == 0 or z == 3
     while True:
@@ -106,7 +107,7 @@ def propagate(omega, phi, proj, y0, v0, zone0, t_out, t_end, scale, same,
                 g[i, j] = F[i, j] * complex(q[j], -qd[j] / om[j])
         tau, flip1, flip2, k, d1, w1, d2, w2 = segment(
             g, lam, tension, z, t0, t_end, scale, h, same, t_out, k,
-            out_d1, out_d2, out_v1, out_v2, out_zone)
+            out_d1, out_d2, out_v1, out_v2, out_zone, work)
         if tau == math.inf:
             return OK, nsw, nseg
         if nsw >= max_switches:
@@ -120,3 +121,37 @@ def propagate(omega, phi, proj, y0, v0, zone0, t_out, t_end, scale, same,
         z = switch(tension, flip1, flip2, z, t0 + tau, sw_t, sw_from, sw_to, nsw)
         nsw += 1
         t0 = t0 + tau
+
+
+@njit(cache=True, nogil=True)
+def advance(omega, phi, proj, zone, y, tau):
+    """States (δ1, δ2, δ̇1, δ̇2) ``tau[n]`` after ``y[n]``, inside zone ``zone[n]``
+    (0-3), by the zone's two normal modes (no switch in between)."""
+    n = zone.shape[0]
+    out = np.empty((n, 4))
+    for r in range(n):
+        z = zone[r]
+        P = proj[z]
+        F = phi[z]
+        su = 0.5 * (y[r, 0] + y[r, 1])
+        sd = 0.5 * (y[r, 0] - y[r, 1])
+        vu = 0.5 * (y[r, 2] + y[r, 3])
+        vd = 0.5 * (y[r, 2] - y[r, 3])
+        d1 = d2 = v1 = v2 = 0.0
+        for j in range(2):
+            w = omega[z, j]
+            q = P[j, 0] * su + P[j, 1] * sd
+            qd = P[j, 0] * vu + P[j, 1] * vd
+            c = math.cos(w * tau[r])
+            s = math.sin(w * tau[r])
+            a = q * c + qd / w * s
+            ad = qd * c - q * w * s
+            d1 += F[0, j] * a
+            d2 += F[1, j] * a
+            v1 += F[0, j] * ad
+            v2 += F[1, j] * ad
+        out[r, 0] = d1
+        out[r, 1] = d2
+        out[r, 2] = v1
+        out[r, 3] = v2
+    return out

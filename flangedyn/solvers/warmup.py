@@ -20,5 +20,10 @@ def warmup() -> float:
         for model, c in (("bilinear", 0.0), ("cubic", 0.0), ("bilinear", 0.1)):
             sys_ = System(1.0, 1.0, 1.0, make_spring(model), damping=c)
             simulate(sys_, State(theta_dot=1e-3), t_end=0.01, n_points=3)
+        import numpy as np
+
+        from . import modal
+        modal.advance(np.ones((4, 2)), np.ones((4, 2, 2)), np.ones((4, 2, 2)),
+                      np.zeros(1, np.int64), np.zeros((1, 4)), np.zeros(1))
         _compile_seconds = time.perf_counter() - t0
     return _compile_seconds
