@@ -15,6 +15,9 @@ Baselines, all at rtol 1e-12 (the DOP853 solver's default):
   the same span and over 100 s (goal: <= 1 s).
 * Backbone: one ``solve_ivp`` run per impact on the same output grid, the same
   `dominant_frequency`.
+* Bifurcation diagram (the Studies tab's, `app.bifurcation.sections`): 200 values
+  of k−/k+ × 500 returns of fig22 on 2 worker processes (pool start-up included;
+  goal: <= 10 s), against the same sections in this one process.
 
 Times are the median of ``--repeats`` wall times in this one process (JIT
 warm-up excluded); the machine's load shows in them, the ratios are steadier.
@@ -25,7 +28,9 @@ from __future__ import annotations
 import argparse
 import math
 import statistics
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -190,6 +195,24 @@ def main():
     dev = np.max(np.abs(np.array(fb) - bb.f_theta_hz) / bb.f_theta_hz)
     print(f"ours {t_ours * 1e3:.0f} ms, scipy {t_base * 1e3:.0f} ms: {t_base / t_ours:.0f}x "
           f"(f_θ agree to {dev:.1e})")
+
+    print("\nBifurcation diagram (fig22, 200 values of k−/k+ from 0.1 to 1000, 500 returns "
+          "each) — baseline: the same sections in this process")
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+    from app.bifurcation import expand, sections
+    base = PRESETS["fig22"].parameters()
+    vary = expand(["b/a"], [np.geomspace(0.1, 1000.0, 200)], base)[0]
+    cases = [{**base, vary.name: v} for v in vary.values]
+    t0 = time.perf_counter()
+    par = sections(cases, 500, workers=2)
+    t_par = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ser = sections(cases, 500, workers=1)
+    t_ser = time.perf_counter() - t0
+    n = sum(r["t"].size for r in par)
+    same = all(np.array_equal(a["t"], b["t"]) for a, b in zip(par, ser))
+    print(f"2 workers {t_par:.2f} s (goal <= 10 s), one process {t_ser:.2f} s: "
+          f"{t_ser / t_par:.2f}x; {n} points, the same in both: {same}")
 
 
 if __name__ == "__main__":
