@@ -207,3 +207,19 @@ def step_impact(page, timeout: float = 20000) -> None:
     page.wait_for_function(
         "(g) => { const m = window.Bokeh.documents[0].get_model_by_name('fd-src-time');"
         " return m && m.tags.length && m.tags[0] > g; }", arg=g, timeout=timeout)
+
+
+def open_pages(browser, url: str, n: int) -> list:
+    """``n`` sessions, each in a fresh offline context, loaded side by side (the
+    server builds them one after the other while the browser loads the others):
+    [(context, page, requests that left the server)]."""
+    opened = []
+    for _ in range(n):
+        ctx = browser.new_context()
+        left = block_external(ctx)
+        page = ctx.new_page()
+        page.goto(url, wait_until="commit")
+        opened.append((ctx, page, left))
+    for _, page, _ in opened:
+        page.locator(".fd-summary-body").wait_for(timeout=90000)
+    return opened
