@@ -20,10 +20,11 @@ intervals are looked at closely (`_check`).
 # numba's on-disk cache of a kernel checks only its own file: modal.propagate and
 # damped.propagate inline `segment`, `switch` and what they inline from here, so
 # after an edit of this file clear their caches
-# (find flangedyn -name "*.nb[ic]" -delete). `polish`, `interval_exit`, `_check` and
+# (find flangedyn -name "*.nb[ic]" -delete). `polish`, `interval_exit` and
 # `first_exits` are plain calls: IR-inlining the root finders into both propagates
-# took the JIT warm-up from 18 s to 98 s. The scan's small helpers are inlined: as
-# plain calls the kernel ran about 20 % slower.
+# took the JIT warm-up from 18 s to 98 s. The scan's small helpers are inlined into
+# `first_exits`: as plain calls the kernel ran about 20 % slower, and each plain
+# function adds about a second of compilation.
 
 from __future__ import annotations
 
@@ -166,7 +167,7 @@ REANCHOR = 64
 NEAR = 1e-11
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _check(g, i, lam, sgn, ta, tb, ga, gda, d, v, amp, ampv, acc, damped):
     """One spring's sample interval (ta, tb] looked at closely, given δ, δ̇ at tb
     from the running product: (exit τ or inf, h and h' at tb, does the spring
