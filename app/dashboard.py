@@ -493,9 +493,16 @@ class FlangeApp(pn.viewable.Viewer):
         return tpl
 
 
+#: what `pn.extension` below sets for a session's document; a dashboard made ahead
+#: (outside any document) gets it from here
+PAGE_CONFIG = {"sizing_mode": "stretch_width"}
+
+
 def make_app():
-    """A dashboard with the default controls (a session's, or made ahead)."""
-    return FlangeApp(state=FlangeState())
+    """A dashboard with the default controls (a session's, or made ahead: the same
+    components, laid out the same)."""
+    with pn.config.set(**PAGE_CONFIG):
+        return FlangeApp(state=FlangeState())
 
 
 def serve_app():
@@ -525,7 +532,7 @@ def serve_app():
 # assets/bokeh-paint.js: BokehJS without its CSS lookups of plot styles (the server
 # serves assets/ at fd-assets, app/serve.py); a page served without that route does
 # without it (and its console says the script was not found)
-pn.extension("filedropper", "mathjax", notifications=False, sizing_mode="stretch_width",
+pn.extension("filedropper", "mathjax", notifications=False, **PAGE_CONFIG,
              js_files={"fd_bokeh_paint": "fd-assets/bokeh-paint.js"})
 
 if pn.state.served and __name__ != "app.dashboard":  # a session's run, not the import

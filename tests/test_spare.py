@@ -7,6 +7,7 @@ from __future__ import annotations
 import pathlib
 import sys
 
+import panel as pn
 from bokeh.document import Document
 from panel.io.state import set_curdoc
 
@@ -46,3 +47,45 @@ def test_a_page_without_a_spare_makes_its_own():
         assert any(m.name == "fd-src-time" for m in doc.models)
     finally:
         discard(doc)
+
+
+def _sizing(app):
+    """Every component's sizing mode, in a fixed order."""
+    root = pn.Column(*app.sidebar, app.__panel__())
+    return [(type(o).__name__, o.sizing_mode) for o in root.select(pn.viewable.Layoutable)]
+
+
+def test_a_spare_is_laid_out_like_a_dashboard_made_in_its_page():
+    # Panel's global default (None) is what a dashboard made outside any document
+    # sees; inside a page `pn.extension(sizing_mode=...)` sets the document's
+    with pn.config.set(sizing_mode=None):
+        ahead = dashboard.make_app()
+    doc = Document()
+    try:
+        with set_curdoc(doc), pn.config.set(sizing_mode="stretch_width"):
+            in_page = dashboard.FlangeApp(state=dashboard.FlangeState())
+        assert _sizing(ahead) == _sizing(in_page)
+    finally:
+        discard(doc)
+
+
+class _Session:
+    """What a served document's session context offers the dashboard."""
+
+
+def test_a_taken_spare_computes_beside_its_sessions_loop():
+    spare.take()
+    spare.register(dashboard.make_app)
+    spare.make()
+    made = spare.take()
+    assert made.state.scheduler is None  # no session yet: computed in place
+    doc = Document()
+    ctx = _Session()
+    doc._session_context = lambda: ctx
+    try:
+        made.attach(doc)  # what serve_app does with the spare it takes
+        assert made._doc is doc and made.time_view.measured._doc is doc
+        assert made.state.scheduler == made._schedule
+    finally:
+        doc._session_context = None
+        spare.take()

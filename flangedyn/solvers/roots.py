@@ -241,12 +241,17 @@ def first_exits(g, lam, sgn1, sgn2, tau_max, scale, h, same, damped, E, R):
     ga2, gda2 = sgn2 * d, sgn2 * v
     limit = tau_max
     ta = 0.0
-    count = 0
+    # E is e^{λ(anchor + j h)}: the sample instant is computed from the anchor (one
+    # rounding), not summed step by step, so that it stays the instant E is of
+    anchor = 0.0
+    j = 0
     while ta < limit and (act1 or act2):
-        tb = ta + h
-        count += 1
-        if tb >= limit or count % REANCHOR == 0:
+        j += 1
+        tb = anchor + j * h
+        if tb >= limit or j == REANCHOR:
             tb = min(tb, limit)
+            anchor = tb
+            j = 0
             for k in range(nk):
                 E[k] = expo(lam[k], tb, damped)
         else:
