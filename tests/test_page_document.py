@@ -89,3 +89,23 @@ def test_the_controls_wait_less_than_panels_default_before_a_change(page):
     slider, entry = app.w_sliders["theta_dot0"]
     for w in (slider, entry, app.w_t_end, *app.w_coeffs.values()):
         assert w._debounce == CONTROL_DEBOUNCE_MS, w
+
+
+def test_the_first_page_imports_neither_holoviews_nor_datashader():
+    """They are imported when the Studies or Dynamics tab is first built (issue 14):
+    a page that never opens them never pays for them. In a fresh interpreter, since
+    this one may have imported them for another test."""
+    import subprocess
+    code = ("import sys; sys.path.insert(0, sys.argv[1])\n"
+            "from bokeh.document import Document\n"
+            "from panel.io.state import set_curdoc\n"
+            "from app import dashboard\n"
+            "doc = Document()\n"
+            "with set_curdoc(doc):\n"
+            "    dashboard.serve_app().server_doc(doc)\n"
+            "assert any(m.name == 'fd-src-time' for m in doc.models)\n"
+            "print(sorted(m for m in ('holoviews', 'datashader') if m in sys.modules))\n")
+    out = subprocess.run([sys.executable, "-c", code, str(ROOT)], capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip().splitlines()[-1] == "[]"
