@@ -19,7 +19,6 @@ import panel as pn
 import param
 from bokeh.models import CustomJS
 
-from app import spare
 from app.article_view import ArticleView
 from app.compare import CompareView
 from app.dynamics_view import DynamicsView
@@ -113,10 +112,12 @@ class FlangeApp(pn.viewable.Viewer):
         self._pending = False  # a computation is scheduled on the session's loop
         self._busy = False     # ... or under way on the solve threads
         self._again = False    # ... and another request came in meanwhile
-        self._doc = None
+        self._doc = pn.state.curdoc
         self._last_done = 0.0
         self._dimmed = False    # the figures are drawn dimmed (not of the controls)
         self._dim_later = None  # the timeout that dims them if a computation takes long
+        if self._doc is not None and self._doc.session_context is not None:
+            st.scheduler = self._schedule
         src = response_source()
         self.time_view = TimeView(state=st, source=src)
         self.planes = [PhaseView(state=st, source=src, cursor=True, **PLANES[k])
@@ -147,15 +148,6 @@ class FlangeApp(pn.viewable.Viewer):
         self._redraw()
         self._model_changed()
         self._show_message()
-        self.attach(pn.state.curdoc)
-
-    def attach(self, doc):
-        """Serve ``doc``'s session: its changes are computed beside its loop from now
-        on (a dashboard made ahead of its visitor, app/spare.py, has no document)."""
-        self._doc = doc
-        self.time_view.measured.attach(doc)
-        if doc is not None and doc.session_context is not None:
-            self.state.scheduler = self._schedule
 
     # ---- controls ---------------------------------------------------------
     def _build_controls(self):
@@ -493,34 +485,12 @@ class FlangeApp(pn.viewable.Viewer):
         return tpl
 
 
-#: what `pn.extension` below sets for a session's document; a dashboard made ahead
-#: (outside any document) gets it from here
-PAGE_CONFIG = {"sizing_mode": "stretch_width"}
-
-
-def make_app():
-    """A dashboard with the default controls (a session's, or made ahead: the same
-    components, laid out the same)."""
-    with pn.config.set(**PAGE_CONFIG):
-        return FlangeApp(state=FlangeState())
-
-
 def serve_app():
     if pn.state.curdoc is not None:
         local_stylesheets(pn.state.curdoc)  # before any model is made: offline styles
     pn.state.on_session_destroyed(free_session_memory)
-    # the dashboard's classes from the imported module app.dashboard: Panel runs this
-    # file once per session in a module of its own and empties that module when the
-    # session ends, while a dashboard made ahead (app/spare.py) outlives the session
-    # that made it
-    from app import dashboard as persistent
-    spare.register(persistent.make_app)
-    app = spare.take()
-    if app is None:
-        app = persistent.make_app()
-    else:
-        app.attach(pn.state.curdoc)
-    st = app.state
+    st = FlangeState()
+    app = FlangeApp(state=st)
     if pn.state.location is not None:
         page_query(pn.state.location)  # a session made at its websocket's connection
         pn.state.location.sync(st, {k: k for k in ("preset", *FlangeState.CONTROLS)})
@@ -532,8 +502,8 @@ def serve_app():
 # assets/bokeh-paint.js: BokehJS without its CSS lookups of plot styles (the server
 # serves assets/ at fd-assets, app/serve.py); a page served without that route does
 # without it (and its console says the script was not found)
-pn.extension("filedropper", "mathjax", notifications=False, **PAGE_CONFIG,
+pn.extension("filedropper", "mathjax", notifications=False, sizing_mode="stretch_width",
              js_files={"fd_bokeh_paint": "fd-assets/bokeh-paint.js"})
 
-if pn.state.served and __name__ != "app.dashboard":  # a session's run, not the import
+if pn.state.served:
     serve_app().servable()

@@ -46,7 +46,7 @@ class MeasuredOverlay(pn.viewable.Viewer):
                                          line_width=1.4, line_dash="dashed", visible=False)
         self.acc_src = ColumnDataSource(name="fd-src-accel", data=dict(t=[], sim=[], meas=[]))
         self.acc_fig = None
-        self._doc = None  # the session's document (`attach`)
+        self._doc = pn.state.curdoc
         self.upload = Upload(css_classes=["fd-measured-upload"], on_upload=self._uploaded,
                              on_refused=self._error)
         self.info = pn.pane.HTML(HELP, css_classes=["fd-measured-info"],
@@ -56,10 +56,6 @@ class MeasuredOverlay(pn.viewable.Viewer):
                                  pn.Row(self.upload, self.info, sizing_mode="stretch_width"),
                                  sizing_mode="stretch_width")
         self._last = None
-
-    def attach(self, doc):
-        """Parse uploads beside ``doc``'s loop."""
-        self._doc = doc
 
     def _uploaded(self, name, data):
         # read and analysed on the solve threads: a large file holds up no page

@@ -210,8 +210,6 @@ def build_sessions_beside_the_loop() -> None:
     from panel.io.application import Application
     from panel.io.state import set_curdoc, state
 
-    from app import spare
-
     if getattr(Application, "_flangedyn_beside_the_loop", False):
         return
     bokeh.io.doc._PATCHED_CURDOCS = _CurdocStacks(bokeh.io.doc._PATCHED_CURDOCS)
@@ -226,12 +224,6 @@ def build_sessions_beside_the_loop() -> None:
         # roots, Panel's design hooks restyle each model); once, at the end, is enough
         with set_curdoc(doc), doc.models.freeze():
             initialize(app, doc)
-
-    def make_spare():
-        # the next visitor's dashboard (app/spare.py), unless a session is waiting
-        # for the builder
-        if builder._work_queue.empty():
-            spare.make()
 
     async def on_session_created(self, session_context):
         await created(self, session_context)
@@ -251,13 +243,9 @@ def build_sessions_beside_the_loop() -> None:
     # document's lock as Bokeh's other handlers are
     @_needs_document_lock
     async def _handle_pull(self, message, connection):
-        reply = await asyncio.get_running_loop().run_in_executor(
+        return await asyncio.get_running_loop().run_in_executor(
             builder, connection.protocol.create, "PULL-DOC-REPLY", message.header["msgid"],
             self.document)
-        # the page has its document: while its browser draws it, the next visitor's
-        # dashboard is made (not before: it would hold up this page's reply)
-        builder.submit(contextvars.Context().run, make_spare)
-        return reply
 
     Application.on_session_created = on_session_created
     Application.initialize_document = initialize_document

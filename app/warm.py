@@ -7,7 +7,6 @@ nothing that the server could have done beforehand.
 - the dashboard's modules imported (the page's first session otherwise imports them);
 - one throw-away session document built and serialised, so that the classes and
   caches Panel and Bokeh fill on first use are filled;
-- the first visitor's dashboard made ahead (app/spare.py);
 
 and from then on every session's document is built beside the event loop
 (`app.serve.build_sessions_beside_the_loop`).
@@ -80,11 +79,5 @@ if __name__ in ("__main__", "panel_setup_module"):
     # for a good part of a second)
     gc.collect()
     gc.freeze()
-    # the first visitor's dashboard, made now (after the freeze: once its session
-    # closes, the collector frees it like any other)
-    from app import spare
-    t = time.perf_counter()
-    if spare.make():
-        took["spare dashboard"] = time.perf_counter() - t
     print("warm start:", ", ".join(f"{k} {v:.2f} s" for k, v in took.items()), file=sys.stderr,
           flush=True)

@@ -35,9 +35,9 @@ def live(*names: str):
 
 
 def test_closed_sessions_free_every_session_object(playwright):
-    """Two sessions: one (a dashboard made ahead) opens the Compare tab, the other the
-    Dynamics and Studies tabs and runs a study (HoloViews objects, streams, linked
-    selections, threads); once closed, none of their objects is left on the server."""
+    """Two sessions: one opens the Compare tab, the other the Dynamics and Studies
+    tabs and runs a study (HoloViews objects, streams, linked selections, threads);
+    once closed, none of their objects is left on the server."""
     names = ("FlangeState", "FlangeApp", "CompareView", "TimeView", "Result", "DynamicsView",
              "StudiesView", "StudyPlots", "DynamicMap", "PoincareSection")
     # what this process held before (another test of the worker may have built
@@ -58,15 +58,9 @@ def test_closed_sessions_free_every_session_object(playwright):
         while live("FlangeState") > base["FlangeState"] and time.monotonic() < deadline:
             time.sleep(0.2)  # wait_http's session
         assert live("FlangeState") == base["FlangeState"]
-        # the first page takes a dashboard made ahead, as the real server's first
-        # visitor does (app/spare.py); the second makes its own
-        from app import dashboard, spare
-        spare.register(dashboard.make_app)
-        assert spare.make()
         browser = playwright.chromium.launch(executable_path=shutil.which("chromium"),
                                              args=CHROMIUM_ARGS)
         opened = open_pages(browser, url, 2)
-        assert spare.take() is None  # taken
         page = opened[0][1]  # a lazy tab
         page.get_by_text("Compare", exact=True).click()
         page.locator(".fd-compare").first.wait_for(timeout=120000)
