@@ -351,11 +351,6 @@ class _ZoneMotion:
                        np.ascontiguousarray(y, dtype=float), np.ascontiguousarray(tau))
 
 
-def _switch_arrays(r: Result):
-    sw = r.switches
-    return sw.t, sw.from_zone, sw.to_zone
-
-
 def _tension(zone, spring: int) -> np.ndarray:
     """Is spring 0/1 in tension in zones (1-4)? (Eq. 13: I both, II 1, IV 2.)"""
     z = np.asarray(zone)
@@ -427,7 +422,8 @@ def _exact_polish(motion: _ZoneMotion, zone, t, y, c, iterations: int = 3):
 def _exact_section(system, r: Result, c, section):
     """Crossings of an undamped linear/bilinear run, exactly (to round-off)."""
     motion = _ZoneMotion(system)
-    ts, fz, tz = _switch_arrays(r)
+    sw = r.switches
+    ts, fz, tz = sw.t, sw.from_zone, sw.to_zone
     ysw = _switch_states(motion, r, ts, fz) if ts.size else np.empty((0, 4))
     if section in ("delta1", "delta2"):
         # a spring passing from compression to tension is a zone switch: the
@@ -551,7 +547,8 @@ def _dense_section(system, initial, r: Result, c, section, method):
     crossings are located on the cubic Hermite interpolant of the output. A second
     run evaluates the state there, which a Taylor step from the equations of
     motion moves onto the section."""
-    ts, fz, tz = _switch_arrays(r)
+    sw = r.switches
+    ts, fz, tz = sw.t, sw.from_zone, sw.to_zone
     if section in ("delta1", "delta2"):
         i = 0 if section == "delta1" else 1
         times = ts[~_tension(fz, i) & _tension(tz, i)]
