@@ -102,6 +102,21 @@ def _css(name):
     return [f"fd-{name}"]
 
 
+def _held(widget) -> None:
+    """Send what a change from the browser to ``widget`` causes as one message.
+
+    A slider step sets its parameter, whose watchers each change the page: the
+    paired entry's value, the URL's query and the badge. Panel sends each change
+    as a message of its own, and Bokeh serializes each message against every
+    model of the session's document (over a thousand here). Held, they are one."""
+    change = widget._change_event
+
+    def held_change(doc):
+        with pn.io.hold(doc):
+            change(doc)
+    widget._change_event = held_change
+
+
 class FlangeApp(pn.viewable.Viewer):
     state = param.ClassSelector(class_=FlangeState)
 
@@ -229,6 +244,10 @@ class FlangeApp(pn.viewable.Viewer):
         for w in (*self.w_coeffs.values(), *(w for pair in self.w_sliders.values() for w in pair),
                   *init, self.w_dd1, self.w_damping, self.w_t_end, self.w_n):
             w._debounce = CONTROL_DEBOUNCE_MS
+        for w in (self.w_preset, self.w_model, *self.w_coeffs.values(), self.w_formulation,
+                  *(w for pair in self.w_sliders.values() for w in pair), *init,
+                  self.w_spring1, self.w_dd1, self.w_damping, self.w_t_end, self.w_n):
+            _held(w)
 
     def _coupling_html(self, *_):  # bound to m, J, L so it redraws with them
         ratio = self.state.coupling
@@ -323,9 +342,14 @@ class FlangeApp(pn.viewable.Viewer):
         self.state.submit(self._deliver, done=self._finished)
 
     def _deliver(self, fn):
-        """Run ``fn`` on this session's loop (called from a solve thread)."""
+        """Run ``fn`` on this session's loop (called from a solve thread), its
+        changes to the page sent as one message: the figures, the summary, the
+        badge and the dimming of a result arrive together."""
+        def held():
+            with pn.io.hold(self._doc):
+                fn()
         try:
-            self._doc.add_next_tick_callback(fn)
+            self._doc.add_next_tick_callback(held)
         except Exception:  # the session was closed meanwhile: nothing to show it in
             pass
 

@@ -19,8 +19,11 @@ class _KeepStylesheets:
     # HTMLBasePane._update without its "stylesheets" (and without its streaming of
     # text, which these panes do not use: enable_streaming stays False)
     def _update(self, ref, model):
+        # called when the pane's object changed: only the text it makes can differ
+        # (the other parameters are sent by their own watchers); the design's
+        # stylesheets are not looked up again
         assert not self.enable_streaming, "a live pane sends its whole text"
-        props = self._get_properties(model.document)
+        props = self._process_param_change({"object": self.object})
         props.pop("stylesheets", None)
         model.update(**props)
 

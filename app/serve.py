@@ -83,8 +83,32 @@ def local_stylesheets(doc) -> None:
 
     _never_to_the_cdn()
     _page_css_patch_only_when_needed()
+    no_nagle()
     rel = state.rel_path
     doc._template_variables.setdefault("dist_url", f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST)
+
+
+def no_nagle() -> None:
+    """Send every websocket frame at once: TCP_NODELAY on each connection, installed
+    once per process (also by ``--setup app/warm.py``, before the first one opens).
+
+    Tornado leaves Nagle's algorithm on for websockets. A Bokeh message is a train of
+    frames, each binary buffer (a data source's column) after a small JSON header:
+    with Nagle, a small frame waits for the browser to acknowledge the data before
+    it, and the browser delays its acknowledgement (by up to 40 ms). Measured on a
+    slider step (eight columns of 2001 points, four energies): the last buffers came
+    35-40 ms after the first ones while both sides were idle."""
+    from bokeh.server.views.ws import WSHandler
+
+    if getattr(WSHandler.open, "_fd_no_nagle", False):
+        return
+    opened = WSHandler.open
+
+    def open(self):
+        self.set_nodelay(True)
+        return opened(self)
+    open._fd_no_nagle = True
+    WSHandler.open = open
 
 
 def page_query(location) -> None:

@@ -65,7 +65,9 @@ def warm() -> dict:
 
 
 if __name__ in ("__main__", "panel_setup_module"):
-    from app.serve import build_sessions_beside_the_loop
+    from app.serve import build_sessions_beside_the_loop, no_nagle
+
+    no_nagle()
 
     try:
         took = warm()

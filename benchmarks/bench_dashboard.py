@@ -19,8 +19,10 @@ single-session p95, and the server's memory (RSS) before the sessions opened and
 after they closed and were cleaned up. ``--pace S`` makes each session step once
 every S seconds (a user pressing the arrow key at a steady rate) instead of as fast
 as its page answers; ``--sessions-app minimal`` puts the same load on the minimal
-app instead, for comparison. The server runs in the environment app/serve.py gives it
-(jemalloc where installed; ``FLANGEDYN_JEMALLOC=0`` to compare without).
+app instead, for comparison. The server runs as app/serve.py runs it: its warm start
+(``--setup app/warm.py``: kernels, the first document, websockets without Nagle's
+delay, sessions built beside the loop) and its environment (jemalloc where installed;
+``FLANGEDYN_JEMALLOC=0`` to compare without). Both apps are served by that process.
 """
 
 from __future__ import annotations
@@ -279,7 +281,8 @@ def main():
     cmd = [sys.executable, "-m", "panel", "serve", "app/dashboard.py", "benchmarks/minimal_app.py",
            "--address", "127.0.0.1", "--port", str(port), f"--allow-websocket-origin={env_origin}",
            "--num-procs", "1", "--check-unused-sessions", "2000",
-           "--unused-session-lifetime", "2000", *STATIC_ARGS]
+           "--unused-session-lifetime", "2000", "--setup", str(ROOT / "app" / "warm.py"),
+           *STATIC_ARGS]
     env = server_env()  # the environment app/serve.py gives the server (allocator)
     print(f"server allocator: {env.get('LD_PRELOAD') or 'default (no jemalloc)'}")
     server = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,

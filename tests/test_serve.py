@@ -92,3 +92,46 @@ def test_local_stylesheets_point_every_model_at_the_server():
     sheet = ImportedStyleSheet(url=f"{resources.CDN_DIST}css/select.css")
     resources.patch_stylesheet(sheet, resources.CDN_DIST)
     assert not sheet.url.startswith("http")
+
+
+def test_a_websocket_sends_each_frame_at_once():
+    """A session's websocket has Nagle's algorithm off (TCP_NODELAY): a Bokeh
+    message's small frames do not wait for the browser's delayed acknowledgement.
+    A real Bokeh server and client, the socket option read on the server's side."""
+    import asyncio
+    import socket
+    import threading
+
+    from bokeh.application import Application
+    from bokeh.application.handlers.function import FunctionHandler
+    from bokeh.client import pull_session
+    from bokeh.server.server import Server
+    from tornado.ioloop import IOLoop
+
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "scripts"))
+    from browser import free_port
+
+    serve.no_nagle()
+    port, box, ready = free_port(), {}, threading.Event()
+
+    def run():
+        asyncio.set_event_loop(asyncio.new_event_loop())
+        srv = Server({"/app": Application(FunctionHandler(lambda doc: None))}, port=port,
+                     address="127.0.0.1", io_loop=IOLoop.current(),
+                     allow_websocket_origin=[f"127.0.0.1:{port}"])
+        srv.start()
+        box["srv"] = srv
+        ready.set()
+        srv.io_loop.start()
+
+    threading.Thread(target=run, daemon=True).start()
+    assert ready.wait(20)
+    srv = box["srv"]
+    try:
+        with pull_session(url=f"http://127.0.0.1:{port}/app"):
+            conns = list(srv._tornado._clients)
+            assert len(conns) == 1
+            sock = conns[0]._socket.ws_connection.stream.socket
+            assert sock.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY) == 1
+    finally:
+        srv.io_loop.add_callback(srv.io_loop.stop)

@@ -58,6 +58,28 @@ def test_stepping_the_impact_slider_changes_the_plotted_data(page, server):
     assert amp_after / amp_before == pytest.approx(1.1, rel=1e-6)
     expect(page.locator(".fd-theta_dot0-entry input")).to_have_value(re.compile(r"^1\.1"))
 
+def test_a_slider_step_reaches_the_page_in_two_messages(page, server):
+    """What a step changes comes as two document patches: at once the paired entry,
+    the URL and the badge; then the result (figures, summary, badge). Each patch
+    costs the server a pass over every model of the session's document, and a
+    page five before (one per watcher). A third may come on a loaded machine: the
+    dimming of figures whose computation takes longer than COMPUTING_DELAY_S."""
+    patches = []
+
+    def on_ws(ws):
+        ws.on("framereceived", lambda f: patches.append(f) if isinstance(f, str)
+              and re.search(r'"msgtype":\s*"PATCH-DOC"', f) else None)
+    page.on("websocket", on_ws)
+    open_app(page, server["url"], "?preset=fig22")
+    page.wait_for_timeout(1000)  # whatever the page's first seconds bring
+    counts = []
+    for _ in range(3):
+        n0 = len(patches)
+        step_impact(page)
+        page.wait_for_timeout(600)
+        counts.append(len(patches) - n0)
+    assert min(counts) == 2 and max(counts) <= 3, counts
+
 
 #: every animation frame while the slider is stepped: its instant, the badge's
 #: height and the figures' opacity; the instants of the keys; and how often the
