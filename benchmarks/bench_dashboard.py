@@ -9,9 +9,11 @@ event to the arrival of the new data in every figure's data source (the one
 response source of the time histories, the u–θ and δ1–δ2 planes; the zone bands;
 the summary), median and p95 over
 the steps. The same is done on the minimal app's slider; the ratio of medians is
-the figure of merit (goal: ≤ 1.5, p95 ≤ 250 ms). The first full render of a fresh
-session (a new browser context: nothing cached) is timed from navigation start,
-three times; the median and the largest are printed.
+the figure of merit (goal: ≤ 1.5, p95 ≤ 250 ms). The first page of a fresh session
+(a new browser context: nothing cached) is timed from navigation start, three times,
+to two instants: its document arrived (the response source's data in the page) and
+it is drawn (BokehJS's document idle: every root rendered and painted); the median
+and the largest are printed.
 
 With ``--sessions 20 --duration 60`` it opens that many sessions at once, each
 stepping the slider for the duration, and reports errors, p95 against the
@@ -119,6 +121,11 @@ async def open_page(browser, url, names):
         " const m = d && d.get_model_by_name(n); return m && m.tags.length ? performance.now() : false; }",
         arg=names[0], timeout=120000, polling=20)
     first_ms = await first.json_value()
+    # drawn: every root of the document rendered and painted (BokehJS's idle)
+    drawn = await page.wait_for_function(
+        "() => window.Bokeh.documents[0].is_idle ? performance.now() : false",
+        timeout=120000, polling=20)
+    page.fd_drawn_ms = await drawn.json_value()
     await page.wait_for_timeout(300)
     await page.evaluate(HOOK, names)
     page.fd_handle = await page.locator(".fd-theta_dot0 .noUi-handle").element_handle()
@@ -185,10 +192,11 @@ async def main_async(args, base):
                                    ("dashboard", "/dashboard", DASH_SOURCES)):
             # first full render: three fresh sessions (each a new browser context,
             # nothing cached), the last one then stepped
-            firsts = []
+            firsts, drawns = [], []
             for k in range(3):
                 page, errors, first_ms = await open_page(browser, base + path, names)
                 firsts.append(first_ms)
+                drawns.append(page.fd_drawn_ms)
                 if k < 2:
                     await page.context.close()
             await run_steps(page, names, steps=3)  # warm-up, not counted
@@ -200,6 +208,7 @@ async def main_async(args, base):
             scpu = (cpu_seconds(args.server_pid) - s0) / args.steps
             results[label] = dict(median=statistics.median(lat), p95=pct(lat, 0.95),
                                   first=statistics.median(firsts), first_max=max(firsts),
+                                  drawn=statistics.median(drawns), drawn_max=max(drawns),
                                   errors=errors, cpu=cpu, scpu=scpu)
             await page.context.close()
         m, d = results["minimal"], results["dashboard"]
@@ -207,13 +216,14 @@ async def main_async(args, base):
               f"(keydown -> new data in every figure):")
         for k, r in results.items():
             print(f"  {k:9}: median {r['median']:6.1f} ms, p95 {r['p95']:6.1f} ms, "
-                  f"first full render {r['first']:.0f} ms (median of 3, max {r['first_max']:.0f}), "
+                  f"first page: document {r['first']:.0f} ms, drawn {r['drawn']:.0f} ms "
+                  f"(median of 3, max {r['drawn_max']:.0f}), "
                   f"console errors {len(r['errors'])}, "
                   f"CPU per step: browser {r['cpu'] * 1e3:.0f} ms (all its processes), "
                   f"server {r['scpu'] * 1e3:.0f} ms")
         print(f"  ratio of medians dashboard/minimal: {d['median'] / m['median']:.2f} "
               f"(goal <= 1.5); dashboard p95 {d['p95']:.0f} ms (goal <= 250); "
-              f"first render {d['first'] / 1000:.2f} s, at most {d['first_max'] / 1000:.2f} s "
+              f"first page drawn {d['drawn'] / 1000:.2f} s, at most {d['drawn_max'] / 1000:.2f} s "
               f"(goal <= 3)")
         if args.sessions > 1:
             # the baseline: the server warm (both apps served, kernels loaded), the
