@@ -22,6 +22,7 @@ from flangedyn import reproduce
 from flangedyn.presets import PRESETS
 
 from .state import FlangeState
+from .work import on_the_loop
 
 log = logging.getLogger("flangedyn.app")
 
@@ -94,10 +95,7 @@ class ArticleView(pn.viewable.Viewer):
         if self._doc is None:
             fn()
         elif self._doc.session_context is not None:
-            try:
-                self._doc.add_next_tick_callback(fn)
-            except Exception:  # closed meanwhile: nothing to show it in
-                pass
+            on_the_loop(self._doc, fn)
 
     def _start(self):
         n = len(reproduce.CLAIMS)

@@ -31,6 +31,7 @@ from app.player import PageMode, Player
 from app.serve import local_stylesheets, page_query
 from app.state import SOLVE_POOL, CUSTOM, FlangeState, coefficient_label, free_session_memory
 from app.studies import StudiesView
+from app.work import on_the_loop
 from app.response import PLANES, PhaseView, SummaryView, TimeView, response_source
 from flangedyn.presets import PRESETS
 
@@ -348,10 +349,7 @@ class FlangeApp(pn.viewable.Viewer):
         def held():
             with pn.io.hold(self._doc):
                 fn()
-        try:
-            self._doc.add_next_tick_callback(held)
-        except Exception:  # the session was closed meanwhile: nothing to show it in
-            pass
+        on_the_loop(self._doc, held)
 
     def _finished(self, latest):
         self._busy = False

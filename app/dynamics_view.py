@@ -39,6 +39,7 @@ from flangedyn.system import State
 
 from .plotting import FIRST, MM, SECOND, THIRD, ZONE_COLORS, ticks
 from .state import FlangeState
+from .work import on_the_loop
 
 log = logging.getLogger("flangedyn.app")
 
@@ -429,10 +430,7 @@ class DynamicsView(pn.viewable.Viewer):
         if self._doc is None:
             fn()
         elif self._doc.session_context is not None:
-            try:
-                self._doc.add_next_tick_callback(fn)
-            except Exception:  # closed meanwhile: nothing to show it in
-                pass
+            on_the_loop(self._doc, fn)
 
     def _say(self, token, text):
         self._later(lambda: token == self._token and setattr(self.status, "object", text))

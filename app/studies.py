@@ -34,6 +34,7 @@ from flangedyn.sweep import NUMERIC, Vary, sweep
 from .bifurcation import (DERIVED, MAX_RETURNS, RETURNS, case, check_sections, expand, relabel,
                           returns_table, sections)
 from .state import FlangeState
+from .work import on_the_loop
 
 NONE = "(none)"
 #: the server's study workers, all sessions together: the machine's cores
@@ -354,7 +355,7 @@ class StudiesView(pn.viewable.Viewer):
 
     def _later(self, fn):
         if self._doc is not None and self._doc.session_context is not None:
-            self._doc.add_next_tick_callback(fn)
+            on_the_loop(self._doc, fn)
         else:
             fn()
 

@@ -26,9 +26,34 @@ def beside_the_loop(doc, fn, *args, then) -> None:
         then(future)
         return
 
-    def back(future):
-        try:  # add_next_tick_callback is the document's one thread-safe method
-            doc.add_next_tick_callback(partial(then, future))
+    SOLVE_POOL.submit(fn, *args).add_done_callback(
+        lambda future: on_the_loop(doc, partial(then, future)))
+
+
+def on_the_loop(doc, fn) -> None:
+    """Run ``fn`` as a callback of ``doc``'s session; callable from any thread.
+
+    Bokeh calls ``doc.add_next_tick_callback`` the document's one thread-safe method,
+    but it registers the callback in the document's own records and emits an event
+    that the session must see to run it, and neither is safe against the loop's
+    thread: while Panel holds the document there (every Panel update does, briefly),
+    the event goes into the hold's list, which the loop empties and replaces; a
+    callback registered at the wrong instant never runs. Measured: 2 of 60 sessions
+    of a load trial stopped getting results (their solve's callback was lost, so the
+    next computation never started). Here the call is handed to the server's loop
+    (tornado's ``add_callback``, which is thread-safe) and made there, between two
+    of its callbacks, outside any hold. Without a server loop it is made here."""
+    ctx = getattr(doc, "session_context", None)
+    server = getattr(ctx, "server_context", None) if ctx is not None else None
+    app_ctx = getattr(server, "application_context", None) if server is not None else None
+    loop = getattr(app_ctx, "io_loop", None) if app_ctx is not None else None
+
+    def add():
+        try:
+            doc.add_next_tick_callback(fn)
         except Exception:  # the session was closed meanwhile: nothing to show it in
             pass
-    SOLVE_POOL.submit(fn, *args).add_done_callback(back)
+    if loop is None:
+        add()
+    else:
+        loop.add_callback(add)

@@ -135,3 +135,44 @@ def test_a_websocket_sends_each_frame_at_once():
             assert sock.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY) == 1
     finally:
         srv.io_loop.add_callback(srv.io_loop.stop)
+
+
+def test_work_done_on_a_thread_is_handed_to_the_servers_loop():
+    """A worker thread's result reaches its session through the server's loop: the
+    session callback is registered on the loop's thread (between two of its
+    callbacks, outside any hold of the document), never on the worker's."""
+    import asyncio
+    import threading
+    import types
+
+    from tornado.ioloop import IOLoop
+
+    from app.work import on_the_loop
+
+    box, ready = {}, threading.Event()
+
+    def run():
+        asyncio.set_event_loop(asyncio.new_event_loop())
+        box["loop"], box["thread"] = IOLoop.current(), threading.get_ident()
+        ready.set()
+        box["loop"].start()
+
+    threading.Thread(target=run, daemon=True).start()
+    assert ready.wait(10)
+    added, done = [], threading.Event()
+
+    def add_next_tick_callback(fn):  # the document's side, as Bokeh's
+        added.append(threading.get_ident())
+        done.set()
+    doc = types.SimpleNamespace(
+        add_next_tick_callback=add_next_tick_callback,
+        session_context=types.SimpleNamespace(server_context=types.SimpleNamespace(
+            application_context=types.SimpleNamespace(io_loop=box["loop"]))))
+    try:
+        worker = threading.Thread(target=on_the_loop, args=(doc, lambda: None))
+        worker.start()
+        worker.join()
+        assert done.wait(10)
+        assert added == [box["thread"]]
+    finally:
+        box["loop"].add_callback(box["loop"].stop)
