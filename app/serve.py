@@ -84,6 +84,7 @@ def local_stylesheets(doc) -> None:
     _never_to_the_cdn()
     _page_css_patch_only_when_needed()
     no_nagle()
+    stranded_writes_sent()
     rel = state.rel_path
     doc._template_variables.setdefault("dist_url", f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST)
 
@@ -109,6 +110,33 @@ def no_nagle() -> None:
         return opened(self)
     open._fd_no_nagle = True
     WSHandler.open = open
+
+
+def stranded_writes_sent() -> None:
+    """Send the page changes that Panel queued but left behind (installed once per
+    process; also by ``--setup app/warm.py``).
+
+    When a session's websocket is busy writing, Panel queues the changes it cannot
+    send at once (``panel.io.document._WRITE_MSGS``) with a flag (``_WRITE_BLOCK``),
+    and starts a task to send them. A task that finishes clears the flag; a later
+    task that finds the flag clear returns at once, and the messages queued for it
+    stay queued until some other change of that session is queued behind them. A
+    slider step's result then never came: under load (50 sessions stepping every
+    2 s on one process) one or two sessions a minute lost a result this way, seen
+    in their queue (one or two messages, the flag clear) while the server idled.
+    Here a task that finds messages queued sends them, flag or not."""
+    import panel.io.document as pdoc
+
+    if getattr(pdoc._dispatch_msgs, "_fd_stranded", False):
+        return
+    dispatch = pdoc._dispatch_msgs
+
+    async def dispatch_msgs(doc):
+        if doc not in pdoc._WRITE_BLOCK and pdoc._WRITE_MSGS.get(doc):
+            pdoc._WRITE_BLOCK[doc] = True
+        return await dispatch(doc)
+    dispatch_msgs._fd_stranded = True
+    pdoc._dispatch_msgs = dispatch_msgs
 
 
 def page_query(location) -> None:

@@ -185,7 +185,8 @@ class Client:
         self._receiver = Receiver(_PROTOCOL)
         self._msg = 0
         self._cookies: dict[str, str] = {}
-        self._read = None  # a read kept across a timeout (never cancelled)
+        self._read = None   # the task reading the websocket (`_start_reading`)
+        self._inbox = None  # its complete messages
         self.value = None
 
     def _id(self) -> str:
@@ -196,26 +197,45 @@ class Client:
         for p in parts:
             await self._ws.write_message(p)
 
+    def _start_reading(self):
+        """Read the websocket continuously, as a browser does, into an inbox of
+        complete protocol messages. (tornado's client reads ahead by one message
+        only: a client that read only while waiting for its step left the server's
+        later messages unread between steps, and the server's writes to it waited,
+        holding that session's lock, so its next step waited too.)"""
+        self._inbox = asyncio.Queue()
+
+        async def pump():
+            while True:
+                frag = await self._ws.read_message()
+                if frag is None:
+                    self._inbox.put_nowait(ConnectionError(
+                        f"websocket closed by the server ({self._ws.close_code} "
+                        f"{self._ws.close_reason})"))
+                    return
+                try:
+                    msg = await self._receiver.consume(frag)
+                except Exception as e:  # a malformed message: this client is done
+                    self._inbox.put_nowait(e)
+                    return
+                if msg is not None:
+                    self._inbox.put_nowait(msg)
+        self._read = asyncio.ensure_future(pump())
+
     async def _message(self, deadline: float):
         """The next complete protocol message (all buffers in) before ``deadline``."""
-        while True:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                raise TimeoutError
-            if self._read is None:
-                self._read = asyncio.ensure_future(self._ws.read_message())
-            done, _ = await asyncio.wait([self._read], timeout=left)
-            if not done:
-                raise TimeoutError
-            frag, self._read = self._read.result(), None
-            if frag is None:
-                raise ConnectionError(f"websocket closed by the server "
-                                      f"({self._ws.close_code} {self._ws.close_reason})")
-            msg = await self._receiver.consume(frag)
-            if msg is not None:
-                if msg.msgtype == "ERROR":
-                    raise RuntimeError(f"server ERROR: {msg.content}")
-                return msg
+        left = deadline - time.monotonic()
+        if left <= 0:
+            raise TimeoutError
+        try:
+            item = await asyncio.wait_for(self._inbox.get(), left)
+        except asyncio.TimeoutError:
+            raise TimeoutError from None
+        if isinstance(item, Exception):
+            raise item
+        if item.msgtype == "ERROR":
+            raise RuntimeError(f"server ERROR: {item.content}")
+        return item
 
     async def open(self, http: AsyncHTTPClient):
         t0 = time.monotonic()
@@ -237,6 +257,7 @@ class Client:
         # as browsers do: without TCP_NODELAY, the second and third frames of a message
         # wait for the ACK of the first (Nagle), which the server delays (~40 ms)
         self._ws.protocol.set_nodelay(True)
+        self._start_reading()
         deadline = time.monotonic() + 120
         ack = await self._message(deadline)
         if ack.msgtype != "ACK":

@@ -176,3 +176,35 @@ def test_work_done_on_a_thread_is_handed_to_the_servers_loop():
         assert added == [box["thread"]]
     finally:
         box["loop"].add_callback(box["loop"].stop)
+
+
+def test_changes_panel_queued_behind_a_finished_write_task_are_sent():
+    """Changes Panel queued for a busy websocket are sent by the next write task even
+    when an earlier task cleared the queue's flag on finishing (a step's result was
+    otherwise left in the queue: the session waited for it until its next change)."""
+    import asyncio
+
+    import panel.io.document as pdoc
+    from bokeh.document import Document
+
+    class Socket:  # a socket type of its own: Panel's extra_socket_handlers writes to it
+        pass
+
+    class Connection:
+        def __init__(self):
+            self._socket = Socket()
+
+    sent = []
+    pdoc.extra_socket_handlers[Socket] = lambda conn, events=None, msg=None: sent.append(msg) or []
+    serve.stranded_writes_sent()
+    doc, conn = Document(), Connection()
+    try:
+        pdoc._WRITE_MSGS[doc] = {conn: ["the result"]}  # queued; the flag cleared
+        assert doc not in pdoc._WRITE_BLOCK
+        asyncio.run(pdoc._dispatch_msgs(doc))
+        assert sent == ["the result"]
+        assert doc not in pdoc._WRITE_MSGS and doc not in pdoc._WRITE_BLOCK
+    finally:
+        pdoc.extra_socket_handlers.pop(Socket, None)
+        pdoc._WRITE_MSGS.pop(doc, None)
+        pdoc._WRITE_BLOCK.pop(doc, None)
