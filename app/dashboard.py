@@ -109,7 +109,9 @@ def _held(widget) -> None:
     A slider step sets its parameter, whose watchers each change the page: the
     paired entry's value, the URL's query and the badge. Panel sends each change
     as a message of its own, and Bokeh serializes each message against every
-    model of the session's document (over a thousand here). Held, they are one."""
+    model of the session's document (about 670 here). Held, they are one.
+    Panel offers no public hook for it: ``_change_event`` is where a widget
+    handles what the browser changed."""
     change = widget._change_event
 
     def held_change(doc):
