@@ -38,11 +38,12 @@ def on_the_loop(doc, fn) -> None:
     that the session must see to run it, and neither is safe against the loop's
     thread: while Panel holds the document there (every Panel update does, briefly),
     the event goes into the hold's list, which the loop empties and replaces; a
-    callback registered at the wrong instant never runs. Measured: 2 of 60 sessions
-    of a load trial stopped getting results (their solve's callback was lost, so the
-    next computation never started). Here the call is handed to the server's loop
-    (tornado's ``add_callback``, which is thread-safe) and made there, between two
-    of its callbacks, outside any hold. Without a server loop it is made here."""
+    callback registered at that instant would never run. (Sessions of a load trial
+    that stopped getting results were first suspected of this; what they showed was
+    the stranded writes of `app.serve.stranded_writes_sent`. This is the safe way
+    regardless.) Here the call is handed to the server's loop (tornado's
+    ``add_callback``, which is thread-safe) and made there, between two of its
+    callbacks, outside any hold. Without a server loop it is made here."""
     ctx = getattr(doc, "session_context", None)
     server = getattr(ctx, "server_context", None) if ctx is not None else None
     app_ctx = getattr(server, "application_context", None) if server is not None else None
