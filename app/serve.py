@@ -122,8 +122,8 @@ def stranded_writes_sent() -> None:
     task that finds the flag clear returns at once, and the messages queued for it
     stay queued until some other change of that session is queued behind them. A
     slider step's result then never came: under load (50 sessions stepping every
-    2 s on one process) one or two sessions a minute lost a result this way, seen
-    in their queue (one or two messages, the flag clear) while the server idled.
+    2 s on one process) 2 to 22 sessions of a 30 s trial lost a result this way,
+    seen in their queue (one or two messages, the flag clear) while the server idled.
     Here a task that finds messages queued sends them, flag or not."""
     import panel.io.document as pdoc
 
