@@ -22,7 +22,7 @@ from flangedyn import reproduce
 from flangedyn.presets import PRESETS
 
 from .state import FlangeState
-from .work import on_the_loop
+from .work import later
 
 log = logging.getLogger("flangedyn.app")
 
@@ -90,12 +90,7 @@ class ArticleView(pn.viewable.Viewer):
         self._start()
 
     def _later(self, fn):
-        """Run ``fn`` on the session's loop (called from a worker thread); at once
-        without a served document (tests); never once the session is gone."""
-        if self._doc is None:
-            fn()
-        elif self._doc.session_context is not None:
-            on_the_loop(self._doc, fn)
+        later(self._doc, fn)
 
     def _start(self):
         n = len(reproduce.CLAIMS)

@@ -28,7 +28,7 @@ from app.intro import Intro, model_notes
 from app.mechanism import MechanismView
 from app.panes import LiveAlert, LiveHTML
 from app.player import PageMode, Player
-from app.serve import local_stylesheets, page_query
+from app.serve import local_stylesheets, mend_the_server, page_query
 from app.state import SOLVE_POOL, CUSTOM, FlangeState, coefficient_label, free_session_memory
 from app.studies import StudiesView
 from app.work import on_the_loop
@@ -244,12 +244,11 @@ class FlangeApp(pn.viewable.Viewer):
         self.sidebar = [self.w_preset, self.w_model, *self.w_coeffs.values(),
                         self.w_formulation, self.formulation_help, *rows, self.w_uncouple,
                         self.coupling, self.init_card, self.dl_csv, self.dl_json]
-        for w in (*self.w_coeffs.values(), *(w for pair in self.w_sliders.values() for w in pair),
-                  *init, self.w_dd1, self.w_damping, self.w_t_end, self.w_n):
+        typed = (*self.w_coeffs.values(), *(w for pair in self.w_sliders.values() for w in pair),
+                 *init, self.w_dd1, self.w_damping, self.w_t_end, self.w_n)
+        for w in typed:
             w._debounce = CONTROL_DEBOUNCE_MS
-        for w in (self.w_preset, self.w_model, *self.w_coeffs.values(), self.w_formulation,
-                  *(w for pair in self.w_sliders.values() for w in pair), *init,
-                  self.w_spring1, self.w_dd1, self.w_damping, self.w_t_end, self.w_n):
+        for w in (self.w_preset, self.w_model, self.w_formulation, self.w_spring1, *typed):
             _held(w)
 
     def _coupling_html(self, *_):  # bound to m, J, L so it redraws with them
@@ -512,6 +511,7 @@ class FlangeApp(pn.viewable.Viewer):
 def serve_app():
     if pn.state.curdoc is not None:
         local_stylesheets(pn.state.curdoc)  # before any model is made: offline styles
+        mend_the_server()  # before the page's websocket opens
     pn.state.on_session_destroyed(free_session_memory)
     st = FlangeState()
     app = FlangeApp(state=st)

@@ -39,7 +39,7 @@ from flangedyn.system import State
 
 from .plotting import FIRST, MM, SECOND, THIRD, ZONE_COLORS, ticks
 from .state import FlangeState
-from .work import on_the_loop
+from .work import later
 
 log = logging.getLogger("flangedyn.app")
 
@@ -425,12 +425,7 @@ class DynamicsView(pn.viewable.Viewer):
                          daemon=True, name="fd-dynamics").start()
 
     def _later(self, fn):
-        """Run ``fn`` on the session's loop (called from a worker thread); at once
-        without a served document (tests); never once the session is gone."""
-        if self._doc is None:
-            fn()
-        elif self._doc.session_context is not None:
-            on_the_loop(self._doc, fn)
+        later(self._doc, fn)
 
     def _say(self, token, text):
         self._later(lambda: token == self._token and setattr(self.status, "object", text))

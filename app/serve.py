@@ -83,15 +83,21 @@ def local_stylesheets(doc) -> None:
 
     _never_to_the_cdn()
     _page_css_patch_only_when_needed()
-    no_nagle()
-    stranded_writes_sent()
     rel = state.rel_path
     doc._template_variables.setdefault("dist_url", f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST)
 
 
+def mend_the_server() -> None:
+    """The server's mends of Tornado's and Panel's sending, installed once per
+    process by the first session built (app/warm.py's warm-up builds one before the
+    server accepts a connection)."""
+    no_nagle()
+    stranded_writes_sent()
+
+
 def no_nagle() -> None:
-    """Send every websocket frame at once: TCP_NODELAY on each connection, installed
-    once per process (also by ``--setup app/warm.py``, before the first one opens).
+    """Send every websocket frame at once: TCP_NODELAY on each connection opened
+    from then on.
 
     Tornado leaves Nagle's algorithm on for websockets. A Bokeh message is a train of
     frames, each binary buffer (a data source's column) after a small JSON header:
@@ -113,8 +119,7 @@ def no_nagle() -> None:
 
 
 def stranded_writes_sent() -> None:
-    """Send the page changes that Panel queued but left behind (installed once per
-    process; also by ``--setup app/warm.py``).
+    """Send the page changes that Panel queued but left behind.
 
     When a session's websocket is busy writing, Panel queues the changes it cannot
     send at once (``panel.io.document._WRITE_MSGS``) with a flag (``_WRITE_BLOCK``),

@@ -65,10 +65,7 @@ def warm() -> dict:
 
 
 if __name__ in ("__main__", "panel_setup_module"):
-    from app.serve import build_sessions_beside_the_loop, no_nagle, stranded_writes_sent
-
-    no_nagle()
-    stranded_writes_sent()
+    from app.serve import build_sessions_beside_the_loop
 
     try:
         took = warm()

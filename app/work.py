@@ -30,6 +30,15 @@ def beside_the_loop(doc, fn, *args, then) -> None:
         lambda future: on_the_loop(doc, partial(then, future)))
 
 
+def later(doc, fn) -> None:
+    """Run ``fn`` on ``doc``'s session loop (from a worker thread); at once without a
+    document (tests); never once the session is gone."""
+    if doc is None:
+        fn()
+    elif doc.session_context is not None:
+        on_the_loop(doc, fn)
+
+
 def on_the_loop(doc, fn) -> None:
     """Run ``fn`` as a callback of ``doc``'s session; callable from any thread.
 
@@ -44,10 +53,10 @@ def on_the_loop(doc, fn) -> None:
     regardless.) Here the call is handed to the server's loop (tornado's
     ``add_callback``, which is thread-safe) and made there, between two of its
     callbacks, outside any hold. Without a server loop it is made here."""
-    ctx = getattr(doc, "session_context", None)
-    server = getattr(ctx, "server_context", None) if ctx is not None else None
-    app_ctx = getattr(server, "application_context", None) if server is not None else None
-    loop = getattr(app_ctx, "io_loop", None) if app_ctx is not None else None
+    try:
+        loop = doc.session_context.server_context.application_context.io_loop
+    except AttributeError:  # no served session
+        loop = None
 
     def add():
         try:
