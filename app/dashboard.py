@@ -28,7 +28,7 @@ from app.intro import Intro, model_notes
 from app.mechanism import MechanismView
 from app.panes import LiveAlert, LiveHTML
 from app.player import PageMode, Player
-from app.serve import local_stylesheets, mend_the_server, page_query
+from app.serve import local_stylesheets, mend_the_server, page_query, when_taken
 from app.state import SOLVE_POOL, CUSTOM, FlangeState, coefficient_label, free_session_memory
 from app.studies import StudiesView
 from app.work import on_the_loop
@@ -470,6 +470,7 @@ class FlangeApp(pn.viewable.Viewer):
                        # on a phone the tab names wrap instead of running off the screen
                        stylesheets=[".bk-headers-wrapper { flex-wrap: wrap; }"])
         self._tabs = tabs
+        self._open_asked_tab()
 
         def opened(event):
             i = event.new
@@ -480,11 +481,22 @@ class FlangeApp(pn.viewable.Viewer):
                 if k in built:
                     built[k].active = i == k
         tabs.param.watch(opened, "active")
+        return tabs
+
+    def _open_asked_tab(self):
         # the docs/model.md link opens the page on its Notes tab (?tab=notes)
         args = pn.state.session_args if pn.state.curdoc is not None else {}
-        if (args.get("tab") or [b""])[0] == b"notes":
+        tabs = getattr(self, "_tabs", None)
+        if tabs is not None and (args.get("tab") or [b""])[0] == b"notes":
             tabs.active = 6
-        return tabs
+
+    def read_query(self):
+        """What the visitor's address asks for: the controls' values and the page
+        mode (synced with the address), the tab. Read when the page is built, and
+        again when a page made ahead becomes a visitor's (`app.serve.when_taken`)."""
+        if pn.state.location is not None:
+            page_query(pn.state.location)  # a session made at its websocket's connection
+        self._open_asked_tab()
 
     def template(self):
         # Bootstrap's template pulls nothing from a CDN: the page works offline
@@ -516,9 +528,10 @@ def serve_app():
     st = FlangeState()
     app = FlangeApp(state=st)
     if pn.state.location is not None:
-        page_query(pn.state.location)  # a session made at its websocket's connection
         pn.state.location.sync(st, {k: k for k in ("preset", *FlangeState.CONTROLS)})
         pn.state.location.sync(app.page_mode, {"present": "present"})
+    app.read_query()
+    when_taken(pn.state.curdoc, app.read_query)
     return app.template()
 
 

@@ -31,12 +31,16 @@ two (``server_env``). Without it the server runs as before, only holding more.
 from __future__ import annotations
 
 import ctypes.util
+import itertools
 import os
 import pathlib
 import sys
+import logging
 import threading
+import weakref
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
+log = logging.getLogger("flangedyn.app")
 #: the largest websocket message the server takes (Bokeh's default is 20 MB): an
 #: upload chunk (1 MB, app/upload.py) with room to spare
 MAX_MESSAGE_BYTES = 4 * 1024 * 1024
@@ -78,13 +82,9 @@ def local_stylesheets(doc) -> None:
     of a hidden tab) it "rewrites" to its CDN, turning a stylesheet of the server's
     into one of the CDN's: in a served page nothing is rewritten to the CDN
     (`_never_to_the_cdn`, installed once per process)."""
-    from panel.io.resources import LOCAL_DIST
-    from panel.io.state import state
-
     _never_to_the_cdn()
     _page_css_patch_only_when_needed()
-    rel = state.rel_path
-    doc._template_variables.setdefault("dist_url", f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST)
+    doc._template_variables.setdefault("dist_url", local_dist_url(doc))
 
 
 def mend_the_server() -> None:
@@ -244,10 +244,44 @@ class _CurdocStacks:
         return self._stack.pop(*i)
 
 
-def build_sessions_beside_the_loop() -> None:
+#: the page whose next visitor's document is made ahead (`build_sessions_beside_the_loop`)
+DASHBOARD = ROOT / "app" / "dashboard.py"
+#: a spare document taken, the next one is made when the page that took it has
+#: pulled its document, or after this long [s] (a page that never connects)
+SPARE_LATEST_S = 5.0
+#: each application context's spare: (document, stand-in session context, its build)
+SPARES: dict = {}
+#: the documents made ahead and not yet a visitor's
+_AHEAD: "weakref.WeakSet" = weakref.WeakSet()
+#: what to do when a document made ahead becomes a visitor's (`when_taken`)
+_ON_TAKEN: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
+
+
+def when_taken(doc, fn) -> None:
+    """Call ``fn()`` (on the server's loop, ``doc`` current) if ``doc`` was made ahead
+    of its visitor and a session takes it: what a page reads from its visitor's
+    request (the address's query) it reads again there. A document built for its own
+    session is not made ahead: nothing is kept for it (``fn`` would keep its page
+    alive)."""
+    if doc is not None and doc in _AHEAD:
+        _ON_TAKEN.setdefault(doc, []).append(fn)
+
+
+def local_dist_url(doc) -> str:
+    """The address of Panel's own static files as ``doc``'s page sees it."""
+    from panel.io.resources import LOCAL_DIST
+    from panel.io.state import set_curdoc, state
+
+    with set_curdoc(doc):
+        rel = state.rel_path
+    return f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST
+
+
+def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> None:
     """Build each new session's document on a thread of its own (one at a time),
     not on the event loop, which meanwhile serves every other session, /liveness
-    and new requests.
+    and new requests; and for the application served from ``ahead``, build the next
+    visitor's document before they come.
 
     A page of the dashboard takes on the order of a second of Python to build; on
     the loop that second would stop everything else. Bokeh awaits an application's
@@ -255,24 +289,41 @@ def build_sessions_beside_the_loop() -> None:
     session creation until the Future completes"): the document is built there, in
     an executor, and ``initialize_document`` then finds it done. The document is
     not yet known to any session or connection while it is built; afterwards Panel
-    is told it belongs to the loop's thread. Run once per server process (by
-    app/warm.py, the ``--setup`` script)."""
+    is told it belongs to the loop's thread.
+
+    Made ahead: there is always one spare document of the page, built (or being
+    built) as a session's would be, for a stand-in session with no query. Bokeh
+    makes a session's document with a plain ``Document()`` call; that call is given
+    the spare, the session's context replaces the stand-in's, and the page reads
+    the visitor's request again (`when_taken`: the address's query; Panel's paths).
+    The next spare is then queued on the same thread, so that a class arriving at
+    once is built one page at a time, as before, each visitor waiting for at most
+    the page being built. Run once per server process (by app/warm.py, the
+    ``--setup`` script)."""
     import asyncio
     import contextvars
-    import weakref
     from concurrent.futures import ThreadPoolExecutor
 
     import bokeh.io.doc
+    import bokeh.server.contexts as contexts
+    from bokeh.document import Document
     from bokeh.server.session import ServerSession, _needs_document_lock
     from panel.io.application import Application
+    from panel.io.location import _get_location_params
     from panel.io.state import set_curdoc, state
+    from panel.util import edit_readonly
 
     if getattr(Application, "_flangedyn_beside_the_loop", False):
         return
     bokeh.io.doc._PATCHED_CURDOCS = _CurdocStacks(bokeh.io.doc._PATCHED_CURDOCS)
     builder = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flangedyn-session")
+    puller = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flangedyn-pull")
     created, initialize = Application.on_session_created, Application.initialize_document
     built = weakref.WeakSet()
+    spares = SPARES
+    taken = weakref.WeakKeyDictionary()  # a spare's document -> its build, once taken
+    offered = []   # the spare that Bokeh's next Document() call returns
+    count = itertools.count(1)
 
     def build(app, doc):
         # the thread is reused: the document is its current one for this build only.
@@ -282,11 +333,84 @@ def build_sessions_beside_the_loop() -> None:
         with set_curdoc(doc), doc.models.freeze():
             initialize(app, doc)
 
+    def serves_ahead(app_context) -> bool:
+        paths = [getattr(getattr(h, "_runner", None), "path", None)
+                 for h in app_context.application.handlers]
+        return ahead is not None and any(
+            p and pathlib.Path(p).resolve() == ahead.resolve() for p in paths)
+
+    def make_spare(app_context) -> None:
+        doc = Document()
+        stand_in = contexts.BokehSessionContext(f"flangedyn-spare-{next(count)}",
+                                                app_context.server_context, doc)
+        stand_in._request = contexts._RequestProxy(None, arguments={}, cookies={}, headers={})
+        doc._session_context = weakref.ref(stand_in)
+        _AHEAD.add(doc)
+        future = asyncio.get_running_loop().run_in_executor(
+            builder, contextvars.Context().run, build, app_context.application, doc)
+        future.add_done_callback(lambda f: f.cancelled() or f.exception())  # seen when taken
+        spares[app_context] = (doc, stand_in, future)
+
+    def document():  # bokeh.server.contexts' Document(): the spare if one is offered
+        return offered.pop() if offered else Document()
+
+    create_session = contexts.ApplicationContext.create_session_if_needed
+    load_hook = contexts.ApplicationContext.run_load_hook
+
+    async def create_session_if_needed(self, session_id, request=None, token=None):
+        spare = spares.get(self)
+        if (spare is not None and session_id and session_id not in self._sessions
+                and session_id not in self._pending_sessions):
+            # Bokeh's Document() comes before its first await: it takes this one
+            del spares[self]
+            offered.append(spare[0])
+            taken[spare[0]] = spare[2]
+            # the next spare once this page is loaded (`_handle_pull`): made now, its
+            # build would hold up this page's scripts and document; made anyway
+            # after the unused-session lifetime, if the page never asks
+            self._loop.call_later(SPARE_LATEST_S, spare_again, self)
+        try:
+            return await create_session(self, session_id, request, token)
+        finally:
+            offered.clear()
+
+    def run_load_hook(self):
+        load_hook(self)
+        if serves_ahead(self):
+            make_spare(self)
+
+    def spare_again(app_context) -> None:
+        if app_context not in spares and serves_ahead(app_context):
+            make_spare(app_context)
+
+    def adopt(app, doc) -> None:
+        """A spare becomes its visitor's: what the page read from the stand-in's
+        (empty) request it reads from the visitor's."""
+        with set_curdoc(doc):
+            rel = state.rel_path
+            app._set_session_prefix(doc)
+            if state.rel_path != rel:
+                doc._template_variables["dist_url"] = local_dist_url(doc)
+            req = doc.session_context.request
+            loc = state._locations.get(doc)
+            if loc is not None and req is not None and req._request is not None:
+                with edit_readonly(loc):
+                    loc.param.update(_get_location_params(req.protocol, req.host, req.uri))
+            _AHEAD.discard(doc)
+            for fn in _ON_TAKEN.pop(doc, ()):
+                fn()
+        log.info("session %s: its page was made ahead", doc.session_context.id)
+
     async def on_session_created(self, session_context):
         await created(self, session_context)
         doc = session_context._document
-        await asyncio.get_running_loop().run_in_executor(
-            builder, contextvars.Context().run, build, self, doc)
+        spare = taken.pop(doc, None)
+        if spare is not None:
+            await spare  # built, or being built: a failure is raised (and logged) here
+            adopt(self, doc)
+        else:
+            await asyncio.get_running_loop().run_in_executor(
+                builder, contextvars.Context().run, build, self, doc)
         built.add(doc)
         # the document's changes are made on the loop's thread from now on
         state._thread_id_[doc] = threading.get_ident()
@@ -297,13 +421,21 @@ def build_sessions_beside_the_loop() -> None:
 
     # the first message of a page's websocket asks for the whole document: its
     # serialisation (a fifth of a build) is made beside the loop too, under the
-    # document's lock as Bokeh's other handlers are
+    # document's lock as Bokeh's other handlers are, on a thread of its own (not
+    # behind a page being built)
     @_needs_document_lock
     async def _handle_pull(self, message, connection):
-        return await asyncio.get_running_loop().run_in_executor(
-            builder, connection.protocol.create, "PULL-DOC-REPLY", message.header["msgid"],
+        reply = await asyncio.get_running_loop().run_in_executor(
+            puller, connection.protocol.create, "PULL-DOC-REPLY", message.header["msgid"],
             self.document)
+        context = self.document.session_context
+        if context is not None and context.server_context is not None:
+            spare_again(context.server_context.application_context)
+        return reply
 
+    contexts.Document = document
+    contexts.ApplicationContext.create_session_if_needed = create_session_if_needed
+    contexts.ApplicationContext.run_load_hook = run_load_hook
     Application.on_session_created = on_session_created
     Application.initialize_document = initialize_document
     ServerSession._handle_pull = _handle_pull

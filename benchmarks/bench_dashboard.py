@@ -10,7 +10,9 @@ response source of the time histories, the u–θ and δ1–δ2 planes; the zone
 the summary), median and p95 over
 the steps. The same is done on the minimal app's slider; the ratio of medians is
 the figure of merit (goal: ≤ 1.5, p95 ≤ 250 ms). The first page of a fresh session
-(a new browser context: nothing cached) is timed from navigation start, three times,
+(a new browser context: nothing cached) is timed from navigation start, three times
+in a row (the first takes the page the server made ahead at its start, the next
+ones the page made once the one before had its document),
 to two instants: its document arrived (the response source's data in the page) and
 it is drawn (BokehJS's document idle: every root rendered and painted); the median
 and the largest are printed.
@@ -77,6 +79,18 @@ HOOK = """(names) => {
 def cpu_seconds(pid: int) -> float:
     fields = pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def wait_idle(pid: int, timeout: float = 60.0) -> None:
+    """Until process ``pid`` uses under a tenth of a core over half a second."""
+    end = time.monotonic() + timeout
+    last = cpu_seconds(pid)
+    while time.monotonic() < end:
+        time.sleep(0.5)
+        now = cpu_seconds(pid)
+        if now - last < 0.05:
+            return
+        last = now
 
 
 def browser_cpu_seconds() -> float:
@@ -199,6 +213,9 @@ async def main_async(args, base):
                 drawns.append(page.fd_drawn_ms)
                 if k < 2:
                     await page.context.close()
+            # the steps from a settled server (the next visitor's page is made once
+            # this one has its document)
+            await asyncio.get_running_loop().run_in_executor(None, wait_idle, args.server_pid)
             await run_steps(page, names, steps=3)  # warm-up, not counted
             await page.evaluate("() => { window.__lat.key = []; for (const k in window.__lat.got) window.__lat.got[k] = []; }")
             b0, s0 = browser_cpu_seconds(), cpu_seconds(args.server_pid)
@@ -292,7 +309,7 @@ def main():
            "--address", "127.0.0.1", "--port", str(port), f"--allow-websocket-origin={env_origin}",
            "--num-procs", "1", "--check-unused-sessions", "2000",
            "--unused-session-lifetime", "2000", "--setup", str(ROOT / "app" / "warm.py"),
-           *STATIC_ARGS]
+           "--liveness", *STATIC_ARGS]
     env = server_env()  # the environment app/serve.py gives the server (allocator)
     print(f"server allocator: {env.get('LD_PRELOAD') or 'default (no jemalloc)'}")
     server = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
@@ -300,7 +317,11 @@ def main():
     args.server_pid = server.pid
     base = f"http://{env_origin}"
     try:
-        wait_http(base + "/dashboard")
+        # ready, and done with what it does at its start (the next visitor's page,
+        # made ahead): no page is opened to find out, and no work of the server's
+        # falls into the minimal app's figures
+        wait_http(base + "/liveness")
+        wait_idle(server.pid)
         asyncio.run(main_async(args, base))
         if args.sessions > 1:
             # unused sessions are cleaned up every 2 s; the allocator returns freed
