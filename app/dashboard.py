@@ -26,7 +26,7 @@ from app.energy import EnergyView
 from app.flange_view import FlangeView
 from app.intro import Intro, model_notes
 from app.mechanism import MechanismView
-from app.panes import LiveAlert, LiveHTML
+from app.panes import LiveAlert, LiveHTML, ShownLater
 from app.player import PageMode, Player
 from app.serve import local_stylesheets, mend_the_server, page_query, when_taken
 from app.state import SOLVE_POOL, CUSTOM, FlangeState, coefficient_label, free_session_memory
@@ -447,7 +447,10 @@ class FlangeApp(pn.viewable.Viewer):
             "about": pn.Card(about, title="About the model", collapsed=True,
                              header_background=CARD_HEADER,
                              sizing_mode="stretch_width")}
-        response = self._response = pn.Column(sizing_mode="stretch_width")
+        # what is below the fold reaches the page once the rest is drawn
+        response = self._response = ShownLater(
+            later=[self.time_view, self.energy, self._parts["modes"], self._parts["about"]],
+            sizing_mode="stretch_width")
         self._arrange()
         self._apply_dim()  # dimmed already if the values were refused before this
         # The other tabs are built when first opened (most sessions never open

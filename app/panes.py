@@ -34,3 +34,47 @@ class LiveHTML(_KeepStylesheets, pn.pane.HTML):
 
 class LiveAlert(_KeepStylesheets, pn.pane.Alert):
     """`pn.pane.Alert` whose updates leave its stylesheets as rendered."""
+
+
+class ShownLater(pn.Column):
+    """`pn.Column` whose objects listed as ``later`` reach a page once it is drawn.
+
+    A page's first render is what its visitor waits for: BokehJS builds a view for
+    every model of the document before it draws any, and the dashboard's Response tab
+    holds eight figures, four of them below the fold (the time histories, the
+    energy). Here their models are made with the page's (on the session's build
+    thread, as every other model), but the column's first children leave them out,
+    so that they are neither sent nor built with the rest; when the page says it is
+    drawn (Panel's ``onload``), the column sends its whole list of children: one
+    message of the models already made, and nothing made on the server's loop.
+    Outside a served page not yet drawn (a notebook, a tab opened later) the column
+    is an ordinary one."""
+
+    def __init__(self, *objects, later=(), **params):
+        super().__init__(*objects, **params)
+        self._later = [pn.panel(o) for o in later]
+        self._held_back = set()  # the roots whose column leaves the later objects out
+
+    def _get_model(self, doc, root=None, parent=None, comm=None):
+        model = super()._get_model(doc, root, parent, comm)
+        ref = (root or model).ref["id"]
+        served = doc is not None and doc.session_context is not None and comm is None
+        if not served or pn.state.loaded or not self._later:
+            return model
+        shown = [m for o, m in zip(self.objects, model.children)
+                 if not any(o is x for x in self._later)]
+        if len(shown) < len(model.children):
+            model.children = shown
+            self._held_back.add(ref)
+            pn.state.onload(lambda: self._show_all(ref, doc))
+        return model
+
+    def _show_all(self, ref, doc):
+        if ref in self._held_back:
+            self._held_back.discard(ref)
+            with pn.io.hold(doc):
+                self.param.trigger("objects")
+
+    def _update_model(self, events, msg, root, model, doc, comm=None):
+        self._held_back.discard(root.ref["id"])  # a new list of objects: all of it sent
+        return super()._update_model(events, msg, root, model, doc, comm)

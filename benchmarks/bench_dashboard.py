@@ -13,9 +13,11 @@ the figure of merit (goal: ≤ 1.5, p95 ≤ 250 ms). The first page of a fresh s
 (a new browser context: nothing cached) is timed from navigation start, three times
 in a row (the first takes the page the server made ahead at its start, the next
 ones the page made once the one before had its document),
-to two instants: its document arrived (the response source's data in the page) and
-it is drawn (BokehJS's document idle: every root rendered and painted); the median
-and the largest are printed.
+to three instants: its document arrived (the response source's data in the page), it
+is drawn (BokehJS's document idle: every root rendered and painted) and all of it is
+drawn (the figures below the fold, sent once the rest is drawn, app.panes.ShownLater,
+are there and the document idle again); the medians and the largest drawn are
+printed.
 
 With ``--sessions 20 --duration 60`` it opens that many sessions at once, each
 stepping the slider for the duration, and reports errors, p95 against the
@@ -73,6 +75,22 @@ HOOK = """(names) => {
     });
   }
   return true;
+}"""
+
+
+#: all of the page drawn: every source timed is there, and every figure of the
+#: document has a view that has finished rendering (BokehJS's document idle says so
+#: only of the first render)
+ALL_DRAWN = """(names) => {
+  const d = window.Bokeh.documents[0];
+  if (!names.every((n) => d.get_model_by_name(n) || n === 'fd-summary')) return false;
+  const roots = Object.values(window.Bokeh.index);
+  for (const m of d.all_models) {
+    if (!('renderers' in m.properties && 'toolbar' in m.properties)) continue;  // a plot
+    const v = roots.map((r) => r.owner.find_one(m)).find((x) => x);
+    if (!v || !v.has_finished()) return false;
+  }
+  return performance.now();
 }"""
 
 
@@ -140,6 +158,10 @@ async def open_page(browser, url, names):
         "() => window.Bokeh.documents[0].is_idle ? performance.now() : false",
         timeout=120000, polling=20)
     page.fd_drawn_ms = await drawn.json_value()
+    # all of it: the figures sent once the rest is drawn (below the fold) are there
+    # and drawn too (every data source timed below is one of the page's models)
+    complete = await page.wait_for_function(ALL_DRAWN, arg=names, timeout=120000, polling=20)
+    page.fd_complete_ms = await complete.json_value()
     await page.wait_for_timeout(300)
     await page.evaluate(HOOK, names)
     page.fd_handle = await page.locator(".fd-theta_dot0 .noUi-handle").element_handle()
@@ -206,11 +228,12 @@ async def main_async(args, base):
                                    ("dashboard", "/dashboard", DASH_SOURCES)):
             # first full render: three fresh sessions (each a new browser context,
             # nothing cached), the last one then stepped
-            firsts, drawns = [], []
+            firsts, drawns, completes = [], [], []
             for k in range(3):
                 page, errors, first_ms = await open_page(browser, base + path, names)
                 firsts.append(first_ms)
                 drawns.append(page.fd_drawn_ms)
+                completes.append(page.fd_complete_ms)
                 if k < 2:
                     await page.context.close()
             # the steps from a settled server (the next visitor's page is made once
@@ -226,6 +249,7 @@ async def main_async(args, base):
             results[label] = dict(median=statistics.median(lat), p95=pct(lat, 0.95),
                                   first=statistics.median(firsts), first_max=max(firsts),
                                   drawn=statistics.median(drawns), drawn_max=max(drawns),
+                                  complete=statistics.median(completes),
                                   errors=errors, cpu=cpu, scpu=scpu)
             await page.context.close()
         m, d = results["minimal"], results["dashboard"]
@@ -234,7 +258,7 @@ async def main_async(args, base):
         for k, r in results.items():
             print(f"  {k:9}: median {r['median']:6.1f} ms, p95 {r['p95']:6.1f} ms, "
                   f"first page: document {r['first']:.0f} ms, drawn {r['drawn']:.0f} ms "
-                  f"(median of 3, max {r['drawn_max']:.0f}), "
+                  f"(median of 3, max {r['drawn_max']:.0f}), all drawn {r['complete']:.0f} ms, "
                   f"console errors {len(r['errors'])}, "
                   f"CPU per step: browser {r['cpu'] * 1e3:.0f} ms (all its processes), "
                   f"server {r['scpu'] * 1e3:.0f} ms")

@@ -89,6 +89,7 @@ def shoot(browser, url, name):
     page = ctx.new_page()
     page.goto(url + query)
     page.wait_for_selector(".fd-summary-body", timeout=60000)
+    page.wait_for_selector(".fd-energy", timeout=60000)  # what is below the fold came too
     page.wait_for_function("() => window.fdPlayer && window.fdPlayer.frames > 0", timeout=30000)
     page.locator(".fd-time-cursor").evaluate(
         f"(e) => {{ e.value = '{INSTANT}'; e.dispatchEvent(new Event('input')); }}")

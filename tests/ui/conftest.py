@@ -143,11 +143,13 @@ def generation(page, name="fd-src-time"):
 
 def open_app(page, url, query=""):
     """Open the page and wait until it shows the result of its controls (a query's
-    values are computed after the page is built: until then it says computing)."""
+    values are computed after the page is built: until then it says computing), and
+    until its figures below the fold came too (they are sent once the rest is drawn,
+    app.panes.ShownLater; the energy's source is one of theirs)."""
     page.goto(url + query)
-    page.wait_for_function("() => window.Bokeh && window.Bokeh.documents.length > 0 && "
-                           "window.Bokeh.documents[0].get_model_by_name('fd-src-time') &&"
-                           "window.Bokeh.documents[0].get_model_by_name('fd-src-time').tags.length > 0",
+    page.wait_for_function("() => { const d = window.Bokeh && window.Bokeh.documents[0];"
+                           " const m = d && d.get_model_by_name('fd-src-time');"
+                           " return m && m.tags.length > 0 && d.get_model_by_name('fd-src-energy') }",
                            timeout=30000)
     page.locator(".fd-summary-body").wait_for(timeout=30000)
     wait_settled(page)
