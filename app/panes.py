@@ -45,15 +45,16 @@ class ShownLater(pn.Column):
     energy). Here their models are made with the page's (on the session's build
     thread, as every other model), but the column's first children leave them out,
     so that they are neither sent nor built with the rest; when the page says it is
-    drawn (Panel's ``onload``), the column sends its whole list of children: one
-    message of the models already made, and nothing made on the server's loop.
-    Outside a served page not yet drawn (a notebook, a tab opened later) the column
-    is an ordinary one."""
+    drawn (Panel's ``onload``), the column is given its whole list of children: one
+    message of the models already made, serialised beside the server's loop
+    (`app.serve.changed_beside_the_loop`; on the loop where the server does not
+    build its sessions beside it). Outside a served page not yet drawn (a notebook,
+    a tab opened later) the column is an ordinary one."""
 
     def __init__(self, *objects, later=(), **params):
         super().__init__(*objects, **params)
         self._later = [pn.panel(o) for o in later]
-        self._held_back = set()  # the roots whose column leaves the later objects out
+        self._held_back = {}  # root ref -> (the column's model, all its children)
 
     def _get_model(self, doc, root=None, parent=None, comm=None):
         model = super()._get_model(doc, root, parent, comm)
@@ -61,20 +62,27 @@ class ShownLater(pn.Column):
         served = doc is not None and doc.session_context is not None and comm is None
         if not served or pn.state.loaded or not self._later:
             return model
-        shown = [m for o, m in zip(self.objects, model.children)
+        children = list(model.children)
+        shown = [m for o, m in zip(self.objects, children)
                  if not any(o is x for x in self._later)]
-        if len(shown) < len(model.children):
+        if len(shown) < len(children):
             model.children = shown
-            self._held_back.add(ref)
+            self._held_back[ref] = (model, children)
             pn.state.onload(lambda: self._show_all(ref, doc))
         return model
 
     def _show_all(self, ref, doc):
-        if ref in self._held_back:
-            self._held_back.discard(ref)
+        from app.serve import changed_beside_the_loop
+
+        def show():
+            held = self._held_back.pop(ref, None)
+            if held is not None:  # (not if the column was given new objects since)
+                model, children = held
+                model.children = children
+        if not changed_beside_the_loop(doc, show):
             with pn.io.hold(doc):
-                self.param.trigger("objects")
+                show()
 
     def _update_model(self, events, msg, root, model, doc, comm=None):
-        self._held_back.discard(root.ref["id"])  # a new list of objects: all of it sent
+        self._held_back.pop(root.ref["id"], None)  # a new list of objects: all of it sent
         return super()._update_model(events, msg, root, model, doc, comm)

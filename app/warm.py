@@ -23,6 +23,8 @@ import time
 
 log = logging.getLogger("flangedyn.app")
 DASHBOARD = pathlib.Path(__file__).resolve().parent / "dashboard.py"
+#: the interpreter's thread switch interval in the server [s] (see the end)
+SWITCH_INTERVAL_S = 0.001
 
 
 def discard(doc) -> None:
@@ -73,6 +75,12 @@ if __name__ in ("__main__", "panel_setup_module"):
         log.error("warm start failed: %s: %s", type(e).__name__, e)
         took = {}
     build_sessions_beside_the_loop()
+    # The loop hands the interpreter to the session threads (a page being built, a
+    # document being serialised) at each of its reads and writes, and waits for it
+    # back up to the switch interval each time (5 ms by default: a request that the
+    # loop handles in twenty such steps waits up to 0.1 s). The threads give it
+    # back sooner: 1 ms.
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
     # what is alive now (modules, classes, caches) lives as long as the server: out
     # of the collector's sight, so that the collections a closed session starts
     # walk only what sessions made (a full collection otherwise stops the loop

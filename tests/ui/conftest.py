@@ -147,6 +147,11 @@ def open_app(page, url, query=""):
     until its figures below the fold came too (they are sent once the rest is drawn,
     app.panes.ShownLater; the energy's source is one of theirs)."""
     page.goto(url + query)
+    wait_app(page)
+
+
+def wait_app(page):
+    """`open_app`'s wait, for a page already asked for."""
     page.wait_for_function("() => { const d = window.Bokeh && window.Bokeh.documents[0];"
                            " const m = d && d.get_model_by_name('fd-src-time');"
                            " return m && m.tags.length > 0 && d.get_model_by_name('fd-src-energy') }",
