@@ -15,7 +15,8 @@ Bounded: a websocket message over `MAX_MESSAGE_BYTES` closes that connection onl
 
 Warm: before it accepts a connection the server compiles (or loads) every kernel,
 imports the dashboard and builds one throw-away page (``--setup app/warm.py``), so
-the first visitor waits no longer than the next.
+the first visitor waits no longer than the next; from its start on it keeps the next
+visitor's page made ahead (`build_sessions_beside_the_loop`).
 
 Offline: every stylesheet, script and font comes from the server itself
 (`local_stylesheets`), none from a CDN.
@@ -35,12 +36,10 @@ import itertools
 import os
 import pathlib
 import sys
-import logging
 import threading
 import weakref
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
-log = logging.getLogger("flangedyn.app")
 #: the largest websocket message the server takes (Bokeh's default is 20 MB): an
 #: upload chunk (1 MB, app/upload.py) with room to spare
 MAX_MESSAGE_BYTES = 4 * 1024 * 1024
@@ -341,10 +340,13 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
     makes a session's document with a plain ``Document()`` call; that call is given
     the spare, the session's context replaces the stand-in's, and the page reads
     the visitor's request again (`when_taken`: the address's query; Panel's paths).
-    The next spare is then queued on the same thread, so that a class arriving at
-    once is built one page at a time, as before, each visitor waiting for at most
-    the page being built. Run once per server process (by app/warm.py, the
-    ``--setup`` script)."""
+    The next spare is made once that page has pulled its document (made at once, its
+    build would slow the page's scripts and pull), or `SPARE_LATEST_S` later. A
+    class arriving at once takes the spare and builds the other pages one at a time
+    on the same thread, as before; a visitor who finds the spare still being built
+    takes it and waits for the rest of its build only.
+
+    Run once per server process (by app/warm.py, the ``--setup`` script)."""
     import asyncio
     import contextvars
     from concurrent.futures import ThreadPoolExecutor
@@ -445,7 +447,6 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
             _AHEAD.discard(doc)
             for fn in _ON_TAKEN.pop(doc, ()):
                 fn()
-        log.info("session %s: its page was made ahead", doc.session_context.id)
 
     async def on_session_created(self, session_context):
         await created(self, session_context)

@@ -8,8 +8,9 @@ nothing that the server could have done beforehand.
 - one throw-away session document built and serialised, so that the classes and
   caches Panel and Bokeh fill on first use are filled;
 
-and from then on every session's document is built beside the event loop
-(`app.serve.build_sessions_beside_the_loop`).
+and from then on every session's document is built beside the event loop, the next
+visitor's made ahead (`app.serve.build_sessions_beside_the_loop`); the interpreter's
+threads switch every `SWITCH_INTERVAL_S`, so that the loop gets it back quickly.
 """
 
 from __future__ import annotations

@@ -208,3 +208,25 @@ def test_changes_panel_queued_behind_a_finished_write_task_are_sent():
         pdoc.extra_socket_handlers.pop(Socket, None)
         pdoc._WRITE_MSGS.pop(doc, None)
         pdoc._WRITE_BLOCK.pop(doc, None)
+
+
+def test_the_servers_setup_warms_and_gives_the_loop_the_interpreter_back_quickly():
+    """app/warm.py, run as `panel serve --setup` runs it: the kernels and a first page
+    made, sessions built beside the loop, and the thread switch interval shortened
+    (the loop waits for the interpreter at each read and write while a page is
+    built)."""
+    import subprocess
+
+    code = ("import runpy, sys; runpy.run_path('app/warm.py', run_name='panel_setup_module');"
+            "from panel.io.application import Application;"
+            "print('SWITCH', sys.getswitchinterval(),"
+            " getattr(Application, '_flangedyn_beside_the_loop', False))")
+    proc = subprocess.run([sys.executable, "-c", code], cwd=serve.ROOT, capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    line = [ln for ln in proc.stdout.splitlines() if ln.startswith("SWITCH")][-1]
+    _, interval, beside = line.split()
+    sys.path.insert(0, str(serve.ROOT))
+    from app.warm import SWITCH_INTERVAL_S
+    assert float(interval) == SWITCH_INTERVAL_S < 0.005 and beside == "True"
+    assert "warm start:" in proc.stderr
