@@ -447,7 +447,7 @@ class FlangeApp(pn.viewable.Viewer):
             "about": pn.Card(about, title="About the model", collapsed=True,
                              header_background=CARD_HEADER,
                              sizing_mode="stretch_width")}
-        # what is below the fold reaches the page once the rest is drawn
+        # what is below the fold is drawn once the rest is
         response = self._response = ShownLater(
             later=[self.time_view, self.energy, self._parts["modes"], self._parts["about"]],
             sizing_mode="stretch_width")

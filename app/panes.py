@@ -12,6 +12,8 @@ as before.
 
 from __future__ import annotations
 
+import contextlib
+
 import panel as pn
 
 
@@ -36,25 +38,40 @@ class LiveAlert(_KeepStylesheets, pn.pane.Alert):
     """`pn.pane.Alert` whose updates leave its stylesheets as rendered."""
 
 
-class ShownLater(pn.Column):
-    """`pn.Column` whose objects listed as ``later`` reach a page once it is drawn.
+@contextlib.contextmanager
+def _same_models(doc):
+    """Changes of ``doc`` that leave its set of models as it is (models moved from
+    one property to another): Bokeh would walk the document's whole model graph
+    again at each of them (0.1 s for the dashboard's 666 models, on the server's
+    loop), to find nothing new. Its count of freezes held up meanwhile, it does not."""
+    models = doc.models
+    models._freeze_count += 1
+    try:
+        yield
+    finally:
+        models._freeze_count -= 1
 
-    A page's first render is what its visitor waits for: BokehJS builds a view for
-    every model of the document before it draws any, and the dashboard's Response tab
-    holds eight figures, four of them below the fold (the time histories, the
-    energy). Here their models are made with the page's (on the session's build
-    thread, as every other model), but the column's first children leave them out,
-    so that they are neither sent nor built with the rest; when the page says it is
-    drawn (Panel's ``onload``), the column is given its whole list of children: one
-    message of the models already made, serialised beside the server's loop
-    (`app.serve.changed_beside_the_loop`; on the loop where the server does not
-    build its sessions beside it). Outside a served page not yet drawn (a notebook,
-    a tab opened later) the column is an ordinary one."""
+
+class ShownLater(pn.Column):
+    """`pn.Column` whose objects listed as ``later`` are drawn once the rest of the
+    page is.
+
+    A page's first render is what its visitor waits for: BokehJS builds and lays out
+    a view for every model the document's layout shows before it draws any, and the
+    dashboard's Response tab holds eight figures, four of them below the fold (the
+    time histories, the energy). Here the column's first children leave those out:
+    their models are made with the page's (on the session's build thread, as every
+    other model) and go to the page in its document (in the column's ``tags``), but
+    nothing shows them, so the browser builds no view for them. When the page says
+    it is drawn (Panel's ``onload``), the column is given its whole list of
+    children: a small message (the models are the page's already) and a few
+    milliseconds of the server's loop. Outside a served page not yet drawn (a
+    notebook, a tab opened later) the column is an ordinary one."""
 
     def __init__(self, *objects, later=(), **params):
         super().__init__(*objects, **params)
         self._later = [pn.panel(o) for o in later]
-        self._held_back = {}  # root ref -> (the column's model, all its children)
+        self._held_back = {}  # root ref -> (the column's model, all its children, its tags)
 
     def _get_model(self, doc, root=None, parent=None, comm=None):
         model = super()._get_model(doc, root, parent, comm)
@@ -62,27 +79,23 @@ class ShownLater(pn.Column):
         served = doc is not None and doc.session_context is not None and comm is None
         if not served or pn.state.loaded or not self._later:
             return model
-        children = list(model.children)
-        shown = [m for o, m in zip(self.objects, children)
-                 if not any(o is x for x in self._later)]
-        if len(shown) < len(children):
-            model.children = shown
-            self._held_back[ref] = (model, children)
+        children, tags = list(model.children), list(model.tags)
+        later = [m for o, m in zip(self.objects, children) if any(o is x for x in self._later)]
+        if later:
+            model.update(children=[m for m in children if m not in later], tags=tags + later)
+            self._held_back[ref] = (model, children, tags)
             pn.state.onload(lambda: self._show_all(ref, doc))
         return model
 
     def _show_all(self, ref, doc):
-        from app.serve import changed_beside_the_loop
-
-        def show():
-            held = self._held_back.pop(ref, None)
-            if held is not None:  # (not if the column was given new objects since)
-                model, children = held
-                model.children = children
-        if not changed_beside_the_loop(doc, show):
-            with pn.io.hold(doc):
-                show()
+        held = self._held_back.pop(ref, None)
+        if held is not None:  # (not if the column was given new objects since)
+            model, children, tags = held
+            with pn.io.hold(doc), _same_models(doc):
+                model.update(children=children, tags=tags)
 
     def _update_model(self, events, msg, root, model, doc, comm=None):
-        self._held_back.pop(root.ref["id"], None)  # a new list of objects: all of it sent
+        ref = root.ref["id"]
+        if "objects" in events and ref in self._held_back:  # a new list: all of it shown
+            msg = {**msg, "tags": self._held_back.pop(ref)[2]}
         return super()._update_model(events, msg, root, model, doc, comm)

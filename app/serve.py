@@ -266,51 +266,6 @@ def when_taken(doc, fn) -> None:
         _ON_TAKEN.setdefault(doc, []).append(fn)
 
 
-#: the thread that serialises whole documents and large changes of a session
-#: (`build_sessions_beside_the_loop`, `changed_beside_the_loop`); None where the
-#: server's sessions are not built beside its loop
-_SERIALISER = None
-
-
-def changed_beside_the_loop(doc, fn) -> bool:
-    """Make ``fn()``'s changes of ``doc``, and the message that sends them, beside
-    the event loop: on the serialising thread, holding the session's document lock
-    as Bokeh's own handlers do (a callback of the session, a message from its page,
-    its pull, all wait for it meanwhile). Bokeh turns each change into its message
-    where it is made; a change that brings the page hundreds of new models (the
-    figures below the fold, `app.panes.ShownLater`) costs a tenth of a second or
-    more of serialisation, which the loop would otherwise spend while every other
-    session and /liveness wait. ``fn`` makes plain Bokeh changes (no Panel hold).
-    Callable from the loop, also from within the session's lock (it is run once the
-    lock is free). False, and ``fn`` not run, without such a session."""
-    import asyncio
-    import contextvars
-
-    from bokeh.server.session import _needs_document_lock
-    from panel.io.state import set_curdoc
-
-    context = getattr(doc, "session_context", None)
-    session = getattr(context, "session", None)
-    if _SERIALISER is None or session is None:
-        return False
-    loop = context.server_context.application_context.io_loop
-
-    def made():
-        with set_curdoc(doc):
-            fn()
-
-    @_needs_document_lock
-    async def locked(session):
-        await asyncio.get_running_loop().run_in_executor(
-            _SERIALISER, contextvars.Context().run, made)
-
-    async def run():
-        if not session.destroyed:
-            await locked(session)
-    loop.add_callback(run)
-    return True
-
-
 def local_dist_url(doc) -> str:
     """The address of Panel's own static files as ``doc``'s page sees it."""
     from panel.io.resources import LOCAL_DIST
@@ -364,8 +319,7 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
         return
     bokeh.io.doc._PATCHED_CURDOCS = _CurdocStacks(bokeh.io.doc._PATCHED_CURDOCS)
     builder = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flangedyn-session")
-    global _SERIALISER
-    puller = _SERIALISER = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flangedyn-pull")
+    puller = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flangedyn-pull")
     created, initialize = Application.on_session_created, Application.initialize_document
     built = weakref.WeakSet()
     spares = SPARES

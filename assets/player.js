@@ -203,12 +203,9 @@ export function render({model, el, view}) {
   }
 
   function fresh() {
-    // the models change when the tab is rebuilt, and the figures below the fold come
-    // after the page is drawn (app.panes.ShownLater): look them up again
-    if (!M.time || M.time.document == null || M.spans.some((s) => s.span.document == null)
-        || M.energy == null || M.zones == null) {
+    // the models change when the tab is rebuilt: look them up again
+    if (!M.time || M.time.document == null || M.spans.some((s) => s.span.document == null)) {
       M = lookup(doc)
-      drawn = {}  // what was found is drawn anew
     }
   }
 

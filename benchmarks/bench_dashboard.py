@@ -15,7 +15,7 @@ in a row (the first takes the page the server made ahead at its start, the next
 ones the page made once the one before had its document),
 to three instants: its document arrived (the response source's data in the page), it
 is drawn (BokehJS's document idle: every root rendered and painted) and all of it is
-drawn (the figures below the fold, sent once the rest is drawn, app.panes.ShownLater,
+drawn (the figures below the fold, drawn once the rest is, app.panes.ShownLater,
 are there and the document idle again); the medians and the largest drawn are
 printed.
 
@@ -158,7 +158,7 @@ async def open_page(browser, url, names):
         "() => window.Bokeh.documents[0].is_idle ? performance.now() : false",
         timeout=120000, polling=20)
     page.fd_drawn_ms = await drawn.json_value()
-    # all of it: the figures sent once the rest is drawn (below the fold) are there
+    # all of it: the figures drawn once the rest is (below the fold) are there
     # and drawn too (every data source timed below is one of the page's models)
     complete = await page.wait_for_function(ALL_DRAWN, arg=names, timeout=120000, polling=20)
     page.fd_complete_ms = await complete.json_value()

@@ -8,7 +8,7 @@ Two figures, each with its baseline measured in the same run:
 - the first page of the fresh server (a browser with nothing cached), timed to two
   instants: drawn (BokehJS's document idle: the controls, the motion, both planes
   and the summary on the screen) and all of it there (the figures below the fold,
-  sent once the rest is drawn, and the figures showing the result of the controls),
+  drawn once the rest is, and the figures showing the result of the controls),
   against the same page a second time (warm: what a later visitor waits). Goal:
   the first page drawn within 3 s.
 - /liveness, asked every 50 ms: its p95 while two clients request the attack URLs

@@ -61,21 +61,6 @@ try:
     out["tab"] = app._tabs.active
     loc = state._locations[doc]
     out["location"] = [loc.hostname, loc.port, loc.pathname, loc.search]
-    # a change made beside the loop: on the serialising thread, under the session's
-    # document lock, its message made there (a page's figures below the fold)
-    import threading
-    seen = {}
-    def change():
-        seen["thread"] = threading.current_thread().name
-        seen["locked"] = session._pending_writes is not None
-        doc.title = "changed beside the loop"
-    from bokeh.document import Document
-    out["no_session"] = serve.changed_beside_the_loop(Document(), change)
-    out["beside"] = serve.changed_beside_the_loop(doc, change)
-    end = time.monotonic() + 30
-    while doc.title != "changed beside the loop" and time.monotonic() < end:
-        time.sleep(0.05)
-    out["change"] = [seen.get("thread"), seen.get("locked"), doc.title]
     # the next spare (no page pulls its document here: made after the wait)
     _, second = spare(serve.SPARE_LATEST_S + 120)
     out["next_spare_is_new"] = second is not first
@@ -108,8 +93,6 @@ def test_the_next_visitors_page_is_made_ahead_and_reads_their_address():
     host, port, path, search = got["location"]
     assert (host, path) == ("127.0.0.1", "/dashboard") and port.isdigit()
     assert search.startswith("?") and "theta_dot0=0.35" in search and "tab=notes" in search
-    assert got["no_session"] is False and got["beside"] is True
-    assert got["change"] == ["flangedyn-pull_0", True, "changed beside the loop"]
     # the next page: a spare of its own, with the defaults (nothing of the first)
     assert got["next_spare_is_new"]
     assert got["second"] == [True, default.theta_dot0, default.model, False, 0]

@@ -144,18 +144,21 @@ def generation(page, name="fd-src-time"):
 def open_app(page, url, query=""):
     """Open the page and wait until it shows the result of its controls (a query's
     values are computed after the page is built: until then it says computing), and
-    until its figures below the fold came too (they are sent once the rest is drawn,
-    app.panes.ShownLater; the energy's source is one of theirs)."""
+    until its figures below the fold are drawn too (they are drawn once the rest is,
+    app.panes.ShownLater; the energy's time plot is one of them)."""
     page.goto(url + query)
     wait_app(page)
 
 
 def wait_app(page):
     """`open_app`'s wait, for a page already asked for."""
-    page.wait_for_function("() => { const d = window.Bokeh && window.Bokeh.documents[0];"
-                           " const m = d && d.get_model_by_name('fd-src-time');"
-                           " return m && m.tags.length > 0 && d.get_model_by_name('fd-src-energy') }",
-                           timeout=30000)
+    page.wait_for_function("""() => {
+      const d = window.Bokeh && window.Bokeh.documents[0];
+      const m = d && d.get_model_by_name('fd-src-time');
+      const e = d && d.get_model_by_name('fd-time-energy');
+      if (!m || !m.tags.length || !e) return false;
+      const v = Object.values(window.Bokeh.index).map((r) => r.owner.find_one(e)).find((x) => x);
+      return v != null && v.has_finished(); }""", timeout=30000)
     page.locator(".fd-summary-body").wait_for(timeout=30000)
     wait_settled(page)
 

@@ -43,40 +43,49 @@ def test_page_loads_without_console_errors_and_every_figure_renders(page, server
     assert console_errors == []
 
 
+#: the page's figures that have a view drawn (rendered and finished) in the browser
+DRAWN_FIGURES = """(d) => {
+  const roots = Object.values(window.Bokeh.index), out = [];
+  for (const m of d.all_models) {
+    if (m.type !== 'Figure' || !m.name) continue;
+    const v = roots.map((r) => r.owner.find_one(m)).find((x) => x);
+    if (v && v.has_finished()) out.push(m.name);
+  }
+  return out.sort();
+}"""
 #: records, at the instant BokehJS first calls the page drawn (its document's idle
-#: signal), which of the page's data sources it had
+#: signal), which of the page's figures it had drawn
 FIRST_DRAWN = """
 window.__fdFirstDrawn = null;
+const drawnFigures = %s;
 const probe = setInterval(() => {
   const d = window.Bokeh && window.Bokeh.documents && window.Bokeh.documents[0];
   if (!d) return;
   clearInterval(probe);
-  const look = () => ({time: !!d.get_model_by_name('fd-src-time'),
-                       zones: !!d.get_model_by_name('fd-src-zones'),
-                       energy: !!d.get_model_by_name('fd-src-energy'),
-                       models: d.all_models.size});
-  if (d.is_idle) { window.__fdFirstDrawn = {late: true, ...look()}; return; }
-  d.idle.connect(() => { window.__fdFirstDrawn = look(); });
+  if (d.is_idle) { window.__fdFirstDrawn = {late: true}; return; }
+  d.idle.connect(() => { window.__fdFirstDrawn = {figures: drawnFigures(d)}; });
 }, 2);
-"""
+""" % DRAWN_FIGURES
+BELOW_THE_FOLD = {"fd-time-displacement", "fd-time-velocity", "fd-time-springs",
+                  "fd-time-energy", "fd-energy-bars"}
 
 
-def test_the_figures_below_the_fold_come_once_the_page_is_drawn(page, server):
-    """The page is drawn with the motion (the mechanism, both planes: the response
-    source) and without the time histories and the energy (their sources); those
-    come after, in the same page, and are drawn too."""
+def test_the_figures_below_the_fold_are_drawn_once_the_page_is(page, server):
+    """The page is drawn with the motion (the mechanism, both planes) and without
+    the time histories and the energy; those are drawn after, in the same page."""
     page.add_init_script(FIRST_DRAWN)
     page.goto(server["url"])
     first = page.wait_for_function("() => window.__fdFirstDrawn", timeout=60000).json_value()
     assert "late" not in first  # the probe saw the document before it was drawn
-    assert first["time"] and not first["zones"] and not first["energy"], first
-    page.wait_for_function("() => window.Bokeh.documents[0].get_model_by_name('fd-src-energy')"
-                           " && window.Bokeh.documents[0].get_model_by_name('fd-src-zones')",
-                           timeout=30000)
+    assert {"fd-mechanism-fig", "fd-u-theta-fig", "fd-delta-fig"} <= set(first["figures"])
+    assert not BELOW_THE_FOLD & set(first["figures"]), first
+    page.wait_for_function(
+        f"() => {{ const names = ({DRAWN_FIGURES})(window.Bokeh.documents[0]);"
+        f" return {sorted(BELOW_THE_FOLD)}.every((n) => names.includes(n)); }}",
+        timeout=30000)
     expect(page.locator(".fd-time canvas").first).to_be_visible()
     expect(page.locator(".fd-energy canvas").first).to_be_visible()
     expect(page.locator(".fd-modes-card")).to_be_attached()
-    assert page.evaluate("() => window.Bokeh.documents[0].all_models.size") > first["models"] + 200
 
 
 def test_stepping_the_impact_slider_changes_the_plotted_data(page, server):
