@@ -19,6 +19,7 @@ ROOT = sys.argv[1]
 sys.path[:0] = [ROOT, ROOT + "/scripts"]
 from browser import free_port
 from app import serve
+serve.SPARE_LATEST_S = 0.5  # the next spare soon after a page that never pulls (a GET here)
 serve.build_sessions_beside_the_loop()
 import panel as pn
 
