@@ -406,15 +406,18 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
         await created(self, session_context)
         doc = session_context._document
         spare = taken.pop(doc, None)
-        if spare is not None:
-            await spare  # built, or being built: a failure is raised (and logged) here
-            adopt(self, doc)
-        else:
+        if spare is None:
             await asyncio.get_running_loop().run_in_executor(
                 builder, contextvars.Context().run, build, self, doc)
+        else:
+            await spare  # built, or being built: a failure is raised (and logged) here
         built.add(doc)
-        # the document's changes are made on the loop's thread from now on
+        # the document's changes are made on the loop's thread from now on (those
+        # of a spare's adoption too: Panel takes a change made on another thread
+        # than the document's for one to be handed over to it)
         state._thread_id_[doc] = threading.get_ident()
+        if spare is not None:
+            adopt(self, doc)
 
     def initialize_document(self, doc):
         if doc not in built:  # a document not built beside the loop (Panel's own stubs)
