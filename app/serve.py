@@ -37,6 +37,7 @@ import os
 import pathlib
 import sys
 import threading
+import time
 import weakref
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -245,9 +246,10 @@ class _CurdocStacks:
 
 #: the page whose next visitor's document is made ahead (`build_sessions_beside_the_loop`)
 DASHBOARD = ROOT / "app" / "dashboard.py"
-#: a spare document taken, the next one is made when the page that took it has
-#: pulled its document, or after this long [s] (a page that never connects)
-SPARE_LATEST_S = 5.0
+#: a spare document taken, the next one is made once no session has been made for
+#: this long [s]: a visitor who comes to a quiet server finds a page ready, and a
+#: busy server builds no page for nobody beside the pages of its visitors
+SPARE_QUIET_S = 30.0
 #: each application context's spare: (document, stand-in session context, its build)
 SPARES: dict = {}
 #: the documents made ahead and not yet a visitor's
@@ -295,11 +297,11 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
     makes a session's document with a plain ``Document()`` call; that call is given
     the spare, the session's context replaces the stand-in's, and the page reads
     the visitor's request again (`when_taken`: the address's query; Panel's paths).
-    The next spare is made once that page has pulled its document (made at once, its
-    build would slow the page's scripts and pull), or `SPARE_LATEST_S` later. A
-    class arriving at once takes the spare and builds the other pages one at a time
-    on the same thread, as before; a visitor who finds the spare still being built
-    takes it and waits for the rest of its build only.
+    The next spare is made once no session has been made for `SPARE_QUIET_S` (made
+    at once, its build would slow the page that took the spare, and the pages of a
+    class arriving together). A class arriving at once takes the spare and builds
+    the other pages one at a time on the same thread, as before; a visitor who finds
+    the spare still being built takes it and waits for the rest of its build only.
 
     Run once per server process (by app/warm.py, the ``--setup`` script)."""
     import asyncio
@@ -326,6 +328,7 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
     taken = weakref.WeakKeyDictionary()  # a spare's document -> its build, once taken
     offered = []   # the spare that Bokeh's next Document() call returns
     count = itertools.count(1)
+    last_made = {}  # application context -> when it last made a session [monotonic s]
 
     def build(app, doc):
         # the thread is reused: the document is its current one for this build only.
@@ -360,17 +363,17 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
     load_hook = contexts.ApplicationContext.run_load_hook
 
     async def create_session_if_needed(self, session_id, request=None, token=None):
+        new = session_id and session_id not in self._sessions and (
+            session_id not in self._pending_sessions)
+        if new:
+            last_made[self] = time.monotonic()
         spare = spares.get(self)
-        if (spare is not None and session_id and session_id not in self._sessions
-                and session_id not in self._pending_sessions):
+        if new and spare is not None:
             # Bokeh's Document() comes before its first await: it takes this one
             del spares[self]
             offered.append(spare[0])
             taken[spare[0]] = spare[2]
-            # the next spare once this page is loaded (`_handle_pull`): made now, its
-            # build would hold up this page's scripts and document; made anyway
-            # after the unused-session lifetime, if the page never asks
-            self._loop.call_later(SPARE_LATEST_S, spare_again, self)
+            self._loop.call_later(SPARE_QUIET_S, spare_when_quiet, self)
         try:
             return await create_session(self, session_id, request, token)
         finally:
@@ -381,8 +384,13 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
         if serves_ahead(self):
             make_spare(self)
 
-    def spare_again(app_context) -> None:
-        if app_context not in spares and serves_ahead(app_context):
+    def spare_when_quiet(app_context) -> None:
+        if app_context in spares:
+            return
+        wait = last_made.get(app_context, 0.0) + SPARE_QUIET_S - time.monotonic()
+        if wait > 0:
+            app_context._loop.call_later(wait, spare_when_quiet, app_context)
+        else:
             make_spare(app_context)
 
     def adopt(app, doc) -> None:
@@ -429,13 +437,9 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
     # behind a page being built)
     @_needs_document_lock
     async def _handle_pull(self, message, connection):
-        reply = await asyncio.get_running_loop().run_in_executor(
+        return await asyncio.get_running_loop().run_in_executor(
             puller, connection.protocol.create, "PULL-DOC-REPLY", message.header["msgid"],
             self.document)
-        context = self.document.session_context
-        if context is not None and context.server_context is not None:
-            spare_again(context.server_context.application_context)
-        return reply
 
     contexts.Document = document
     contexts.ApplicationContext.create_session_if_needed = create_session_if_needed

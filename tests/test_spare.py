@@ -19,7 +19,7 @@ ROOT = sys.argv[1]
 sys.path[:0] = [ROOT, ROOT + "/scripts"]
 from browser import free_port
 from app import serve
-serve.SPARE_LATEST_S = 0.5  # the next spare soon after a page that never pulls (a GET here)
+serve.SPARE_QUIET_S = 0.5  # the next spare once the server has been quiet that long
 serve.build_sessions_beside_the_loop()
 import panel as pn
 
@@ -62,8 +62,8 @@ try:
     out["tab"] = app._tabs.active
     loc = state._locations[doc]
     out["location"] = [loc.hostname, loc.port, loc.pathname, loc.search]
-    # the next spare (no page pulls its document here: made after the wait)
-    _, second = spare(serve.SPARE_LATEST_S + 120)
+    # the next spare, made once no session was made for SPARE_QUIET_S
+    _, second = spare(serve.SPARE_QUIET_S + 120)
     out["next_spare_is_new"] = second is not first
     t = time.perf_counter()
     urllib.request.urlopen(f"http://127.0.0.1:{port}/dashboard", timeout=60).read()
