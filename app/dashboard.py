@@ -473,7 +473,6 @@ class FlangeApp(pn.viewable.Viewer):
                        # on a phone the tab names wrap instead of running off the screen
                        stylesheets=[".bk-headers-wrapper { flex-wrap: wrap; }"])
         self._tabs = tabs
-        self._open_asked_tab()
 
         def opened(event):
             i = event.new
@@ -484,6 +483,7 @@ class FlangeApp(pn.viewable.Viewer):
                 if k in built:
                     built[k].active = i == k
         tabs.param.watch(opened, "active")
+        self._open_asked_tab()  # (once the tab it opens is built when opened)
         return tabs
 
     def _open_asked_tab(self):

@@ -296,7 +296,9 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
     built) as a session's would be, for a stand-in session with no query. Bokeh
     makes a session's document with a plain ``Document()`` call; that call is given
     the spare, the session's context replaces the stand-in's, and the page reads
-    the visitor's request again (`when_taken`: the address's query; Panel's paths).
+    the visitor's request again (`when_taken`: Panel's paths, the Location; the
+    address's query, which is empty: a page asked for with a query is built for it,
+    since a page already made would change too much of itself, its tabs among them).
     The next spare is made once no session has been made for `SPARE_QUIET_S` (made
     at once, its build would slow the page that took the spare, and the pages of a
     class arriving together). A class arriving at once takes the spare and builds
@@ -368,7 +370,7 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
         if new:
             last_made[self] = time.monotonic()
         spare = spares.get(self)
-        if new and spare is not None:
+        if new and spare is not None and not asks_anything(request, token):
             # Bokeh's Document() comes before its first await: it takes this one
             del spares[self]
             offered.append(spare[0])
@@ -378,6 +380,14 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
             return await create_session(self, session_id, request, token)
         finally:
             offered.clear()
+
+    def asks_anything(request, token) -> bool:
+        # a page whose address has a query (its own, or the one its token carries)
+        # is built for it: the spare is the plain page's
+        args = (contexts.get_token_payload(token).get("arguments") if token else None)
+        if args is None:
+            args = getattr(request, "arguments", None) or {}
+        return any(not k.startswith("bokeh-") for k in args)
 
     def run_load_hook(self):
         load_hook(self)

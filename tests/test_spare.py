@@ -1,5 +1,5 @@
 """The next visitor's page is made ahead (`app.serve.build_sessions_beside_the_loop`)
-and becomes theirs with what their address asks for.
+and becomes theirs; a page asked for with a query is built for it.
 
 The server runs in a child process (the mends patch Bokeh and Panel process-wide);
 the child checks the server's own objects and prints what it found."""
@@ -39,45 +39,50 @@ server = pn.serve({"dashboard": ROOT + "/app/dashboard.py"}, port=port, address=
                   static_dirs={"fd-assets": ROOT + "/assets"})
 out = {}
 try:
-    ctx, first = spare()
-    query = "preset=custom&theta_dot0=0.35&model=linear&present=true&tab=notes"
-    t = time.perf_counter()
-    html = urllib.request.urlopen(f"http://127.0.0.1:{port}/dashboard?{query}", timeout=60).read()
-    out["html_s"] = time.perf_counter() - t
-    [session] = ctx.sessions
-    doc = session.document
-    out["took_the_spare"] = doc is first
-    out["session_in_page"] = session.token.encode() in html
-    out["session_context"] = doc.session_context.id == session.id
     from panel.io.state import state
 
     def dashboard(doc):  # the page's FlangeApp (of the session's own run of the script)
         [app] = [o for o in gc.get_objects()
                  if type(o).__name__ == "FlangeApp" and o._doc is doc]
         return app
+
+    def get(query=""):  # a page's HTML; its session
+        before = set(ctx_sessions())
+        html = urllib.request.urlopen(f"http://127.0.0.1:{port}/dashboard{query}",
+                                      timeout=60).read()
+        [session] = [x for x in ctx_sessions() if x not in before]
+        assert session.token.encode() in html
+        return session
+
+    ctx, first = spare()
+    ctx_sessions = lambda: ctx.sessions
+    # a page asked for with a query is built for it: the spare stays
+    asked = get("?preset=custom&theta_dot0=0.35&model=linear&present=true&tab=notes")
+    app = dashboard(asked.document)
+    out["asked"] = [asked.document is first, app.state.theta_dot0, app.state.model,
+                    app.page_mode.present, app._tabs.active,
+                    len(app._tabs.objects[6].objects)]  # the Notes tab built, not only chosen
+    out["spare_kept"] = any(d is first for d, _, _ in serve.SPARES.values())
+    # the plain page takes it, as its own session's: context, Location, defaults
+    plain = get()
+    doc = plain.document
     app = dashboard(doc)
-    out["theta_dot0"] = app.state.theta_dot0
-    out["model"] = app.state.model
-    out["present"] = app.page_mode.present
-    out["tab"] = app._tabs.active
     loc = state._locations[doc]
+    out["plain"] = [doc is first, doc.session_context.id == plain.id, app.state.theta_dot0,
+                    app.state.model, app.page_mode.present, app._tabs.active]
     out["location"] = [loc.hostname, loc.port, loc.pathname, loc.search]
-    # the next spare, made once no session was made for SPARE_QUIET_S
+    # the next spare, made once no session was made for SPARE_QUIET_S; the next plain
+    # page takes it
     _, second = spare(serve.SPARE_QUIET_S + 120)
     out["next_spare_is_new"] = second is not first
-    t = time.perf_counter()
-    urllib.request.urlopen(f"http://127.0.0.1:{port}/dashboard", timeout=60).read()
-    out["html2_s"] = time.perf_counter() - t
-    doc2 = [s for s in ctx.sessions if s is not session][0].document
-    app2 = dashboard(doc2)
-    out["second"] = [doc2 is second, app2.state.theta_dot0, app2.state.model, app2.page_mode.present, app2._tabs.active]
+    out["second_taken"] = get().document is second
 finally:
     server.stop()
 print("RESULT " + json.dumps(out))
 """
 
 
-def test_the_next_visitors_page_is_made_ahead_and_reads_their_address():
+def test_the_next_plain_page_is_made_ahead_and_a_query_page_is_built_for_it():
     proc = subprocess.run([sys.executable, "-c", CHILD, str(ROOT)], cwd=ROOT, capture_output=True, text=True, timeout=600)
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
     assert lines, proc.stdout[-2000:] + proc.stderr[-4000:]
@@ -85,15 +90,12 @@ def test_the_next_visitors_page_is_made_ahead_and_reads_their_address():
     sys.path.insert(0, str(ROOT))
     from app.state import FlangeState
     default = FlangeState()
-    assert got["took_the_spare"] and got["session_in_page"] and got["session_context"]
-    # what the address asked for, read when the page became the visitor's
-    assert (got["theta_dot0"], got["model"], got["present"], got["tab"]) == (
-        0.35, "linear", True, 6)
+    assert got["asked"] == [False, 0.35, "linear", True, 6, 1]
     assert default.theta_dot0 != 0.35 and default.model != "linear"
+    assert got["spare_kept"]
+    assert got["plain"] == [True, True, default.theta_dot0, default.model, False, 0]
     # the page's address is the visitor's, not the stand-in's (none)
     host, port, path, search = got["location"]
     assert (host, path) == ("127.0.0.1", "/dashboard") and port.isdigit()
-    assert search.startswith("?") and "theta_dot0=0.35" in search and "tab=notes" in search
-    # the next page: a spare of its own, with the defaults (nothing of the first)
-    assert got["next_spare_is_new"]
-    assert got["second"] == [True, default.theta_dot0, default.model, False, 0]
+    assert "theta_dot0=0.35" not in search and "tab=" not in search  # nothing of the other
+    assert got["next_spare_is_new"] and got["second_taken"]
