@@ -28,7 +28,7 @@ from app.intro import Intro, model_notes
 from app.mechanism import MechanismView
 from app.panes import LiveAlert, LiveHTML, ShownLater
 from app.player import PageMode, Player
-from app.serve import local_stylesheets, mend_the_server, page_query, when_taken
+from app.serve import local_stylesheets, mend_the_server, page_query
 from app.state import SOLVE_POOL, CUSTOM, FlangeState, coefficient_label, free_session_memory
 from app.studies import StudiesView
 from app.work import on_the_loop
@@ -495,8 +495,8 @@ class FlangeApp(pn.viewable.Viewer):
 
     def read_query(self):
         """What the visitor's address asks for: the controls' values and the page
-        mode (synced with the address), the tab. Read when the page is built, and
-        again when a page made ahead becomes a visitor's (`app.serve.when_taken`)."""
+        mode (synced with the address), the tab. (A page made ahead is taken only by
+        an address without a query, app.serve.build_sessions_beside_the_loop.)"""
         if pn.state.location is not None:
             page_query(pn.state.location)  # a session made at its websocket's connection
         self._open_asked_tab()
@@ -534,7 +534,6 @@ def serve_app():
         pn.state.location.sync(st, {k: k for k in ("preset", *FlangeState.CONTROLS)})
         pn.state.location.sync(app.page_mode, {"present": "present"})
     app.read_query()
-    when_taken(pn.state.curdoc, app.read_query)
     return app.template()
 
 

@@ -252,22 +252,6 @@ DASHBOARD = ROOT / "app" / "dashboard.py"
 SPARE_QUIET_S = 30.0
 #: each application context's spare: (document, stand-in session context, its build)
 SPARES: dict = {}
-#: the documents made ahead and not yet a visitor's
-_AHEAD: "weakref.WeakSet" = weakref.WeakSet()
-#: what to do when a document made ahead becomes a visitor's (`when_taken`)
-_ON_TAKEN: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
-
-
-def when_taken(doc, fn) -> None:
-    """Call ``fn()`` (on the server's loop, ``doc`` current) if ``doc`` was made ahead
-    of its visitor and a session takes it: what a page reads from its visitor's
-    request (the address's query) it reads again there. A document built for its own
-    session is not made ahead: nothing is kept for it (``fn`` would keep its page
-    alive)."""
-    if doc is not None and doc in _AHEAD:
-        _ON_TAKEN.setdefault(doc, []).append(fn)
-
-
 def local_dist_url(doc) -> str:
     """The address of Panel's own static files as ``doc``'s page sees it."""
     from panel.io.resources import LOCAL_DIST
@@ -296,9 +280,9 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
     built) as a session's would be, for a stand-in session with no query. Bokeh
     makes a session's document with a plain ``Document()`` call; that call is given
     the spare, the session's context replaces the stand-in's, and the page reads
-    the visitor's request again (`when_taken`: Panel's paths, the Location; the
-    address's query, which is empty: a page asked for with a query is built for it,
-    since a page already made would change too much of itself, its tabs among them).
+    the visitor's request again (Panel's paths, the Location). Only a page asked for
+    without a query takes it: one with a query is built for it, since a page already
+    made would change too much of itself, its tabs among them.
     The next spare is made once no session has been made for `SPARE_QUIET_S` (made
     at once, its build would slow the page that took the spare, and the pages of a
     class arriving together). A class arriving at once takes the spare and builds
@@ -326,7 +310,6 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
     puller = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flangedyn-pull")
     created, initialize = Application.on_session_created, Application.initialize_document
     built = weakref.WeakSet()
-    spares = SPARES
     taken = weakref.WeakKeyDictionary()  # a spare's document -> its build, once taken
     offered = []   # the spare that Bokeh's next Document() call returns
     count = itertools.count(1)
@@ -352,11 +335,10 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
                                                 app_context.server_context, doc)
         stand_in._request = contexts._RequestProxy(None, arguments={}, cookies={}, headers={})
         doc._session_context = weakref.ref(stand_in)
-        _AHEAD.add(doc)
         future = asyncio.get_running_loop().run_in_executor(
             builder, contextvars.Context().run, build, app_context.application, doc)
         future.add_done_callback(lambda f: f.cancelled() or f.exception())  # seen when taken
-        spares[app_context] = (doc, stand_in, future)
+        SPARES[app_context] = (doc, stand_in, future)
 
     def document():  # bokeh.server.contexts' Document(): the spare if one is offered
         return offered.pop() if offered else Document()
@@ -369,10 +351,10 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
             session_id not in self._pending_sessions)
         if new:
             last_made[self] = time.monotonic()
-        spare = spares.get(self)
+        spare = SPARES.get(self)
         if new and spare is not None and not asks_anything(request, token):
             # Bokeh's Document() comes before its first await: it takes this one
-            del spares[self]
+            del SPARES[self]
             offered.append(spare[0])
             taken[spare[0]] = spare[2]
             self._loop.call_later(SPARE_QUIET_S, spare_when_quiet, self)
@@ -395,7 +377,7 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
             make_spare(self)
 
     def spare_when_quiet(app_context) -> None:
-        if app_context in spares:
+        if app_context in SPARES:
             return
         wait = last_made.get(app_context, 0.0) + SPARE_QUIET_S - time.monotonic()
         if wait > 0:
@@ -416,9 +398,6 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
             if loc is not None and req is not None and req._request is not None:
                 with edit_readonly(loc):
                     loc.param.update(_get_location_params(req.protocol, req.host, req.uri))
-            _AHEAD.discard(doc)
-            for fn in _ON_TAKEN.pop(doc, ()):
-                fn()
 
     async def on_session_created(self, session_context):
         await created(self, session_context)

@@ -11,8 +11,8 @@ the summary), median and p95 over
 the steps. The same is done on the minimal app's slider; the ratio of medians is
 the figure of merit (goal: ≤ 1.5, p95 ≤ 250 ms). The first page of a fresh session
 (a new browser context: nothing cached) is timed from navigation start, three times
-in a row (the first takes the page the server made ahead at its start, the next
-ones the page made once the one before had its document),
+in a row (the first takes the page the server made ahead at its start; the next
+ones, opened within the server's quiet time, are built on request),
 to three instants: its document arrived (the response source's data in the page), it
 is drawn (BokehJS's document idle: every root rendered and painted) and all of it is
 drawn (the figures below the fold, drawn once the rest is, app.panes.ShownLater,
