@@ -106,6 +106,58 @@ def offline(request):
     assert left == [], f"requests that left the server: {left}"
 
 
+@pytest.fixture(autouse=True)
+def exchange(request):
+    """What a browser test's page and server said, kept to explain a failure
+    (`pytest_runtest_makereport` adds it to the report): the page's websocket
+    frames (time, direction, size, the start of a text frame), its console, and
+    the lines the server logged meanwhile."""
+    if "page" not in request.fixturenames:
+        yield None
+        return
+    import time
+    page = request.getfixturevalue("page")
+    t0 = time.monotonic()
+    seen = {"frames": [], "console": []}
+
+    def frame(direction, payload):
+        text = payload if isinstance(payload, str) else f"<{len(payload)} bytes>"
+        seen["frames"].append(f"{time.monotonic() - t0:7.3f} s {direction} {text[:200]}")
+
+    def socket(ws):
+        frame("open", ws.url)
+        ws.on("framesent", lambda p: frame("->", p))
+        ws.on("framereceived", lambda p: frame("<-", p))
+        ws.on("close", lambda _: frame("closed", ""))
+    page.on("websocket", socket)
+    page.on("console", lambda m: seen["console"].append(
+        f"{time.monotonic() - t0:7.3f} s {m.type}: {m.text[:300]}"))
+    server = request.getfixturevalue("server") if "server" in request.fixturenames else None
+    log = pathlib.Path(server["log"]) if server else None
+    seen["log_from"] = log.stat().st_size if log and log.exists() else 0
+    seen["log"] = log
+    request.node._fd_exchange = seen
+    yield seen
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    report = outcome.get_result()
+    seen = getattr(item, "_fd_exchange", None)
+    if report.when != "call" or not report.failed or not seen:
+        return
+    frames = seen["frames"]
+    report.sections.append(("websocket frames (last 100 of %d)" % len(frames),
+                            "\n".join(frames[-100:])))
+    report.sections.append(("page console (last 40)", "\n".join(seen["console"][-40:])))
+    if seen["log"] is not None and seen["log"].exists():
+        with open(seen["log"], errors="replace") as f:
+            f.seek(seen["log_from"])
+            lines = [ln for ln in f.read().splitlines() if "W-1005" not in ln]
+        report.sections.append(("server log during the test", "\n".join(lines[-80:])))
+
+
 @pytest.fixture
 def console_errors(page, offline):
     """The page's console errors, failed requests and (from `offline`) any request
@@ -161,6 +213,39 @@ def wait_app(page):
       return v != null && v.has_finished(); }""", timeout=30000)
     page.locator(".fd-summary-body").wait_for(timeout=30000)
     wait_settled(page)
+
+
+def stable_box(locator, timeout: float = 15.0, still: int = 3) -> dict:
+    """``locator``'s bounding box once it has stayed the same for ``still`` reads
+    100 ms apart: a page whose layout still moves (a sidebar just unfolded lays its
+    widgets out over several frames, a finished study hides its progress bar) would
+    have a click or a drag land where the element was."""
+    import time
+    end = time.monotonic() + timeout
+    last, same = None, 0
+    while True:
+        box = locator.bounding_box()
+        same = same + 1 if box is not None and box == last else 0
+        if same >= still - 1 or time.monotonic() > end:
+            return box
+        last = box
+        locator.page.wait_for_timeout(100)
+
+
+def open_tab(page, name: str) -> None:
+    """Open the dashboard's tab ``name``: its header clicked once it stays where it
+    is, until the page shows that tab as the chosen one."""
+    header = page.locator(".fd-tabs .bk-tab").filter(has_text=re.compile(f"^{re.escape(name)}$"))
+    for attempt in range(3):
+        header.scroll_into_view_if_needed()
+        stable_box(header)
+        header.click()
+        try:
+            expect(header).to_have_class(re.compile(r"\bbk-active\b"), timeout=5000)
+            return
+        except AssertionError:
+            if attempt == 2:
+                raise
 
 
 def our_tracebacks(log: str) -> list[str]:

@@ -10,8 +10,8 @@ from playwright.sync_api import expect
 
 import flangedyn as fd
 from flangedyn.presets import PRESETS
-from conftest import (figure_data, generation, open_app, our_tracebacks, source, step_impact,
-                      wait_settled)
+from conftest import (figure_data, generation, open_app, open_tab, our_tracebacks, source,
+                      stable_box, step_impact, wait_settled)
 
 pytestmark = pytest.mark.ui
 
@@ -282,7 +282,7 @@ def test_downloaded_csv_equals_the_library_result(page, server, tmp_path):
 
 def test_studies_tab_runs_a_study_and_a_click_loads_the_case(page, server, console_errors):
     open_app(page, server["url"])
-    page.get_by_text("Studies", exact=True).click()
+    open_tab(page, "Studies")
     count = page.locator(".fd-study-count1 input")
     count.fill("5")
     count.press("Enter")
@@ -299,7 +299,7 @@ def test_studies_tab_runs_a_study_and_a_click_loads_the_case(page, server, conso
 
 def _studies(page, server, **fields):
     open_app(page, server["url"], "?preset=fig22")
-    page.get_by_text("Studies", exact=True).click()
+    open_tab(page, "Studies")
     for k, v in fields.items():
         if k in ("p1", "p2", "metric"):
             page.locator(f".fd-study-{k} select").select_option(label=v) if k == "metric" \
@@ -339,7 +339,7 @@ def test_a_running_study_can_be_cancelled_and_the_main_view_stays_live(page, ser
     expect(page.locator(".fd-study-progress").first).to_be_visible(timeout=10000)
     # the main view still answers while the study runs (tabs render on demand:
     # go to Response, step the impact, come back)
-    page.get_by_text("Response", exact=True).click()
+    open_tab(page, "Response")
     page.wait_for_function("() => { const m = window.Bokeh.documents[0]"
                            ".get_model_by_name('fd-src-time'); return m && m.tags.length; }",
                            timeout=10000)
@@ -348,7 +348,7 @@ def test_a_running_study_can_be_cancelled_and_the_main_view_stays_live(page, ser
     handle.focus()
     handle.press("ArrowRight")
     wait_generation_above(page, g)
-    page.get_by_text("Studies", exact=True).click()
+    open_tab(page, "Studies")
     expect(page.locator(".fd-study-progress").first).to_be_visible()
     page.locator(".fd-study-cancel button").click()
     expect(page.locator(".fd-study-info")).to_contain_text("cancelled", timeout=20000)
@@ -358,7 +358,7 @@ def test_a_running_study_can_be_cancelled_and_the_main_view_stays_live(page, ser
 
 def test_compare_view_overlays_every_law_and_follows_the_controls(page, server, console_errors):
     open_app(page, server["url"], "?preset=fig22")
-    page.get_by_text("Compare", exact=True).click()
+    open_tab(page, "Compare")
     page.wait_for_function(
         "() => { const d = window.Bokeh.documents[0].get_model_by_name('fd-src-compare');"
         " return d && d.data.t && d.data.t.length > 0; }", timeout=30000)
@@ -397,7 +397,7 @@ def test_flange_view_upload_fit_and_simulate(page, server, tmp_path, console_err
     expected = fit_spring(d, f, "bilinear").coefficients
     open_app(page, server["url"], "?preset=fig13")
     g = generation(page)
-    page.get_by_text("Flange", exact=True).click()
+    open_tab(page, "Flange")
     expect(page.locator(".fd-flange-info")).to_contain_text("static model", timeout=20000)
     page.locator(".fd-flange-upload input[type=file]").set_input_files(str(csv))
     expect(page.locator(".fd-flange-info")).to_contain_text("uploaded joint.csv", timeout=20000)
@@ -467,7 +467,7 @@ def test_views_follow_the_data_and_keep_the_users_zoom_until_reset(page, server)
     r1 = _x_range(page)
     assert (r1[1] - r1[0]) / (r0[1] - r0[0]) == pytest.approx(1.1, rel=1e-3)
     # the user pans the u–θ plane
-    box = page.locator(".fd-u-theta canvas").first.bounding_box()
+    box = stable_box(page.locator(".fd-u-theta canvas").first)
     cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
     page.mouse.move(cx, cy)
     page.mouse.down()

@@ -5,6 +5,7 @@ other host for anything)."""
 from __future__ import annotations
 
 import re
+import time
 
 import numpy as np
 import pytest
@@ -16,7 +17,7 @@ from flangedyn.dynamics import backbone, lyapunov, poincare
 from flangedyn.presets import PRESETS
 from flangedyn.simulate import simulate
 from flangedyn.system import State
-from conftest import figure_data, open_app
+from conftest import figure_data, open_app, open_tab
 
 pytestmark = pytest.mark.ui
 
@@ -37,16 +38,23 @@ JS_FRAME = """(name) => {
 }"""
 
 
-def frame(page, name):
-    """Figure ``name`` scrolled into view, and its frame there."""
+def frame(page, name, timeout: float = 15.0):
+    """Figure ``name`` scrolled into view, and its frame there once it stays put
+    (three reads 100 ms apart: a drag on a layout still moving lands elsewhere)."""
     page.evaluate("""(name) => { const f = window.Bokeh.documents[0].get_model_by_name(name);
         for (const v of Object.values(Bokeh.index)) {
           const stack = [v];
           while (stack.length) { const w = stack.pop();
             if (w.model === f) { w.el.scrollIntoView({block: "center"}); return; }
             stack.push(...(w.child_views || [])); } } }""", name)
-    page.wait_for_timeout(300)
-    return page.evaluate(JS_FRAME, name)
+    end = time.monotonic() + timeout
+    reads = [page.evaluate(JS_FRAME, name)]
+    while not (len(reads) >= 3 and reads[-1] is not None and reads[-1] == reads[-2] == reads[-3]):
+        if time.monotonic() > end:
+            break
+        page.wait_for_timeout(100)
+        reads.append(page.evaluate(JS_FRAME, name))
+    return reads[-1]
 
 
 def to_screen(g, x, y):
@@ -72,7 +80,7 @@ def column(page, fig, name):
 
 def open_dynamics(page, server, query="?preset=fig22"):
     open_app(page, server["url"], query)
-    page.get_by_text("Dynamics", exact=True).click()
+    open_tab(page, "Dynamics")
     wait_figures(page, DYN)
     # the last of the four (the backbone) has arrived: its note is written with it
     expect(page.locator(".fd-dyn-backbone-note")).to_contain_text("impacts", timeout=60000)
@@ -153,7 +161,7 @@ def test_a_computation_over_the_page_budget_is_refused_with_a_message(page, serv
 
 def _run_study(page, server, returns=100, **fields):
     open_app(page, server["url"], "?preset=fig22")
-    page.get_by_text("Studies", exact=True).click()
+    open_tab(page, "Studies")
     page.locator(".fd-study-metric select").select_option(
         label="axial-to-transverse ratio max|u| / max|Lθ| [-]")
     for k, v in {"returns": returns, **fields}.items():
@@ -247,7 +255,7 @@ def claims():
 def test_article_tab_shows_every_claim_and_a_row_loads_its_preset(page, server, claims,
                                                                   console_errors):
     open_app(page, server["url"])
-    page.get_by_text("Article", exact=True).click()
+    open_tab(page, "Article")
     rows = page.locator(".fd-claim")
     expect(rows).to_have_count(len(claims), timeout=120000)
     shown = rows.evaluate_all("(els) => els.map((e) => [e.dataset.id, e.dataset.verdict])")

@@ -16,7 +16,7 @@ from app.energy import energies
 from app.mechanism import body_outline, spring_ends
 from flangedyn.presets import PRESETS
 from flangedyn.system import ZONE_SPRINGS
-from conftest import generation, open_app, source
+from conftest import generation, open_app, open_tab, source, stable_box
 
 pytestmark = pytest.mark.ui
 
@@ -166,6 +166,7 @@ def test_a_click_in_the_u_theta_plane_starts_the_motion_there(page, server, cons
     open_app(page, server["url"], "?preset=fig22")
     wait_player(page)
     page.locator(".fd-u-theta").scroll_into_view_if_needed()
+    stable_box(page.locator(".fd-u-theta"))
     g = generation(page)
     px, py = _page_point(page, "fd-u-theta-fig", 3.0e-3, 1.5e-3)  # θ = 3 mrad, u = 1.5 mm
     page.mouse.click(px, py)
@@ -242,7 +243,7 @@ def test_phone_layout_has_no_horizontal_overflow(page, server):
     assert len(widths) >= 7 and min(widths.values()) >= 250, widths
     assert page.evaluate("document.documentElement.scrollWidth") <= 390
     # the Compare tab is not squashed either
-    page.get_by_text("Compare", exact=True).click()
+    open_tab(page, "Compare")
     page.wait_for_function(
         "() => { const d = window.Bokeh.documents[0].get_model_by_name('fd-src-compare');"
         " return d && d.data.t && d.data.t.length > 0; }", timeout=30000)
@@ -262,9 +263,9 @@ def test_no_request_leaves_the_server(page, server):
     page.locator(".fd-play").click()
     page.wait_for_timeout(800)
     expect(page.locator(".fd-intro mjx-container").first).to_be_attached()  # equations typeset
-    page.get_by_text("Notes", exact=True).click()
+    open_tab(page, "Notes")
     expect(page.locator(".fd-model-notes")).to_contain_text("The model, written out cleanly")
-    page.get_by_text("Compare", exact=True).click()
+    open_tab(page, "Compare")
     page.wait_for_timeout(1500)
     origin = server["url"].rsplit("/", 1)[0]
     foreign = [u for u in requests

@@ -21,7 +21,7 @@ import pytest
 from playwright.sync_api import expect, sync_playwright
 
 from browser import rss_mb, stop_server
-from conftest import (CHROMIUM_ARGS, block_external, free_port, open_app,
+from conftest import (CHROMIUM_ARGS, block_external, free_port, open_app, open_tab,
                       our_tracebacks, source, start_server, step_impact, wait_ready)
 
 pytestmark = pytest.mark.ui
@@ -229,7 +229,7 @@ def test_an_upload_that_is_no_csv_is_one_message_and_nothing_in_the_log(
     page.locator(f"{css} input[type=file]").set_input_files(str(huge))
     expect(page.locator(css)).to_contain_text("too large", timeout=20000)
     if where != "Response":
-        page.get_by_text("Response", exact=True).click()
+        open_tab(page, "Response")
     step_impact(page, timeout=15000)
     log = server["log"].read_text(errors="replace")
     assert our_tracebacks(log) == [] and "_csv.Error" not in log
@@ -252,7 +252,7 @@ def test_studies_share_the_servers_workers_in_turn(browser, server):
         block_external(ctx)
         p = ctx.new_page()
         open_app(p, server["url"], "?preset=fig22")
-        p.get_by_text("Studies", exact=True).click()
+        open_tab(p, "Studies")
         workers = p.locator(".fd-study-workers input")
         workers.fill("64")
         workers.press("Enter")

@@ -16,7 +16,7 @@ import panel as pn
 import pytest
 from playwright.sync_api import expect
 
-from conftest import CHROMIUM_ARGS, free_port, open_pages, wait_http
+from conftest import CHROMIUM_ARGS, free_port, open_pages, open_tab, wait_http
 
 pytestmark = pytest.mark.ui
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -62,12 +62,12 @@ def test_closed_sessions_free_every_session_object(playwright):
                                              args=CHROMIUM_ARGS)
         opened = open_pages(browser, url, 2)
         page = opened[0][1]  # a lazy tab
-        page.get_by_text("Compare", exact=True).click()
+        open_tab(page, "Compare")
         page.locator(".fd-compare").first.wait_for(timeout=120000)
         page = opened[1][1]
-        page.get_by_text("Dynamics", exact=True).click()
+        open_tab(page, "Dynamics")
         expect(page.locator(".fd-dyn-backbone-note")).to_contain_text("impacts", timeout=120000)
-        page.get_by_text("Studies", exact=True).click()
+        open_tab(page, "Studies")
         for k, v in (("count1", 4), ("returns", 50)):
             page.locator(f".fd-study-{k} input").fill(str(v))
             page.locator(f".fd-study-{k} input").press("Enter")
