@@ -215,11 +215,12 @@ def wait_app(page):
     wait_settled(page)
 
 
-def stable_box(locator, timeout: float = 15.0, still: int = 3) -> dict:
+def stable_box(locator, timeout: float = 15.0, still: int = 4) -> dict:
     """``locator``'s bounding box once it has stayed the same for ``still`` reads
-    100 ms apart: a page whose layout still moves (a sidebar just unfolded lays its
-    widgets out over several frames, a finished study hides its progress bar) would
-    have a click or a drag land where the element was."""
+    120 ms apart: a page whose layout still moves would have a click or a drag land
+    where the element was. (Unfolding the phone's sidebar moves the tab headers
+    31 px down at once and 1450 px down 0.2 s later, once its widgets are laid out;
+    Playwright's own check, two animation frames alike, passes in between.)"""
     import time
     end = time.monotonic() + timeout
     last, same = None, 0
@@ -229,7 +230,7 @@ def stable_box(locator, timeout: float = 15.0, still: int = 3) -> dict:
         if same >= still - 1 or time.monotonic() > end:
             return box
         last = box
-        locator.page.wait_for_timeout(100)
+        locator.page.wait_for_timeout(120)
 
 
 def open_tab(page, name: str) -> None:

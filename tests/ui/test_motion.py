@@ -230,6 +230,7 @@ def test_phone_layout_has_no_horizontal_overflow(page, server):
     expect(page.locator("#sidebar")).to_be_hidden()
     page.locator("#sidebar-toggle").click()
     expect(page.locator(".fd-theta_dot0")).to_be_visible()
+    stable_box(page.locator(".fd-mechanism"))  # the unfolded controls laid out
     assert (page.locator("#sidebar").bounding_box()["y"]
             < page.locator(".fd-mechanism").bounding_box()["y"])
     # every plot of the Response tab the width of the screen, one under the other
