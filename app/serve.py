@@ -246,9 +246,11 @@ class _CurdocStacks:
 
 #: the page whose next visitor's document is made ahead (`build_sessions_beside_the_loop`)
 DASHBOARD = ROOT / "app" / "dashboard.py"
-#: a spare document taken, the next one is made once no session has been made for
-#: this long [s]: a visitor who comes to a quiet server finds a page ready, and a
-#: busy server builds no page for nobody beside the pages of its visitors
+#: a spare document taken, the next one is made once the server has been quiet this
+#: long [s] (no session made, no message from a page): a visitor who comes to a quiet
+#: server finds a page ready, and a busy server builds no page for nobody beside the
+#: pages of its visitors (a build holds the interpreter for a second or two: every
+#: step of every visitor meanwhile waits)
 SPARE_QUIET_S = 30.0
 #: each application context's spare: (document, stand-in session context, its build)
 SPARES: dict = {}
@@ -283,9 +285,10 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
     the visitor's request again (Panel's paths, the Location). Only a page asked for
     without a query takes it: one with a query is built for it, since a page already
     made would change too much of itself, its tabs among them.
-    The next spare is made once no session has been made for `SPARE_QUIET_S` (made
-    at once, its build would slow the page that took the spare, and the pages of a
-    class arriving together). A class arriving at once takes the spare and builds
+    The next spare is made once the server has been quiet for `SPARE_QUIET_S`: no
+    session made and no message from any page (made at once, its build would slow
+    the page that took the spare and the pages of a class arriving together; made
+    while a class works, it would hold every visitor's next steps up). A class arriving at once takes the spare and builds
     the other pages one at a time on the same thread, as before; a visitor who finds
     the spare still being built takes it and waits for the rest of its build only.
 
@@ -298,6 +301,7 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
     import bokeh.server.contexts as contexts
     from bokeh.document import Document
     from bokeh.server.session import ServerSession, _needs_document_lock
+    from bokeh.server.views.ws import WSHandler
     from panel.io.application import Application
     from panel.io.location import _get_location_params
     from panel.io.state import set_curdoc, state
@@ -313,7 +317,7 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
     taken = weakref.WeakKeyDictionary()  # a spare's document -> its build, once taken
     offered = []   # the spare that Bokeh's next Document() call returns
     count = itertools.count(1)
-    last_made = {}  # application context -> when it last made a session [monotonic s]
+    busy = {"last": 0.0}  # when a session was last made or a page last sent [monotonic s]
 
     def build(app, doc):
         # the thread is reused: the document is its current one for this build only.
@@ -350,7 +354,7 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
         new = session_id and session_id not in self._sessions and (
             session_id not in self._pending_sessions)
         if new:
-            last_made[self] = time.monotonic()
+            busy["last"] = time.monotonic()
         spare = SPARES.get(self)
         if new and spare is not None and not asks_anything(request, token):
             # Bokeh's Document() comes before its first await: it takes this one
@@ -379,7 +383,7 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
     def spare_when_quiet(app_context) -> None:
         if app_context in SPARES:
             return
-        wait = last_made.get(app_context, 0.0) + SPARE_QUIET_S - time.monotonic()
+        wait = busy["last"] + SPARE_QUIET_S - time.monotonic()
         if wait > 0:
             app_context._loop.call_later(wait, spare_when_quiet, app_context)
         else:
@@ -430,7 +434,14 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
             puller, connection.protocol.create, "PULL-DOC-REPLY", message.header["msgid"],
             self.document)
 
+    received = WSHandler.on_message
+
+    async def on_message(self, fragment):  # a page's message: the server is not quiet
+        busy["last"] = time.monotonic()
+        return await received(self, fragment)
+
     contexts.Document = document
+    WSHandler.on_message = on_message
     contexts.ApplicationContext.create_session_if_needed = create_session_if_needed
     contexts.ApplicationContext.run_load_hook = run_load_hook
     Application.on_session_created = on_session_created

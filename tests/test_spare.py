@@ -71,8 +71,36 @@ try:
     out["plain"] = [doc is first, doc.session_context.id == plain.id, app.state.theta_dot0,
                     app.state.model, app.page_mode.present, app._tabs.active]
     out["location"] = [loc.hostname, loc.port, loc.pathname, loc.search]
-    # the next spare, made once no session was made for SPARE_QUIET_S; the next plain
-    # page takes it
+    # while a page sends messages the server is not quiet: once a spare is taken, no
+    # other is made
+    async def talk(seconds):
+        import re
+        from tornado.httpclient import HTTPRequest
+        from tornado.websocket import websocket_connect
+        html = urllib.request.urlopen(f"http://127.0.0.1:{port}/dashboard", timeout=60).read()
+        token = re.search(rb'"token"\s*:\s*"([^"]+)"', html).group(1).decode()
+        ws = await websocket_connect(HTTPRequest(
+            f"ws://127.0.0.1:{port}/dashboard/ws", headers={"Origin": f"http://127.0.0.1:{port}"}),
+            subprotocols=["bokeh", token])
+        await ws.read_message()  # the server's ACK
+        spare()
+        urllib.request.urlopen(f"http://127.0.0.1:{port}/dashboard", timeout=60).read()
+        assert not serve.SPARES  # taken: the next is made once the server is quiet
+        made, end, i = [], time.monotonic() + seconds, 0
+        while time.monotonic() < end:  # an empty patch every 0.1 s
+            i += 1
+            for f in (json.dumps({"msgid": f"m{i}", "msgtype": "PATCH-DOC", "num_buffers": 0}),
+                      "{}", json.dumps({"events": []})):
+                await ws.write_message(f)
+            await asyncio.sleep(0.1)
+            made.append(bool(serve.SPARES))
+        ws.close()
+        return made
+    import asyncio
+    busy_made = asyncio.run(talk(6 * serve.SPARE_QUIET_S))
+    out["spare_while_busy"] = [sum(busy_made), len(busy_made)]
+    # the next spare, made once the server has been quiet for SPARE_QUIET_S; the next
+    # plain page takes it
     _, second = spare(serve.SPARE_QUIET_S + 120)
     out["next_spare_is_new"] = second is not first
     out["second_taken"] = get().document is second
@@ -98,4 +126,6 @@ def test_the_next_plain_page_is_made_ahead_and_a_query_page_is_built_for_it():
     host, port, path, search = got["location"]
     assert (host, path) == ("127.0.0.1", "/dashboard") and port.isdigit()
     assert "theta_dot0=0.35" not in search and "tab=" not in search  # nothing of the other
+    made, steps = got["spare_while_busy"]
+    assert steps >= 20 and made == 0, got["spare_while_busy"]
     assert got["next_spare_is_new"] and got["second_taken"]
