@@ -83,17 +83,28 @@ try:
             f"ws://127.0.0.1:{port}/dashboard/ws", headers={"Origin": f"http://127.0.0.1:{port}"}),
             subprotocols=["bokeh", token])
         await ws.read_message()  # the server's ACK
+        done = asyncio.Event()
+
+        async def send():  # an empty patch every 0.1 s, from before the take on
+            i = 0
+            while not done.is_set():
+                i += 1
+                for f in (json.dumps({"msgid": f"m{i}", "msgtype": "PATCH-DOC",
+                                      "num_buffers": 0}), "{}", json.dumps({"events": []})):
+                    await ws.write_message(f)
+                await asyncio.sleep(0.1)
         spare()
-        urllib.request.urlopen(f"http://127.0.0.1:{port}/dashboard", timeout=60).read()
+        sender = asyncio.create_task(send())
+        await asyncio.sleep(0.3)
+        await asyncio.get_running_loop().run_in_executor(None, lambda: urllib.request.urlopen(
+            f"http://127.0.0.1:{port}/dashboard", timeout=60).read())
         assert not serve.SPARES  # taken: the next is made once the server is quiet
-        made, end, i = [], time.monotonic() + seconds, 0
-        while time.monotonic() < end:  # an empty patch every 0.1 s
-            i += 1
-            for f in (json.dumps({"msgid": f"m{i}", "msgtype": "PATCH-DOC", "num_buffers": 0}),
-                      "{}", json.dumps({"events": []})):
-                await ws.write_message(f)
+        made, end = [], time.monotonic() + seconds
+        while time.monotonic() < end:
             await asyncio.sleep(0.1)
             made.append(bool(serve.SPARES))
+        done.set()
+        await sender
         ws.close()
         return made
     import asyncio

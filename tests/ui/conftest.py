@@ -9,6 +9,7 @@ import re
 import shutil
 import subprocess
 import sys
+import warnings
 
 import pytest
 from playwright.sync_api import expect
@@ -145,7 +146,7 @@ def pytest_runtest_makereport(item, call):
     outcome = yield
     report = outcome.get_result()
     seen = getattr(item, "_fd_exchange", None)
-    if report.when != "call" or not report.failed or not seen:
+    if report.when not in ("call", "teardown") or not report.failed or not seen:
         return
     frames = seen["frames"]
     report.sections.append(("websocket frames (last 100 of %d)" % len(frames),
@@ -227,7 +228,10 @@ def stable_box(locator, timeout: float = 15.0, still: int = 4) -> dict:
     while True:
         box = locator.bounding_box()
         same = same + 1 if box is not None and box == last else 0
-        if same >= still - 1 or time.monotonic() > end:
+        if same >= still - 1:
+            return box
+        if time.monotonic() > end:
+            warnings.warn(f"the layout did not settle in {timeout} s: {locator}")
             return box
         last = box
         locator.page.wait_for_timeout(120)

@@ -17,7 +17,7 @@ import urllib.request
 
 import pytest
 
-from conftest import ROOT, free_port, open_app, our_tracebacks, source
+from conftest import ROOT, free_port, open_app, open_tab, our_tracebacks, source
 from test_offline import stylesheets_loaded
 
 pytestmark = [pytest.mark.docker, pytest.mark.ui]
@@ -105,7 +105,7 @@ def test_container_serves_allows_only_its_origin_and_stops_on_sigterm(podman, pa
         assert len(source(page, "fd-src-time")["data"]["t"]) == 2001
         # every tab renders from what the image holds
         for name in [t.strip() for t in page.locator(".fd-tabs .bk-tab").all_inner_texts()]:
-            page.locator(".fd-tabs .bk-tab", has_text=name).first.click()
+            open_tab(page, name)
             page.wait_for_timeout(500)
         stylesheets_loaded(page, f"http://{origin}")
         html = urllib.request.urlopen(url, timeout=10).read().decode()

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import re
 import time
+import warnings
 
 import numpy as np
 import pytest
@@ -40,7 +41,8 @@ JS_FRAME = """(name) => {
 
 def frame(page, name, timeout: float = 15.0):
     """Figure ``name`` scrolled into view, and its frame there once it stays put
-    (three reads 100 ms apart: a drag on a layout still moving lands elsewhere)."""
+    (four reads 120 ms apart, as conftest's `stable_box`: a drag on a layout still
+    moving lands elsewhere)."""
     page.evaluate("""(name) => { const f = window.Bokeh.documents[0].get_model_by_name(name);
         for (const v of Object.values(Bokeh.index)) {
           const stack = [v];
@@ -49,10 +51,11 @@ def frame(page, name, timeout: float = 15.0):
             stack.push(...(w.child_views || [])); } } }""", name)
     end = time.monotonic() + timeout
     reads = [page.evaluate(JS_FRAME, name)]
-    while not (len(reads) >= 3 and reads[-1] is not None and reads[-1] == reads[-2] == reads[-3]):
+    while not (len(reads) >= 4 and reads[-1] is not None and all(r == reads[-1] for r in reads[-4:])):
         if time.monotonic() > end:
+            warnings.warn(f"figure {name} did not stay put in {timeout} s")
             break
-        page.wait_for_timeout(100)
+        page.wait_for_timeout(120)
         reads.append(page.evaluate(JS_FRAME, name))
     return reads[-1]
 

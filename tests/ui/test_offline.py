@@ -11,7 +11,7 @@ import time
 import pytest
 from playwright.sync_api import expect
 
-from conftest import open_app, step_impact, wait_settled
+from conftest import open_app, open_tab, step_impact, wait_settled
 
 pytestmark = pytest.mark.ui
 
@@ -83,7 +83,7 @@ def test_every_tab_and_interaction_stays_on_the_server_and_is_styled(page, serve
     names = [t.strip() for t in page.locator(".fd-tabs .bk-tab").all_inner_texts()]
     assert {"Response", "Studies", "Compare", "Flange"} <= set(names), names
     for name in [*names[1:], names[0]]:
-        page.locator(".fd-tabs .bk-tab", has_text=name).first.click()
+        open_tab(page, name)
         page.wait_for_timeout(700)
         stylesheets_loaded(page, origin)
         if name == "Studies":
@@ -105,7 +105,7 @@ def test_every_tab_and_interaction_stays_on_the_server_and_is_styled(page, serve
             stylesheets_loaded(page, origin)
     # a control changed while another tab is shown (a new loading spinner, a
     # re-rendered pane: models made in callbacks)
-    page.locator(".fd-tabs .bk-tab", has_text="Compare").first.click()
+    open_tab(page, "Compare")
     box = page.locator(".fd-J-entry input")
     box.fill("1500")
     box.press("Enter")
