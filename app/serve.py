@@ -288,9 +288,10 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
     The next spare is made once the server has been quiet for `SPARE_QUIET_S`: no
     session made and no message from any page (made at once, its build would slow
     the page that took the spare and the pages of a class arriving together; made
-    while a class works, it would hold every visitor's next steps up). A class arriving at once takes the spare and builds
-    the other pages one at a time on the same thread, as before; a visitor who finds
-    the spare still being built takes it and waits for the rest of its build only.
+    while a class works, it would hold every visitor's next steps up). A class
+    arriving at once takes the spare and builds the other pages one at a time on the
+    same thread, as before; a visitor who finds the spare still being built takes it
+    and waits for the rest of its build only.
 
     Run once per server process (by app/warm.py, the ``--setup`` script)."""
     import asyncio

@@ -203,38 +203,55 @@ def open_app(page, url, query=""):
     wait_app(page)
 
 
+#: (a document) -> the names of its figures that have a view drawn (rendered and
+#: finished) in the browser
+DRAWN_FIGURES = """(d) => {
+  const roots = Object.values(window.Bokeh.index), out = [];
+  for (const m of d.all_models) {
+    if (m.type !== 'Figure' || !m.name) continue;
+    const v = roots.map((r) => r.owner.find_one(m)).find((x) => x);
+    if (v && v.has_finished()) out.push(m.name);
+  }
+  return out.sort();
+}"""
+
+
 def wait_app(page):
     """`open_app`'s wait, for a page already asked for."""
     page.wait_for_function("""() => {
       const d = window.Bokeh && window.Bokeh.documents[0];
       const m = d && d.get_model_by_name('fd-src-time');
-      const e = d && d.get_model_by_name('fd-time-energy');
-      if (!m || !m.tags.length || !e) return false;
-      const v = Object.values(window.Bokeh.index).map((r) => r.owner.find_one(e)).find((x) => x);
-      return v != null && v.has_finished(); }""", timeout=30000)
+      if (!m || !m.tags.length) return false;
+      return (%s)(d).includes('fd-time-energy'); }""" % DRAWN_FIGURES, timeout=30000)
     page.locator(".fd-summary-body").wait_for(timeout=30000)
     wait_settled(page)
 
 
-def stable_box(locator, timeout: float = 15.0, still: int = 4) -> dict:
-    """``locator``'s bounding box once it has stayed the same for ``still`` reads
-    120 ms apart: a page whose layout still moves would have a click or a drag land
-    where the element was. (Unfolding the phone's sidebar moves the tab headers
-    31 px down at once and 1450 px down 0.2 s later, once its widgets are laid out;
-    Playwright's own check, two animation frames alike, passes in between.)"""
+def settled(page, read, what: str, timeout: float = 15.0, still: int = 4):
+    """``read()`` once it has given the same (not None) for ``still`` reads 120 ms
+    apart: a page whose layout still moves would have a click or a drag land where
+    an element was. (Unfolding the phone's sidebar moves the tab headers 31 px down
+    at once and 1450 px down 0.2 s later, once its widgets are laid out; Playwright's
+    own check, two animation frames alike, passes in between.) Warns, and gives the
+    last read, if it never settles."""
     import time
     end = time.monotonic() + timeout
     last, same = None, 0
     while True:
-        box = locator.bounding_box()
-        same = same + 1 if box is not None and box == last else 0
+        value = read()
+        same = same + 1 if value is not None and value == last else 0
         if same >= still - 1:
-            return box
+            return value
         if time.monotonic() > end:
-            warnings.warn(f"the layout did not settle in {timeout} s: {locator}")
-            return box
-        last = box
-        locator.page.wait_for_timeout(120)
+            warnings.warn(f"{what} did not settle in {timeout} s")
+            return value
+        last = value
+        page.wait_for_timeout(120)
+
+
+def stable_box(locator, timeout: float = 15.0) -> dict:
+    """``locator``'s bounding box once it stays put (`settled`)."""
+    return settled(locator.page, locator.bounding_box, f"the layout of {locator}", timeout)
 
 
 def open_tab(page, name: str) -> None:

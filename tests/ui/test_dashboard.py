@@ -10,8 +10,8 @@ from playwright.sync_api import expect
 
 import flangedyn as fd
 from flangedyn.presets import PRESETS
-from conftest import (figure_data, generation, open_app, open_tab, our_tracebacks, source,
-                      stable_box, step_impact, wait_settled)
+from conftest import (DRAWN_FIGURES, figure_data, generation, open_app, open_tab,
+                      our_tracebacks, source, stable_box, step_impact, wait_settled)
 
 pytestmark = pytest.mark.ui
 
@@ -43,16 +43,6 @@ def test_page_loads_without_console_errors_and_every_figure_renders(page, server
     assert console_errors == []
 
 
-#: the page's figures that have a view drawn (rendered and finished) in the browser
-DRAWN_FIGURES = """(d) => {
-  const roots = Object.values(window.Bokeh.index), out = [];
-  for (const m of d.all_models) {
-    if (m.type !== 'Figure' || !m.name) continue;
-    const v = roots.map((r) => r.owner.find_one(m)).find((x) => x);
-    if (v && v.has_finished()) out.push(m.name);
-  }
-  return out.sort();
-}"""
 #: records, at the instant BokehJS first calls the page drawn (its document's idle
 #: signal), which of the page's figures it had drawn
 FIRST_DRAWN = """

@@ -5,8 +5,6 @@ other host for anything)."""
 from __future__ import annotations
 
 import re
-import time
-import warnings
 
 import numpy as np
 import pytest
@@ -18,7 +16,7 @@ from flangedyn.dynamics import backbone, lyapunov, poincare
 from flangedyn.presets import PRESETS
 from flangedyn.simulate import simulate
 from flangedyn.system import State
-from conftest import figure_data, open_app, open_tab
+from conftest import figure_data, open_app, open_tab, settled
 
 pytestmark = pytest.mark.ui
 
@@ -41,23 +39,14 @@ JS_FRAME = """(name) => {
 
 def frame(page, name, timeout: float = 15.0):
     """Figure ``name`` scrolled into view, and its frame there once it stays put
-    (four reads 120 ms apart, as conftest's `stable_box`: a drag on a layout still
-    moving lands elsewhere)."""
+    (conftest's `settled`: a drag on a layout still moving lands elsewhere)."""
     page.evaluate("""(name) => { const f = window.Bokeh.documents[0].get_model_by_name(name);
         for (const v of Object.values(Bokeh.index)) {
           const stack = [v];
           while (stack.length) { const w = stack.pop();
             if (w.model === f) { w.el.scrollIntoView({block: "center"}); return; }
             stack.push(...(w.child_views || [])); } } }""", name)
-    end = time.monotonic() + timeout
-    reads = [page.evaluate(JS_FRAME, name)]
-    while not (len(reads) >= 4 and reads[-1] is not None and all(r == reads[-1] for r in reads[-4:])):
-        if time.monotonic() > end:
-            warnings.warn(f"figure {name} did not stay put in {timeout} s")
-            break
-        page.wait_for_timeout(120)
-        reads.append(page.evaluate(JS_FRAME, name))
-    return reads[-1]
+    return settled(page, lambda: page.evaluate(JS_FRAME, name), f"figure {name}", timeout)
 
 
 def to_screen(g, x, y):
