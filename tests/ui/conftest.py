@@ -12,7 +12,7 @@ import sys
 import warnings
 
 import pytest
-from playwright.sync_api import expect
+from playwright.sync_api import Error as PlaywrightError, expect
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "scripts"))
@@ -256,17 +256,22 @@ def stable_box(locator, timeout: float = 15.0) -> dict:
 
 def open_tab(page, name: str) -> None:
     """Open the dashboard's tab ``name``: its header clicked once it stays where it
-    is, until the page shows that tab as the chosen one."""
+    is, until the page shows that tab as the chosen one.
+
+    The headers are made again whenever the tabs change (Panel's dynamic tabs send
+    the tabs anew when one is opened, and Bokeh then builds its headers anew), so
+    the header found may be gone by the time it is scrolled to or measured
+    (Playwright: "Element is not attached to the DOM"): then it is looked up again."""
     header = page.locator(".fd-tabs .bk-tab").filter(has_text=re.compile(f"^{re.escape(name)}$"))
-    for attempt in range(3):
-        header.scroll_into_view_if_needed()
-        stable_box(header)
-        header.click()
+    for attempt in range(4):
         try:
+            header.scroll_into_view_if_needed(timeout=10000)
+            stable_box(header)
+            header.click(timeout=10000)
             expect(header).to_have_class(re.compile(r"\bbk-active\b"), timeout=5000)
             return
-        except AssertionError:
-            if attempt == 2:
+        except (AssertionError, PlaywrightError):
+            if attempt == 3:
                 raise
 
 
