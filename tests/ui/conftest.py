@@ -249,6 +249,18 @@ def settled(page, read, what: str, timeout: float = 15.0, still: int = 4):
         page.wait_for_timeout(120)
 
 
+def until(page, read, ok, timeout: float = 30.0, every: float = 0.2):
+    """``read()`` polled until ``ok`` of it holds (or ``timeout`` s have gone): the
+    last read, for the caller to assert on (so that a failure shows what was seen)."""
+    import time
+    end = time.monotonic() + timeout
+    while True:
+        value = read()
+        if ok(value) or time.monotonic() > end:
+            return value
+        page.wait_for_timeout(every * 1000)
+
+
 def stable_box(locator, timeout: float = 15.0) -> dict:
     """``locator``'s bounding box once it stays put (`settled`)."""
     return settled(locator.page, locator.bounding_box, f"the layout of {locator}", timeout)
@@ -321,11 +333,25 @@ def figure_data(page, name):
 
 def step_impact(page, timeout: float = 20000) -> None:
     """One keyboard step of the θ̇0 slider, then until the page holds the newer
-    response (a higher generation tag on the response source)."""
-    g = generation(page)
+    response (`wait_generation_above`)."""
+    g = generation_now(page, timeout)
     handle = page.locator(".fd-theta_dot0 .noUi-handle")
     handle.focus()
     handle.press("ArrowRight")
+    wait_generation_above(page, g, timeout)
+
+
+def generation_now(page, timeout: float = 30000) -> int:
+    """The generation of the response the page holds (the response source is made
+    anew when the Response tab is shown again: it is waited for)."""
+    page.wait_for_function(
+        "() => { const m = window.Bokeh.documents[0].get_model_by_name('fd-src-time');"
+        " return m && m.tags.length; }", timeout=timeout)
+    return generation(page)
+
+
+def wait_generation_above(page, g, timeout: float = 30000) -> None:
+    """Until the page holds a response newer than generation ``g``."""
     page.wait_for_function(
         "(g) => { const m = window.Bokeh.documents[0].get_model_by_name('fd-src-time');"
         " return m && m.tags.length && m.tags[0] > g; }", arg=g, timeout=timeout)

@@ -11,15 +11,10 @@ from playwright.sync_api import expect
 import flangedyn as fd
 from flangedyn.presets import PRESETS
 from conftest import (DRAWN_FIGURES, figure_data, generation, open_app, open_tab,
-                      our_tracebacks, source, stable_box, step_impact, wait_settled)
+                      our_tracebacks, settled, source, stable_box, step_impact,
+                      wait_generation_above, wait_settled)
 
 pytestmark = pytest.mark.ui
-
-
-def wait_generation_above(page, g, timeout=15000):
-    page.wait_for_function(
-        "(g) => { const m = window.Bokeh.documents[0].get_model_by_name('fd-src-time');"
-        " return m.tags.length && m.tags[0] > g; }", arg=g, timeout=timeout)
 
 
 def set_entry(page, css, value):
@@ -106,13 +101,14 @@ def test_a_slider_step_reaches_the_page_in_two_messages(page, server):
               and re.search(r'"msgtype":\s*"PATCH-DOC"', f) else None)
     page.on("websocket", on_ws)
     open_app(page, server["url"], "?preset=fig22")
-    page.wait_for_timeout(1000)  # whatever the page's first seconds bring
     counts = []
     for _ in range(3):
-        n0 = len(patches)
+        # whatever came before (the page's first seconds, the step before) is over
+        # once no patch has come for a second
+        n0 = settled(page, lambda: len(patches), "the patches", timeout=20, still=9)
         step_impact(page)
-        page.wait_for_timeout(600)
-        counts.append(len(patches) - n0)
+        counts.append(settled(page, lambda: len(patches), "the patches", timeout=20,
+                              still=9) - n0)
     assert min(counts) == 2 and max(counts) <= 3, counts
 
 
@@ -326,18 +322,18 @@ def test_studies_two_parameter_zones_map_is_categorical(page, server, console_er
 def test_a_running_study_can_be_cancelled_and_the_main_view_stays_live(page, server):
     # 40 000 runs: minutes of work unless cancelled
     _studies(page, server, count1=200, p2="theta_dot0", start2=0.5, stop2=5, count2=200)
-    expect(page.locator(".fd-study-progress").first).to_be_visible(timeout=10000)
+    expect(page.locator(".fd-study-progress").first).to_be_visible(timeout=20000)
     # the main view still answers while the study runs (tabs render on demand:
     # go to Response, step the impact, come back)
     open_tab(page, "Response")
     page.wait_for_function("() => { const m = window.Bokeh.documents[0]"
                            ".get_model_by_name('fd-src-time'); return m && m.tags.length; }",
-                           timeout=10000)
+                           timeout=30000)
     g = generation(page)
     handle = page.locator(".fd-theta_dot0 .noUi-handle")
     handle.focus()
     handle.press("ArrowRight")
-    wait_generation_above(page, g)
+    wait_generation_above(page, g, timeout=40000)
     open_tab(page, "Studies")
     expect(page.locator(".fd-study-progress").first).to_be_visible()
     page.locator(".fd-study-cancel button").click()
@@ -368,8 +364,8 @@ def test_compare_view_overlays_every_law_and_follows_the_controls(page, server, 
     handle.press("ArrowRight")
     page.wait_for_function(
         "(b) => { const d = window.Bokeh.documents[0].get_model_by_name('fd-src-compare');"
-        " return Math.max(...d.data.Lth0.map(Math.abs)) > b * 1.05; }", arg=before,
-        timeout=15000)
+        " return d && d.data.Lth0 && Math.max(...d.data.Lth0.map(Math.abs)) > b * 1.05; }",
+        arg=before, timeout=40000)
     expect(page.locator(".fd-compare-info")).to_contain_text("cubic (load-curve)")
     assert console_errors == []
 
@@ -400,7 +396,7 @@ def test_flange_view_upload_fit_and_simulate(page, server, tmp_path, console_err
     # back on the Response tab, simulating with the fitted law
     page.wait_for_function("() => { const m = window.Bokeh.documents[0]"
                            ".get_model_by_name('fd-src-time'); return m && m.tags.length; }",
-                           timeout=15000)
+                           timeout=40000)
     # the Response tab is drawn again (tabs render on demand) and the fitted law
     # is run: on a loaded 2-core machine that took over 15 s once
     wait_generation_above(page, g, timeout=40000)

@@ -16,7 +16,7 @@ from flangedyn.dynamics import backbone, lyapunov, poincare
 from flangedyn.presets import PRESETS
 from flangedyn.simulate import simulate
 from flangedyn.system import State
-from conftest import figure_data, open_app, open_tab, settled
+from conftest import figure_data, open_app, open_tab, settled, until
 
 pytestmark = pytest.mark.ui
 
@@ -162,8 +162,21 @@ def _run_study(page, server, returns=100, **fields):
         box.press("Enter")
     page.wait_for_timeout(300)
     page.locator(".fd-study-run button").click()
-    wait_figures(page, ("fd-study-curves", "fd-study-metric", "fd-study-bifurcation"))
-    page.wait_for_timeout(1000)
+    figs = ("fd-study-curves", "fd-study-metric", "fd-study-bifurcation")
+    wait_figures(page, figs)
+
+    def drawn():
+        """The glyphs and column lengths of the study's figures, once each has data."""
+        out = []
+        for fig in figs:
+            layers = figure_data(page, fig) or []
+            if not any(len(v) for r in layers for v in r["data"].values()):
+                return None
+            out.append(tuple((r["glyph"], tuple(sorted((k, len(v)) for k, v in r["data"].items())))
+                             for r in layers))
+        return tuple(out)
+    # its figures are sent after its summary, and take a moment to draw
+    assert settled(page, drawn, "the study's figures", timeout=60, still=6) is not None
 
 
 def _shown_runs(page, fig):
@@ -210,15 +223,15 @@ def test_linked_selection_selects_the_same_runs_in_every_study_view(page, server
         """(n) => { const f = window.Bokeh.documents[0].get_model_by_name('fd-study-metric');
            return f && f.renderers.some((r) => r.data_source && r.data_source.data.run
                                           && r.data_source.data.run.length === n); }""",
-        arg=len(expected), timeout=20000)
-    assert _shown_runs(page, "fd-study-curves") == expected
-    assert _shown_runs(page, "fd-study-metric") == expected
+        arg=len(expected), timeout=30000)
+    # (each view is updated in a patch of its own)
+    shown = until(page, lambda: [_shown_runs(page, f) for f in ("fd-study-curves", "fd-study-metric")],
+                  lambda v: v == [expected, expected])
+    assert shown == [expected, expected]
     # the diagram: the unselected layer has every run's column, the selected only theirs
-    for _ in range(50):  # the diagram's layers are re-rasterized on the server
-        layers = sorted(_image_columns(page), key=len)
-        if len(layers) == 2 and len(layers[0]) < len(layers[1]):
-            break
-        page.wait_for_timeout(200)
+    # (re-rasterized on the server)
+    layers = until(page, lambda: sorted(_image_columns(page), key=len),
+                   lambda v: len(v) == 2 and len(v[0]) < len(v[1]))
     assert len(layers) == 2
     selected, everything = layers
     step = xs[1] - xs[0]

@@ -16,7 +16,8 @@ from app.energy import energies
 from app.mechanism import body_outline, spring_ends
 from flangedyn.presets import PRESETS
 from flangedyn.system import ZONE_SPRINGS
-from conftest import generation, open_app, open_tab, source, stable_box
+from conftest import (generation, open_app, open_tab, settled, source, stable_box,
+                      wait_generation_above)
 
 pytestmark = pytest.mark.ui
 
@@ -69,10 +70,12 @@ def test_the_mechanism_moves_as_the_result_says_while_playing(page, server, cons
     wait_player(page)
     res = library_run()
     page.locator(".fd-play").click()
-    seen = []
-    for _ in range(2):
-        page.wait_for_timeout(700)
-        seen.append(frame(page))
+    # (the mechanism is drawn anew once it has moved half a pixel)
+    page.wait_for_function("() => fdPlayer.playing && fdPlayer.mechanismT > 0", timeout=15000)
+    seen = [frame(page)]
+    page.wait_for_function("(t) => fdPlayer.mechanismT > t", arg=seen[0]["mechanismT"],
+                           timeout=15000)
+    seen.append(frame(page))
     assert all(f["playing"] for f in seen)
     assert seen[1]["t"] > seen[0]["t"] > 0  # it moves
     L = res.system.L
@@ -111,7 +114,7 @@ def test_one_instant_is_marked_in_every_plot(page, server):
     # scrub to an instant: every view shows it
     page.locator(".fd-time-cursor").evaluate(
         "(e) => { e.value = '0.3125'; e.dispatchEvent(new Event('input')); }")
-    page.wait_for_timeout(200)
+    page.wait_for_function("() => Math.abs(fdPlayer.t - 0.3125) < 1e-3 && !fdPlayer.playing")
     f = frame(page)
     t = f["t"]
     assert t == pytest.approx(0.3125, abs=1e-3)
@@ -143,8 +146,10 @@ def test_no_websocket_message_while_playing(page, server):
     page.on("websocket", on_ws)
     open_app(page, server["url"], "?preset=fig22")
     wait_player(page)
-    page.locator(".fd-play").click()  # one message: the play button's state
-    page.wait_for_timeout(1000)
+    page.locator(".fd-play").click()  # one message: the play button's state...
+    # ...and the server's answer: none for a second (a loaded server answers late)
+    settled(page, lambda: len(frames) if frames and frames[-1][0] == "received" else None,
+            "the websocket", timeout=20, still=9)
     n0, drawn0 = len(frames), frame(page)["frames"]
     page.wait_for_timeout(2500)
     drawn = frame(page)["frames"] - drawn0
@@ -170,16 +175,13 @@ def test_a_click_in_the_u_theta_plane_starts_the_motion_there(page, server, cons
     g = generation(page)
     px, py = _page_point(page, "fd-u-theta-fig", 3.0e-3, 1.5e-3)  # θ = 3 mrad, u = 1.5 mm
     page.mouse.click(px, py)
-    page.wait_for_function(
-        "(g) => window.Bokeh.documents[0].get_model_by_name('fd-src-time').tags[0] > g",
-        arg=g, timeout=15000)
-    page.wait_for_function("() => location.search.includes('u0=')")
-    q = urllib.parse.parse_qs(urllib.parse.urlparse(page.url).query)
-    u0, th0 = float(q["u0"][0]), float(q["theta0"][0])
+    wait_generation_above(page, g)
+    q = query(page)
+    u0, th0 = float(q["u0"]), float(q["theta0"])
     # where the click was, to about a pixel; and no float noise in the URL
     assert u0 == pytest.approx(1.5e-3, abs=3e-5) and th0 == pytest.approx(3.0e-3, abs=6e-5)
-    assert max(len(q["u0"][0]), len(q["theta0"][0])) <= 9, q
-    expect(page.locator(".fd-u0 input")).to_have_value(q["u0"][0])
+    assert max(len(q["u0"]), len(q["theta0"])) <= 9, q
+    expect(page.locator(".fd-u0 input")).to_have_value(q["u0"])
     # the run starts there, and the player plays it from its start
     data = source(page, "fd-src-time")["data"]
     assert data["u"][0] == pytest.approx(u0, rel=1e-6)
@@ -196,11 +198,10 @@ def test_a_click_in_the_u_theta_plane_starts_the_motion_there(page, server, cons
 def test_presentation_mode_fits_a_1280x720_screen(page, server):
     page.set_viewport_size({"width": 1280, "height": 720})
     open_app(page, server["url"], "?preset=fig22&present=1")
-    page.wait_for_timeout(800)
     for css in (".fd-mechanism", ".fd-u-theta"):
-        box = page.locator(css).first.bounding_box()
+        box = stable_box(page.locator(css).first)
         assert box["y"] >= 0 and box["y"] + box["height"] <= 720, (css, box)
-    first_plot = page.locator(".fd-time canvas").first.bounding_box()
+    first_plot = stable_box(page.locator(".fd-time canvas").first)
     assert first_plot["y"] + first_plot["height"] <= 720, first_plot
     # larger type, the details folded away
     sizes = page.evaluate("""() => { const d = window.Bokeh.documents[0]; const out = [];
@@ -219,11 +220,16 @@ def test_presentation_mode_fits_a_1280x720_screen(page, server):
     expect(page.locator(".fd-modes")).to_be_visible()
 
 
+def page_width(page) -> int:
+    """The page's width once its layout stays put."""
+    return settled(page, lambda: page.evaluate("document.documentElement.scrollWidth"),
+                   "the page's width")
+
+
 def test_phone_layout_has_no_horizontal_overflow(page, server):
     page.set_viewport_size({"width": 390, "height": 844})
     open_app(page, server["url"], "?preset=fig22")
-    page.wait_for_timeout(800)
-    assert page.evaluate("document.documentElement.scrollWidth") <= 390
+    assert page_width(page) <= 390
     viewport = page.locator('meta[name="viewport"]').get_attribute("content")
     assert "width=device-width" in viewport
     # the controls fold above the plots: folded at first, unfolded by the menu button
@@ -242,18 +248,21 @@ def test_phone_layout_has_no_horizontal_overflow(page, server):
         } }
       return out; }""")
     assert len(widths) >= 7 and min(widths.values()) >= 250, widths
-    assert page.evaluate("document.documentElement.scrollWidth") <= 390
+    assert page_width(page) <= 390
     # the Compare tab is not squashed either
     open_tab(page, "Compare")
     page.wait_for_function(
         "() => { const d = window.Bokeh.documents[0].get_model_by_name('fd-src-compare');"
         " return d && d.data.t && d.data.t.length > 0; }", timeout=30000)
-    page.wait_for_timeout(500)
-    assert page.evaluate("document.documentElement.scrollWidth") <= 390
-    frames = page.evaluate("""() => ['fd-compare-u', 'fd-compare-plane'].map((n) => {
+    # both of its figures drawn, and laid out
+    js = """() => { const out = ['fd-compare-u', 'fd-compare-plane'].map((n) => {
       const m = window.Bokeh.documents[0].get_model_by_name(n);
-      return window.Bokeh.index.find_one_by_id(m.id).frame.bbox.width; })""")
-    assert min(frames) >= 250, frames
+      const v = m && window.Bokeh.index.find_one_by_id(m.id);
+      return v && v.has_finished() ? v.frame.bbox.width : null; });
+      return out.includes(null) ? null : out; }"""
+    frames = settled(page, lambda: page.evaluate(js), "the Compare figures", timeout=30)
+    assert frames is not None and min(frames) >= 250, frames
+    assert page_width(page) <= 390
 
 
 def test_no_request_leaves_the_server(page, server):
@@ -312,6 +321,13 @@ def test_the_introduction_on_a_first_visit_and_remembered_when_hidden(page, serv
     expect(page.locator(".fd-intro")).to_be_visible()
 
 
+def query(page) -> dict:
+    """The page's address's query, once the address stays the same for a second
+    (the server writes it after each change it handled)."""
+    url = settled(page, lambda: page.url, "the address", still=9)
+    return {k: v[0] for k, v in urllib.parse.parse_qs(urllib.parse.urlparse(url).query).items()}
+
+
 def test_slider_values_and_the_url_carry_no_float_noise(page, server):
     open_app(page, server["url"], "?preset=fig22")
     handle = page.locator(".fd-L .noUi-handle")
@@ -320,14 +336,13 @@ def test_slider_values_and_the_url_carry_no_float_noise(page, server):
         handle.press("ArrowRight")
         page.wait_for_timeout(40)
     page.wait_for_function("() => /[?&]L=1\\.[12]/.test(location.search)")
-    page.wait_for_timeout(800)
-    L = urllib.parse.parse_qs(urllib.parse.urlparse(page.url).query)["L"][0]
+    L = query(page)["L"]
     assert re.fullmatch(r"1\.[12]\d?", L), L  # 1.19 or 1.2, never 1.2000000000000002
     expect(page.locator(".fd-L-entry input")).to_have_value(L)
     page.locator(".fd-uncouple button").click()
-    page.wait_for_function("() => location.search.includes('J=')")
-    page.wait_for_timeout(500)
-    J = urllib.parse.parse_qs(urllib.parse.urlparse(page.url).query)["J"][0]
+    # (J is in the address from the start: every synced control is)
+    expect(page.locator(".fd-coupling")).to_contain_text("uncoupled")
+    J = query(page)["J"]
     # 1440 (or 1440.0), not 1440.0000000000005
     assert float(J) == float(f"{1000 * float(L) ** 2:.12g}") and len(J) <= 7, J
     expect(page.locator(".fd-J-entry input")).to_have_value(re.compile(r"^\d+(\.\d{1,2})?$"))

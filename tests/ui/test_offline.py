@@ -11,7 +11,7 @@ import time
 import pytest
 from playwright.sync_api import expect
 
-from conftest import open_app, open_tab, step_impact, wait_settled
+from conftest import generation_now, open_app, open_tab, step_impact, wait_generation_above
 
 pytestmark = pytest.mark.ui
 
@@ -68,8 +68,9 @@ def test_every_tab_and_interaction_stays_on_the_server_and_is_styled(page, serve
 
     # interactions on the Response tab: a slider step, a model, a refused value
     step_impact(page, timeout=15000)
+    g = generation_now(page)
     page.locator(".fd-model select").select_option("cubic")
-    wait_settled(page)
+    wait_generation_above(page, g)
     box = page.locator(".fd-J-entry input")
     box.fill("0")
     box.press("Enter")

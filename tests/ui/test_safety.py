@@ -216,7 +216,7 @@ def test_an_upload_that_is_no_csv_is_one_message_and_nothing_in_the_log(
         page, server, tmp_path, where, css, info):
     open_app(page, server["url"])
     if where != "Response":
-        page.get_by_text(where, exact=True).click()
+        open_tab(page, where)
     bad = tmp_path / "photo.csv"
     bad.write_bytes(BINARY)
     page.locator(f"{css} input[type=file]").set_input_files(str(bad))

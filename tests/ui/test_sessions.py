@@ -82,8 +82,10 @@ def test_closed_sessions_free_every_session_object(playwright):
             ctx.close()
             assert left == []
         browser.close()
+        # every kind, not only the first: a study's thread may let go of its plots
+        # after the session's state is gone
         deadline = time.monotonic() + 30
-        while live("FlangeState") > base["FlangeState"] and time.monotonic() < deadline:
+        while live(*names) != base and time.monotonic() < deadline:
             time.sleep(0.5)
         assert live(*names) == base
     finally:
