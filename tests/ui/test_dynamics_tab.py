@@ -225,7 +225,8 @@ def test_linked_selection_selects_the_same_runs_in_every_study_view(page, server
                                           && r.data_source.data.run.length === n); }""",
         arg=len(expected), timeout=30000)
     # (each view is updated in a patch of its own)
-    shown = until(page, lambda: [_shown_runs(page, f) for f in ("fd-study-curves", "fd-study-metric")],
+    linked = ("fd-study-curves", "fd-study-metric")
+    shown = until(page, lambda: [_shown_runs(page, f) for f in linked],
                   lambda v: v == [expected, expected])
     assert shown == [expected, expected]
     # the diagram: the unselected layer has every run's column, the selected only theirs

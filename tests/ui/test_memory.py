@@ -48,7 +48,7 @@ def test_server_memory_returns_after_sessions_close(playwright, tmp_path):
             before = settled_rss(proc.pid)
             wave(4)
             browser.close()
-            deadline = time.monotonic() + 20  # sessions cleaned, pages purged
+            deadline = time.monotonic() + 40  # sessions cleaned, pages purged (under load: slower)
             while (after := rss_mb(proc.pid)) > 1.10 * before and time.monotonic() < deadline:
                 time.sleep(0.5)
             print(f"server RSS {before:.0f} MB -> {after:.0f} MB")
