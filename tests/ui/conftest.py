@@ -9,6 +9,7 @@ import re
 import shutil
 import subprocess
 import sys
+import time
 import warnings
 
 import pytest
@@ -41,7 +42,6 @@ def start_server(port: int, log, origin: str | None = None) -> subprocess.Popen:
 def wait_ready(base: str, proc: subprocess.Popen, log_path, timeout: float = 180.0) -> None:
     """Until the server accepts connections: /liveness answers (it warms up first,
     app/warm.py; no page is built to find out). A server that exits says why."""
-    import time
     import urllib.request
     end = time.monotonic() + timeout
     while True:
@@ -116,7 +116,6 @@ def exchange(request):
     if "page" not in request.fixturenames:
         yield None
         return
-    import time
     page = request.getfixturevalue("page")
     t0 = time.monotonic()
     seen = {"frames": [], "console": []}
@@ -234,7 +233,6 @@ def settled(page, read, what: str, timeout: float = 15.0, still: int = 4):
     at once and 1450 px down 0.2 s later, once its widgets are laid out; Playwright's
     own check, two animation frames alike, passes in between.) Warns, and gives the
     last read, if it never settles."""
-    import time
     end = time.monotonic() + timeout
     last, same = None, 0
     while True:
@@ -252,7 +250,6 @@ def settled(page, read, what: str, timeout: float = 15.0, still: int = 4):
 def until(page, read, ok, timeout: float = 30.0, every: float = 0.2):
     """``read()`` polled until ``ok`` of it holds (or ``timeout`` s have gone): the
     last read, for the caller to assert on (so that a failure shows what was seen)."""
-    import time
     end = time.monotonic() + timeout
     while True:
         value = read()
@@ -331,7 +328,7 @@ def figure_data(page, name):
     return page.evaluate(JS_FIGURE, name)
 
 
-def step_impact(page, timeout: float = 20000) -> None:
+def step_impact(page, timeout: float = 30000) -> None:
     """One keyboard step of the θ̇0 slider, then until the page holds the newer
     response (`wait_generation_above`)."""
     g = generation_now(page, timeout)

@@ -76,11 +76,7 @@ def test_the_figures_below_the_fold_are_drawn_once_the_page_is(page, server):
 def test_stepping_the_impact_slider_changes_the_plotted_data(page, server):
     open_app(page, server["url"], "?preset=custom&model=linear")
     before = source(page, "fd-src-time")["data"]
-    g = generation(page)
-    handle = page.locator(".fd-theta_dot0 .noUi-handle")
-    handle.focus()
-    handle.press("ArrowRight")
-    wait_generation_above(page, g)
+    step_impact(page)
     after = source(page, "fd-src-time")["data"]
     amp_before = max(abs(x) for x in before["Ltheta"])
     amp_after = max(abs(x) for x in after["Ltheta"])
@@ -326,14 +322,7 @@ def test_a_running_study_can_be_cancelled_and_the_main_view_stays_live(page, ser
     # the main view still answers while the study runs (tabs render on demand:
     # go to Response, step the impact, come back)
     open_tab(page, "Response")
-    page.wait_for_function("() => { const m = window.Bokeh.documents[0]"
-                           ".get_model_by_name('fd-src-time'); return m && m.tags.length; }",
-                           timeout=30000)
-    g = generation(page)
-    handle = page.locator(".fd-theta_dot0 .noUi-handle")
-    handle.focus()
-    handle.press("ArrowRight")
-    wait_generation_above(page, g, timeout=40000)
+    step_impact(page, timeout=40000)
     open_tab(page, "Studies")
     expect(page.locator(".fd-study-progress").first).to_be_visible()
     page.locator(".fd-study-cancel button").click()
@@ -393,12 +382,9 @@ def test_flange_view_upload_fit_and_simulate(page, server, tmp_path, console_err
     expect(page.locator(".fd-flange-use-note")).to_contain_text("load-curve")
     page.wait_for_timeout(300)
     page.locator(".fd-flange-use button").click()
-    # back on the Response tab, simulating with the fitted law
-    page.wait_for_function("() => { const m = window.Bokeh.documents[0]"
-                           ".get_model_by_name('fd-src-time'); return m && m.tags.length; }",
-                           timeout=40000)
-    # the Response tab is drawn again (tabs render on demand) and the fitted law
-    # is run: on a loaded 2-core machine that took over 15 s once
+    # back on the Response tab, simulating with the fitted law: the Response tab is
+    # drawn again (tabs render on demand) and the fitted law is run (on a loaded
+    # 2-core machine that took over 15 s once)
     wait_generation_above(page, g, timeout=40000)
     expect(page.locator(".fd-model select")).to_have_value("bilinear")
     a = float(page.locator(".fd-a input").input_value())
@@ -438,18 +424,10 @@ def _x_range(page, fig="fd-u-theta-fig"):
         " return [p.x_range.start, p.x_range.end]; }", fig)
 
 
-def _step(page):
-    g = generation(page)
-    handle = page.locator(".fd-theta_dot0 .noUi-handle")
-    handle.focus()
-    handle.press("ArrowRight")
-    wait_generation_above(page, g)
-
-
 def test_views_follow_the_data_and_keep_the_users_zoom_until_reset(page, server):
     open_app(page, server["url"], "?preset=custom&model=linear")
     r0 = _x_range(page)
-    _step(page)  # linear springs: θ̇0 1.0 -> 1.1 scales the θ range by 1.1
+    step_impact(page)  # linear springs: θ̇0 1.0 -> 1.1 scales the θ range by 1.1
     r1 = _x_range(page)
     assert (r1[1] - r1[0]) / (r0[1] - r0[0]) == pytest.approx(1.1, rel=1e-3)
     # the user pans the u–θ plane
@@ -462,14 +440,14 @@ def test_views_follow_the_data_and_keep_the_users_zoom_until_reset(page, server)
     panned = _x_range(page)
     assert panned != r1
     page.wait_for_timeout(300)  # the pan reaches the server
-    _step(page)
+    step_impact(page)
     assert _x_range(page) == panned  # kept: the new data did not move the view
     # reset: the view of the current data, and from then on it follows again
     page.locator(".fd-u-theta .bk-tool-icon-reset").first.click()
     page.wait_for_timeout(300)
     r2 = _x_range(page)
     assert (r2[1] - r2[0]) / (r0[1] - r0[0]) == pytest.approx(1.2, rel=1e-3)
-    _step(page)
+    step_impact(page)
     r3 = _x_range(page)
     assert (r3[1] - r3[0]) / (r0[1] - r0[0]) == pytest.approx(1.3, rel=1e-3)
 
