@@ -264,6 +264,8 @@ def summary(result: Result, *, predictability_horizon: bool = True) -> dict:
         "solver": result.solver,
         "solve_seconds": result.solve_seconds,
         "t_stop": result.t_stop,
+        # the instant a spring passed its potential barrier (an escape), else None
+        "t_escape": result.stats.get("t_escape") if result.status == "escaped" else None,
         "energy_drift_over_E0": result.energy_drift_over_e0,
         "energy0_J": result.energy0,
         "energy_scale_J": result.energy_scale,

@@ -56,6 +56,15 @@ def test_escape_status_on_the_command_line():
     info = json.loads(run_cli("simulate", "--preset", "fig13", "--theta-dot0", "200",
                               "--json").stdout)
     assert info["status"] == "escaped" and info["t_stop"] < 1
+    # the instant of the escape is a key of its own, and the one the message names
+    assert 0 < info["t_escape"] <= info["t_stop"]
+    assert f"at t = {info['t_escape']:.6g} s" in info["message"]
+
+
+def test_no_escape_gives_a_null_instant():
+    info = json.loads(run_cli("simulate", "--preset", "fig22", "--t-end", "0.2",
+                              "--json").stdout)
+    assert info["status"] == "ok" and info["t_escape"] is None
 
 
 @pytest.mark.parametrize("args, needle", [
