@@ -1,10 +1,9 @@
 """flangedyn dashboard: wiring and template only.
 
-Serve from the repository root with ``python app/serve.py``: it runs
-``python -m panel serve app/dashboard.py`` (``-m`` puts the working directory, the
-repository, on the import path, where the ``app`` package lives; the package is not
-installed) with the server's options: the warm start, the limits, and the static
-route of assets/ that the page loads assets/bokeh-paint.js from.
+The servable script of the installed package ``flangedyn_app`` (the app/ folder).
+``flangedyn serve`` (or ``python app/serve.py``) serves it with the server's options:
+the warm start, the limits, the websocket origins. A plain
+``panel serve app/dashboard.py`` serves the same page, without those.
 """
 
 from __future__ import annotations
@@ -19,24 +18,25 @@ import panel as pn
 import param
 from bokeh.models import CustomJS
 
-from app.article_view import ArticleView
-from app.compare import CompareView
-from app.dynamics_view import DynamicsView
-from app.energy import EnergyView
-from app.flange_view import FlangeView
-from app.intro import Intro, model_notes
-from app.mechanism import MechanismView
-from app.panes import LiveAlert, LiveHTML, ShownLater
-from app.player import PageMode, Player
-from app.serve import local_stylesheets, mend_the_server, page_query
-from app.state import SOLVE_POOL, CUSTOM, FlangeState, coefficient_label, free_session_memory
-from app.studies import StudiesView
-from app.work import on_the_loop
-from app.response import PLANES, PhaseView, SummaryView, TimeView, response_source
+from flangedyn_app.article_view import ArticleView
+from flangedyn_app.compare import CompareView
+from flangedyn_app.dynamics_view import DynamicsView
+from flangedyn_app.energy import EnergyView
+from flangedyn_app.flange_view import FlangeView
+from flangedyn_app.intro import Intro, model_notes
+from flangedyn_app.mechanism import MechanismView
+from flangedyn_app.paint import BokehPaint  # noqa: F401  (its script, on every page)
+from flangedyn_app.panes import LiveAlert, LiveHTML, ShownLater
+from flangedyn_app.player import PageMode, Player
+from flangedyn_app.serve import local_stylesheets, mend_the_server, page_query
+from flangedyn_app.state import SOLVE_POOL, CUSTOM, FlangeState, coefficient_label, free_session_memory
+from flangedyn_app.studies import StudiesView
+from flangedyn_app.work import on_the_loop
+from flangedyn_app.response import PLANES, PhaseView, SummaryView, TimeView, response_source
 from flangedyn.presets import PRESETS
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-ASSETS = ROOT / "assets"
+#: the package's static files (installed with it)
+STATIC = pathlib.Path(__file__).resolve().parent / "static"
 MIN_INTERVAL = 0.04  # s: at most ~25 recomputations a second while a slider is dragged
 #: Panel waits 50 ms (``Syncable._debounce``) before it processes a change that
 #: comes from the browser, gathering a burst into one; the controls here wait this
@@ -426,7 +426,7 @@ class FlangeApp(pn.viewable.Viewer):
     def __panel__(self):
         summ = self.summary
         about = pn.Row(pn.pane.Markdown(MODEL_TEXT, sizing_mode="stretch_width"),
-                       pn.pane.SVG(str(ASSETS / "schematic.svg"), width=380,
+                       pn.pane.SVG(str(STATIC / "schematic.svg"), width=380,
                                    css_classes=["fd-schematic"]),
                        sizing_mode="stretch_width")
         # the motion first: the mechanism beside the u–θ plane, the δ1–δ2 plane
@@ -515,7 +515,7 @@ class FlangeApp(pn.viewable.Viewer):
             # a phone lays the page out at its own width (no zoomed-out desktop page)
             meta_viewport="width=device-width, initial-scale=1",
             # the page's own rules (phone layout, presentation mode): inline, no request
-            raw_css=[(ASSETS / "dashboard.css").read_text(encoding="utf-8")],
+            raw_css=[(STATIC / "dashboard.css").read_text(encoding="utf-8")],
             # no header spinner: a slider step would toggle it twice, each time a
             # message to the page and a repaint, for a step that is done before it
             # shows; anything slow (a study) shows its own progress bar
@@ -537,12 +537,9 @@ def serve_app():
     return app.template()
 
 
-# filedropper: the uploads (app/upload.py), whose scripts the page loads from the start
-# assets/bokeh-paint.js: BokehJS without its CSS lookups of plot styles (the server
-# serves assets/ at fd-assets, app/serve.py); a page served without that route does
-# without it (and its console says the script was not found)
-pn.extension("filedropper", "mathjax", notifications=False, sizing_mode="stretch_width",
-             js_files={"fd_bokeh_paint": "fd-assets/bokeh-paint.js"})
+# filedropper: the uploads (app/upload.py), whose scripts the page loads from the start;
+# app/static/bokeh-paint.js comes with every page through its component (app/paint.py)
+pn.extension("filedropper", "mathjax", notifications=False, sizing_mode="stretch_width")
 
 if pn.state.served:
     serve_app().servable()

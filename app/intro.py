@@ -21,9 +21,10 @@ from flangedyn.system import ZONE_NAMES
 
 from .mechanism import zone_picture
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
-ASSETS = ROOT / "assets"
-MODEL_MD = ROOT / "docs" / "model.md"
+#: the package's static files (installed with it: pyproject.toml's package-data)
+STATIC = pathlib.Path(__file__).resolve().parent / "static"
+#: docs/model.md, which the package carries (app/static/model.md links to it)
+MODEL_MD = STATIC / "model.md"
 #: the Notes tab's place among the tabs and the link that opens it in a new window
 NOTES_QUERY = "?tab=notes"
 
@@ -78,7 +79,7 @@ def intro_content():
                       css_classes=["fd-equations"], sizing_mode="stretch_width"),
         styles={"flex": "1 1 360px", "min-width": "0"}, sizing_mode="stretch_width")
     # inline (not an <img>): its labels are text a reader can select and a test can measure
-    schematic = pn.pane.SVG(str(ASSETS / "schematic.svg"), width=300, encode=False,
+    schematic = pn.pane.SVG(str(STATIC / "schematic.svg"), width=300, encode=False,
                             css_classes=["fd-schematic"], margin=(2, 0))
     pictures = pn.Column(schematic, _zones(), width=304, sizing_mode="fixed",
                          styles={"flex": "0 0 auto"})

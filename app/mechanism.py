@@ -10,7 +10,7 @@ and coloured above the body; at t = 0 arrows show the impact (the initial veloci
 of the two spring ends).
 
 The drawing is made in the browser, frame by frame, by the player
-(assets/player.js) from the response the server sent; the functions here are the
+(app/static/player.js) from the response the server sent; the functions here are the
 same geometry in Python (the zone pictures of the introduction, the tests), with
 the proportions the browser reads from the ``fd-src-mech-info`` source.
 """

@@ -1,6 +1,6 @@
 """Playing the motion: play, pause, speed, scrub and loop, all in the browser.
 
-`Player` is a small ReactiveESM component whose JavaScript (assets/player.js)
+`Player` is a small ReactiveESM component whose JavaScript (app/static/player.js)
 draws every frame from the data already in the page: the cursor line of each time
 plot (`plotting.cursor_span`), the dot on both planes (`plotting.cursor_dot`), the
 mechanism (app/mechanism.py) and the energy bars (app/energy.py). A frame sends
@@ -19,7 +19,7 @@ import pathlib
 import panel as pn
 import param
 
-ASSETS = pathlib.Path(__file__).resolve().parent.parent / "assets"
+STATIC = pathlib.Path(__file__).resolve().parent / "static"
 #: the speeds offered, as fractions of real time: 1/50 shows a 20 Hz oscillation
 #: as one swing every 2.5 s
 SPEEDS = [0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0]
@@ -34,7 +34,7 @@ class Player(pn.custom.JSComponent):
     loop = param.Boolean(default=True, doc="start again at the end")
     speeds = param.List(default=SPEEDS, doc="the speeds the menu offers")
 
-    _esm = ASSETS / "player.js"
+    _esm = STATIC / "player.js"
     _stylesheets = ["""
 :host { width: 100%; }
 .fd-player-bar { display: flex; flex-wrap: wrap; align-items: center; gap: 6px 12px;

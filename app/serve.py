@@ -1,20 +1,29 @@
-"""The one serve command line, used by the Docker image and the browser tests.
+"""The one serve command line: ``flangedyn serve``, the Docker image, the browser tests.
 
-    python app/serve.py   ->  python -m panel serve app/dashboard.py --address ... --port ...
+    flangedyn serve [--address A] [--port P] [--allow-websocket-origin H:P ...]
+    python app/serve.py [the same options]      (from a checkout)
 
-The server runs in the repository: ``-m`` puts the working directory on the import
-path, and that is where the ``app`` package (not installed) is found.
+both run ``python -P -m panel serve <this package>/dashboard.py`` with the server's
+options. The package (the app/ folder, installed as ``flangedyn_app``) is found
+wherever it is installed: the command works from any directory. ``-P``: the working
+directory is not put on the import path, so the installed package is what runs.
 
-Environment: FLANGEDYN_ALLOWED_ORIGIN (default ``localhost:5006``; a comma-separated
-list of host[:port] allowed to open the websocket, never ``*``), FLANGEDYN_ADDRESS
-(default ``0.0.0.0``), FLANGEDYN_PORT (default 5006).
+Options, each with an environment variable for its default (the image sets them):
+``--address`` (FLANGEDYN_ADDRESS, default ``localhost``; ``0.0.0.0`` for every
+interface), ``--port`` (FLANGEDYN_PORT, default 5006), ``--allow-websocket-origin``
+(FLANGEDYN_ALLOWED_ORIGIN, comma-separated host[:port]; default ``localhost:PORT``
+and ``127.0.0.1:PORT``; never ``*``): the addresses the browsers use for the page.
+
+Tested versions: the server mends internals of Panel and Bokeh, so it refuses to
+start with a Panel, Bokeh, param or HoloViews outside the ranges the package declares
+(`check_versions`); FLANGEDYN_ALLOW_UNTESTED=1 starts it anyway, with a warning.
 
 Bounded: a websocket message over `MAX_MESSAGE_BYTES` closes that connection only
 (uploads come in chunks well under it, and the browser refuses files over
 ``flangedyn.limits.MAX_BYTES`` before sending anything: app/upload.py).
 
 Warm: before it accepts a connection the server compiles (or loads) every kernel,
-imports the dashboard and builds one throw-away page (``--setup app/warm.py``), so
+imports the dashboard and builds one throw-away page (``--setup`` app/warm.py), so
 the first visitor waits no longer than the next; from its start on it keeps the next
 visitor's page made ahead (`build_sessions_beside_the_loop`).
 
@@ -31,6 +40,7 @@ two (``server_env``). Without it the server runs as before, only holding more.
 
 from __future__ import annotations
 
+import argparse
 import ctypes.util
 import itertools
 import os
@@ -40,32 +50,115 @@ import threading
 import time
 import weakref
 
-ROOT = pathlib.Path(__file__).resolve().parent.parent
+#: the installed package's folder (app/ in a checkout)
+HERE = pathlib.Path(__file__).resolve().parent
 #: the largest websocket message the server takes (Bokeh's default is 20 MB): an
 #: upload chunk (1 MB, app/upload.py) with room to spare
 MAX_MESSAGE_BYTES = 4 * 1024 * 1024
-#: the page's own scripts (assets/bokeh-paint.js, which the dashboard lists), at /fd-assets
-STATIC_ARGS = ["--static-dirs", f"fd-assets={ROOT / 'assets'}"]
+#: the packages whose versions the server is tested with (pyproject.toml's ``app``
+#: extra gives the ranges: `check_versions` reads them from the installed metadata)
+TESTED = ("panel", "bokeh", "param", "holoviews")
 
 
-def command() -> list[str]:
-    origins = os.environ.get("FLANGEDYN_ALLOWED_ORIGIN", "localhost:5006")
-    origin_list = [o.strip() for o in origins.split(",") if o.strip()]
-    if not origin_list or any(o == "*" or "*" in o for o in origin_list):
-        sys.exit("FLANGEDYN_ALLOWED_ORIGIN must list host[:port] origins; '*' is refused")
-    port = os.environ.get("FLANGEDYN_PORT", "5006")
-    address = os.environ.get("FLANGEDYN_ADDRESS", "0.0.0.0")
-    cmd = [sys.executable, "-m", "panel", "serve", str(ROOT / "app" / "dashboard.py"),
-           "--address", address, "--port", port, "--liveness", "--num-procs", "1",
+def tested_ranges() -> dict:
+    """``{package: SpecifierSet}`` of `TESTED`, as the installed flangedyn declares them."""
+    from importlib.metadata import PackageNotFoundError, requires
+
+    from packaging.requirements import Requirement
+
+    try:
+        reqs = [Requirement(r) for r in requires("flangedyn") or []]
+    except PackageNotFoundError:  # run from a checkout that was never installed
+        return {}
+    ranges = {}
+    for r in reqs:
+        if r.name in TESTED and r.marker is not None and r.marker.evaluate({"extra": "app"}):
+            ranges[r.name] = r.specifier
+    return ranges
+
+
+def check_versions(environ=None) -> list[str]:
+    """The installed UI packages outside their tested range, each as one line.
+
+    The server refuses to start with any (`main`), unless FLANGEDYN_ALLOW_UNTESTED=1."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    out = []
+    for name, spec in tested_ranges().items():
+        try:
+            v = version(name)
+        except PackageNotFoundError:
+            out.append(f"{name} is not installed (tested: {name}{spec}); "
+                       f"install the dashboard with: pip install 'flangedyn[app]'")
+            continue
+        if not spec.contains(v, prereleases=True):
+            out.append(f"{name} {v} is outside the tested range {name}{spec}")
+    return out
+
+
+def parse_args(argv=None, environ=None) -> argparse.Namespace:
+    env = os.environ if environ is None else environ
+    p = argparse.ArgumentParser(
+        prog="flangedyn serve", description="Serve the flangedyn dashboard (at /dashboard).")
+    p.add_argument("--address", default=env.get("FLANGEDYN_ADDRESS", "localhost"),
+                   help="the address to listen on (FLANGEDYN_ADDRESS; default localhost; "
+                        "0.0.0.0 for every interface)")
+    p.add_argument("--port", type=int, default=int(env.get("FLANGEDYN_PORT", "5006")),
+                   help="the port (FLANGEDYN_PORT; default 5006)")
+    p.add_argument("--allow-websocket-origin", action="append", metavar="HOST[:PORT]",
+                   help="an address browsers open the page at (repeatable; "
+                        "FLANGEDYN_ALLOWED_ORIGIN, comma-separated; default "
+                        "localhost:PORT and 127.0.0.1:PORT)")
+    args = p.parse_args(argv)
+    if not 0 < args.port < 65536:
+        p.error(f"--port must be 1-65535, got {args.port}")
+    given = args.allow_websocket_origin
+    if given is None:
+        given = env.get("FLANGEDYN_ALLOWED_ORIGIN", f"localhost:{args.port},127.0.0.1:{args.port}")
+        given = [given]
+    origins = [o.strip() for g in given for o in g.split(",") if o.strip()]
+    if not origins or any("*" in o for o in origins):
+        p.error("the allowed websocket origins must list host[:port]; '*' is refused")
+    args.origins = origins
+    return args
+
+
+def command(argv=None, environ=None) -> list[str]:
+    """The server's command line for these options."""
+    args = parse_args(argv, environ)
+    cmd = [sys.executable, "-P", "-m", "panel", "serve", str(HERE / "dashboard.py"),
+           "--address", args.address, "--port", str(args.port), "--liveness",
+           "--num-procs", "1",
            # closed sessions are cleaned up within seconds
            # (5 s: a page whose scripts take longer than that to connect is given a
            # session made at its websocket's connection instead, built a second time)
            "--check-unused-sessions", "1000", "--unused-session-lifetime", "5000",
            "--websocket-max-message-size", str(MAX_MESSAGE_BYTES),
-           "--setup", str(ROOT / "app" / "warm.py"), *STATIC_ARGS]
-    for o in origin_list:
-        cmd.append(f"--allow-websocket-origin={o}")
+           "--setup", str(HERE / "warm.py")]
+    cmd += [f"--allow-websocket-origin={o}" for o in args.origins]
     return cmd
+
+
+def page_url(argv=None, environ=None) -> str:
+    """The address to open: a listening address of every interface is opened locally."""
+    args = parse_args(argv, environ)
+    host = "localhost" if args.address in ("0.0.0.0", "::", "") else args.address
+    return f"http://{host}:{args.port}/dashboard"
+
+
+def main(argv=None) -> None:
+    """Check the versions, say where the page is, become the server (SIGTERM goes to it)."""
+    cmd = command(argv)
+    bad = check_versions()
+    if bad:
+        if os.environ.get("FLANGEDYN_ALLOW_UNTESTED") != "1":
+            sys.exit("flangedyn serve: refused: " + "; ".join(bad)
+                     + " (pip install -c constraints.txt '.[app]' installs the tested ones;"
+                       " FLANGEDYN_ALLOW_UNTESTED=1 serves anyway)")
+        print("flangedyn serve: WARNING, untested: " + "; ".join(bad), file=sys.stderr)
+    print(f"flangedyn: the dashboard will be at {page_url(argv)} once warm", file=sys.stderr,
+          flush=True)
+    os.execve(cmd[0], cmd, server_env())
 
 
 def local_stylesheets(doc) -> None:
@@ -245,7 +338,7 @@ class _CurdocStacks:
 
 
 #: the page whose next visitor's document is made ahead (`build_sessions_beside_the_loop`)
-DASHBOARD = ROOT / "app" / "dashboard.py"
+DASHBOARD = HERE / "dashboard.py"
 #: a spare document taken, the next one is made once the server has been quiet this
 #: long [s] (no session made, no message from a page): a visitor who comes to a quiet
 #: server finds a page ready, and a busy server builds no page for nobody beside the
@@ -470,7 +563,4 @@ def server_env(environ: dict | None = None, jemalloc: str | None = None) -> dict
 
 
 if __name__ == "__main__":
-    cmd = command()
-    os.chdir(ROOT)  # the import path of `-m panel` (see the docstring)
-    # the server becomes this process: it gets SIGTERM directly
-    os.execve(cmd[0], cmd, server_env())
+    main()

@@ -1,4 +1,4 @@
-"""Run by ``panel serve --setup`` (app/serve.py) in the server process, before it
+"""Run by ``panel serve --setup`` (``flangedyn serve``, app/serve.py) in the server process, before it
 accepts a connection: the first visitor of a freshly started server waits for
 nothing that the server could have done beforehand.
 
@@ -68,14 +68,14 @@ def warm() -> dict:
 
 
 if __name__ in ("__main__", "panel_setup_module"):
-    from app.serve import build_sessions_beside_the_loop
+    from flangedyn_app.serve import build_sessions_beside_the_loop
 
     try:
         took = warm()
     except Exception as e:  # the sessions will show what is wrong; the server serves
         log.error("warm start failed: %s: %s", type(e).__name__, e)
         took = {}
-    build_sessions_beside_the_loop()
+    build_sessions_beside_the_loop(ahead=DASHBOARD)  # the page this server serves
     # The loop hands the interpreter to the session threads (a page being built, a
     # document being serialised) at each of its reads and writes, and waits for it
     # back up to the switch interval each time (5 ms by default: a request that the

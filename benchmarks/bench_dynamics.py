@@ -199,7 +199,7 @@ def main():
     print("\nBifurcation diagram (fig22, 200 values of k−/k+ from 0.1 to 1000, 500 returns "
           "each) — baseline: the same sections in this process")
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    from app.bifurcation import expand, sections
+    from flangedyn_app.bifurcation import expand, sections
     base = PRESETS["fig22"].parameters()
     vary = expand(["b/a"], [np.geomspace(0.1, 1000.0, 200)], base)[0]
     cases = [{**base, vary.name: v} for v in vary.values]

@@ -533,6 +533,10 @@ def make_parser() -> argparse.ArgumentParser:
     bb.add_argument("--json", action="store_true", help="print one JSON object")
     _add_budget(bb)
     bb.set_defaults(func=_cmd_backbone)
+    # only listed here: `main` hands `serve` and what follows it to the dashboard's server
+    sub.add_parser("serve", add_help=False,
+                   help="serve the dashboard: flangedyn serve [--address A] [--port P] "
+                        "[--allow-websocket-origin H:P ...] (needs the app extra)")
     pre = sub.add_parser("presets", help="list the article's parameter sets")
     pre.add_argument("--json", action="store_true")
     pre.set_defaults(func=_cmd_presets)
@@ -544,7 +548,25 @@ def make_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _serve(argv) -> int:
+    """``flangedyn serve ...``: the dashboard's server (app/serve.py, installed as
+    ``flangedyn_app.serve``) becomes this process. The library imports nothing of
+    the dashboard: it is started as a module of its own."""
+    import importlib.util
+
+    if importlib.util.find_spec("panel") is None or importlib.util.find_spec(
+            "flangedyn_app") is None:
+        _fail("serve: the dashboard needs the app extra: pip install 'flangedyn[app]'")
+    cmd = [sys.executable, "-P", "-m", "flangedyn_app.serve", *argv]
+    sys.stdout.flush()
+    os.execv(cmd[0], cmd)
+    return 0  # not reached
+
+
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if argv[:1] == ["serve"]:
+        return _serve(argv[1:])
     args = make_parser().parse_args(argv)
     try:
         return args.func(args)

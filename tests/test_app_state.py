@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import flangedyn as fd
-from app.state import CUSTOM, FlangeState
+from flangedyn_app.state import CUSTOM, FlangeState
 from flangedyn.presets import PRESETS
 
 
@@ -79,7 +79,7 @@ def test_summary_json_is_strict_json():
 
 
 def test_study_view_runs_a_sweep_of_the_current_case_and_loads_a_point():
-    from app.studies import StudiesView, proportional_fit
+    from flangedyn_app.studies import StudiesView, proportional_fit
     st = FlangeState()
     view = StudiesView(state=st)
     view.study.param.update(p1="L", start1=0.5, stop1=2.0, count1=4, workers=1)
@@ -107,7 +107,7 @@ def test_study_view_runs_a_sweep_of_the_current_case_and_loads_a_point():
 def test_simulating_a_fit_simulates_the_fitted_load_curve():
     """A fit is of F(δ): the simulation uses f = F(δ) (load-curve), whatever the
     formulation was, and the page says so."""
-    from app.flange_view import FlangeView
+    from flangedyn_app.flange_view import FlangeView
     st = FlangeState(preset="fig26")  # a cubic law in the paper formulation
     assert st.formulation == "paper"
     view = FlangeView(state=st)
@@ -139,7 +139,7 @@ def test_model_acceleration_is_the_derivative_of_the_velocity():
 
 
 def test_summary_shows_the_predictability_horizon_only_when_reported():
-    from app.response import SummaryView
+    from flangedyn_app.response import SummaryView
     st = FlangeState()
     view = SummaryView(state=st)
     info = {k: v for k, v in st.info.items() if k != "predictability_horizon_s"}
@@ -151,7 +151,7 @@ def test_summary_shows_the_predictability_horizon_only_when_reported():
 
 
 def test_the_phase_planes_shade_and_label_the_four_zones():
-    from app.response import PLANES, PhaseView, response_source
+    from flangedyn_app.response import PLANES, PhaseView, response_source
     st = FlangeState()
     res = st.result
     src = response_source()
@@ -249,7 +249,7 @@ def test_a_solve_never_runs_on_the_calling_thread():
     import queue
     import threading
     seen = []
-    from app import state as state_module
+    from flangedyn_app import state as state_module
     original = state_module.solve
 
     def spy(job):
@@ -271,7 +271,7 @@ def test_a_solve_never_runs_on_the_calling_thread():
 def test_study_queue_shares_its_workers_in_turn():
     import threading
     import time
-    from app.studies import Cancelled, StudyQueue
+    from flangedyn_app.studies import Cancelled, StudyQueue
     q = StudyQueue(2)
     held, peak, places, order = [0], [0], [], []
     lock = threading.Lock()
@@ -305,7 +305,7 @@ def test_study_queue_shares_its_workers_in_turn():
 
 
 def test_a_study_over_its_budget_is_refused_and_one_runs_per_session():
-    from app.studies import StudiesView
+    from flangedyn_app.studies import StudiesView
     st = FlangeState()
     view = StudiesView(state=st)
     view.study.param.update(p1="a", start1=1e7, stop1=1e13, count1=200, p2="theta_dot0",
@@ -318,7 +318,7 @@ def test_a_study_over_its_budget_is_refused_and_one_runs_per_session():
 def test_uploads_over_the_limit_are_dropped_and_never_kept():
     from types import SimpleNamespace
 
-    from app.upload import Upload
+    from flangedyn_app.upload import Upload
     from flangedyn.limits import MAX_BYTES
     got, refused = [], []
     up = Upload(on_upload=lambda n, d: got.append((n, d)), on_refused=refused.append)
@@ -344,7 +344,7 @@ def test_uploads_over_the_limit_are_dropped_and_never_kept():
     ("t,u\n" + "1,2\n" * 10 + "x," + "y" * 5000 + "\n", "line 12: expected two numbers"),
 ])
 def test_a_bad_measured_file_is_one_short_message(data, needle):
-    from app.measured import MeasuredOverlay
+    from flangedyn_app.measured import MeasuredOverlay
     from bokeh.plotting import figure
     from bokeh.models import Range1d
     view = MeasuredOverlay(figure=figure(), x_range=Range1d())
@@ -354,7 +354,7 @@ def test_a_bad_measured_file_is_one_short_message(data, needle):
 
 
 def test_a_bad_load_curve_is_one_message():
-    from app.flange_view import FlangeView
+    from flangedyn_app.flange_view import FlangeView
     view = FlangeView(state=FlangeState())
     view._uploaded("bad.csv", b"\x00\x01binary\x00")
     assert "upload: the file is not a CSV text file" in view.info.object
@@ -364,7 +364,7 @@ def test_a_bad_load_curve_is_one_message():
 
 
 def test_compare_is_refused_over_the_budget_and_draws_only_the_latest():
-    from app.compare import CompareView
+    from flangedyn_app.compare import CompareView
     st = FlangeState()
     view = CompareView(state=st)
     view.active = True

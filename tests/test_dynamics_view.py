@@ -17,11 +17,9 @@ from flangedyn.params import build
 from flangedyn.presets import PRESETS
 from flangedyn.sweep import Vary, sweep
 
-hv = pytest.importorskip("holoviews")
-
-from app import bifurcation as bif  # noqa: E402
-from app import dynamics_view as dv  # noqa: E402
-from app.state import FlangeState  # noqa: E402
+from flangedyn_app import bifurcation as bif
+from flangedyn_app import dynamics_view as dv
+from flangedyn_app.state import FlangeState
 
 
 @pytest.fixture(scope="module")
@@ -144,7 +142,7 @@ def test_the_tab_computes_only_while_shown_and_refuses_over_the_page_budget():
 
 
 def test_the_article_view_shows_the_librarys_claims_and_loads_a_preset(monkeypatch):
-    from app import article_view as av
+    from flangedyn_app import article_view as av
     from flangedyn import reproduce
     fake = [{"id": "x<1>", "figure": "Fig. 17", "article_says": "a & b", "computed": {},
              "verdict": "holds-partly", "why": "because", "preset": "fig17",

@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 
 import flangedyn as fd
-from app.energy import energies
-from app.mechanism import (FACTORS, GEOMETRY, auto_factor, body_outline, coarse_sampling,
+from flangedyn_app.energy import energies
+from flangedyn_app.mechanism import (FACTORS, GEOMETRY, auto_factor, body_outline, coarse_sampling,
                            geometry, nice_floor, spring_ends, zigzag, zone_picture)
-from app.player import SPEEDS, Flag
-from app.response import PLANES, PhaseView, response_source
-from app.state import FlangeState, clean
+from flangedyn_app.player import SPEEDS, Flag
+from flangedyn_app.response import PLANES, PhaseView, response_source
+from flangedyn_app.state import FlangeState, clean
 from flangedyn.presets import PRESETS
 from flangedyn.system import ZONE_SPRINGS
 

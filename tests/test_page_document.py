@@ -17,9 +17,9 @@ from panel.io.state import set_curdoc
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from app.dashboard import FlangeApp  # noqa: E402
-from app.state import FlangeState  # noqa: E402
-from app.warm import discard  # noqa: E402
+from flangedyn_app.dashboard import FlangeApp  # noqa: E402
+from flangedyn_app.state import FlangeState  # noqa: E402
+from flangedyn_app.warm import discard  # noqa: E402
 
 
 def stylesheets(doc):
@@ -82,7 +82,7 @@ def test_the_controls_wait_less_than_panels_default_before_a_change(page):
 
     from panel.reactive import Syncable
 
-    from app.dashboard import CONTROL_DEBOUNCE_MS
+    from flangedyn_app.dashboard import CONTROL_DEBOUNCE_MS
     assert "self._debounce" in inspect.getsource(Syncable._server_change)
     assert CONTROL_DEBOUNCE_MS < Syncable._debounce
     _, app = page
@@ -99,7 +99,7 @@ def test_the_first_page_imports_neither_holoviews_nor_datashader():
     code = ("import sys; sys.path.insert(0, sys.argv[1])\n"
             "from bokeh.document import Document\n"
             "from panel.io.state import set_curdoc\n"
-            "from app import dashboard\n"
+            "from flangedyn_app import dashboard\n"
             "doc = Document()\n"
             "with set_curdoc(doc):\n"
             "    dashboard.serve_app().server_doc(doc)\n"

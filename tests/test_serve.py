@@ -1,4 +1,5 @@
-"""app/serve.py: the server's environment (allocator) and its command line."""
+"""app/serve.py (``flangedyn serve``): the server's environment (allocator), its
+command line and the versions it accepts."""
 
 from __future__ import annotations
 
@@ -6,9 +7,9 @@ import pathlib
 import sys
 
 import pytest
+from packaging.specifiers import SpecifierSet
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "app"))
-import serve  # noqa: E402
+from flangedyn_app import serve
 
 
 def test_jemalloc_is_preloaded_when_installed():
@@ -35,30 +36,76 @@ def test_an_own_malloc_conf_is_kept():
     assert env["MALLOC_CONF"] == "narenas:2"
 
 
-def test_command_refuses_a_wildcard_origin(monkeypatch):
-    monkeypatch.setenv("FLANGEDYN_ALLOWED_ORIGIN", "*")
-    with pytest.raises(SystemExit, match="refused"):
-        serve.command()
+@pytest.mark.parametrize("given", [{"FLANGEDYN_ALLOWED_ORIGIN": "*"},
+                                   {"FLANGEDYN_ALLOWED_ORIGIN": "a.example:80,*.example"}])
+def test_command_refuses_a_wildcard_origin(given, capsys):
+    with pytest.raises(SystemExit):
+        serve.command([], given)
+    assert "'*' is refused" in capsys.readouterr().err
 
 
-def test_command_serves_the_dashboard_with_the_repository_on_the_import_path(monkeypatch):
-    monkeypatch.delenv("FLANGEDYN_ALLOWED_ORIGIN", raising=False)
-    cmd = serve.command()
-    # `-m panel`: the working directory (serve.py changes to the repository) is
-    # where the `app` package is imported from
-    assert cmd[1:4] == ["-m", "panel", "serve"]
-    assert cmd[4] == str(serve.ROOT / "app" / "dashboard.py")
+def test_command_serves_the_installed_dashboard_from_any_directory():
+    cmd = serve.command([], {})
+    # -P: the working directory is not on the import path; the page is the package's
+    assert cmd[1:5] == ["-P", "-m", "panel", "serve"]
+    assert cmd[5] == str(serve.HERE / "dashboard.py")
+    assert pathlib.Path(cmd[5]).is_file()
+    # by default the machine's own browsers, at the port served
+    assert cmd[cmd.index("--address") + 1] == "localhost"
     assert "--allow-websocket-origin=localhost:5006" in cmd
+    assert "--allow-websocket-origin=127.0.0.1:5006" in cmd
 
 
-def test_command_caps_websocket_messages_and_warms_before_serving(monkeypatch):
-    monkeypatch.delenv("FLANGEDYN_ALLOWED_ORIGIN", raising=False)
-    cmd = serve.command()
+def test_options_win_over_the_environment_which_wins_over_the_defaults():
+    env = {"FLANGEDYN_PORT": "6000", "FLANGEDYN_ADDRESS": "0.0.0.0"}
+    cmd = serve.command([], env)
+    assert cmd[cmd.index("--port") + 1] == "6000"
+    assert "--allow-websocket-origin=localhost:6000" in cmd
+    cmd = serve.command(["--port", "7000", "--address", "127.0.0.1",
+                         "--allow-websocket-origin", "lab.example:80",
+                         "--allow-websocket-origin", "10.0.0.5:7000"], env)
+    assert cmd[cmd.index("--port") + 1] == "7000"
+    assert cmd[cmd.index("--address") + 1] == "127.0.0.1"
+    assert [c for c in cmd if c.startswith("--allow")] == [
+        "--allow-websocket-origin=lab.example:80", "--allow-websocket-origin=10.0.0.5:7000"]
+    # a server listening everywhere is opened on this machine at localhost
+    assert serve.page_url([], env) == "http://localhost:6000/dashboard"
+
+
+def test_command_caps_websocket_messages_and_warms_before_serving():
+    cmd = serve.command([], {})
     size = int(cmd[cmd.index("--websocket-max-message-size") + 1])
     from flangedyn.limits import MAX_BYTES
     # an upload chunk fits (app/upload.py), a whole file over the limit never does
     assert 1_000_000 < size < MAX_BYTES
-    assert cmd[cmd.index("--setup") + 1] == str(serve.ROOT / "app" / "warm.py")
+    assert cmd[cmd.index("--setup") + 1] == str(serve.HERE / "warm.py")
+
+
+def test_the_tested_ranges_are_the_declared_ones_and_hold_what_is_installed():
+    from importlib.metadata import version
+    ranges = serve.tested_ranges()
+    assert set(ranges) == set(serve.TESTED)
+    for name, spec in ranges.items():
+        assert spec.contains(version(name)), (name, version(name), spec)
+        # bounded above: a release not yet tested is refused
+        assert any(s.operator == "<" for s in spec), (name, spec)
+    assert serve.check_versions() == []
+
+
+def test_a_version_outside_the_range_is_refused_with_one_line(monkeypatch, capsys):
+    monkeypatch.setattr(serve, "tested_ranges", lambda: {"panel": SpecifierSet(">=0.1,<0.2")})
+    [line] = serve.check_versions()
+    assert line.startswith("panel ") and line.endswith("outside the tested range panel<0.2,>=0.1")
+    monkeypatch.setattr(serve.os, "execve", lambda *a: pytest.fail("served anyway"))
+    monkeypatch.delenv("FLANGEDYN_ALLOW_UNTESTED", raising=False)
+    with pytest.raises(SystemExit, match="refused: panel"):
+        serve.main([])
+    # the override serves, with a warning
+    ran = []
+    monkeypatch.setattr(serve.os, "execve", lambda *a: ran.append(a))
+    monkeypatch.setenv("FLANGEDYN_ALLOW_UNTESTED", "1")
+    serve.main(["--port", "5999"])
+    assert ran and "WARNING, untested: panel" in capsys.readouterr().err
 
 
 def test_the_curdoc_stack_is_one_per_thread():
@@ -147,7 +194,7 @@ def test_work_done_on_a_thread_is_handed_to_the_servers_loop():
 
     from tornado.ioloop import IOLoop
 
-    from app.work import on_the_loop
+    from flangedyn_app.work import on_the_loop
 
     box, ready = {}, threading.Event()
 
@@ -221,12 +268,11 @@ def test_the_servers_setup_warms_and_gives_the_loop_the_interpreter_back_quickly
             "from panel.io.application import Application;"
             "print('SWITCH', sys.getswitchinterval(),"
             " getattr(Application, '_flangedyn_beside_the_loop', False))")
-    proc = subprocess.run([sys.executable, "-c", code], cwd=serve.ROOT, capture_output=True,
-                          text=True, timeout=300)
+    proc = subprocess.run([sys.executable, "-c", code], cwd=serve.HERE.parent,
+                          capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
     line = [ln for ln in proc.stdout.splitlines() if ln.startswith("SWITCH")][-1]
     _, interval, beside = line.split()
-    sys.path.insert(0, str(serve.ROOT))
-    from app.warm import SWITCH_INTERVAL_S
+    from flangedyn_app.warm import SWITCH_INTERVAL_S
     assert float(interval) == SWITCH_INTERVAL_S < 0.005 and beside == "True"
     assert "warm start:" in proc.stderr

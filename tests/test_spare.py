@@ -18,7 +18,7 @@ import gc, json, sys, time, urllib.request
 ROOT = sys.argv[1]
 sys.path[:0] = [ROOT, ROOT + "/scripts"]
 from browser import free_port
-from app import serve
+from flangedyn_app import serve
 serve.SPARE_QUIET_S = 0.5  # the next spare once the server has been quiet that long
 serve.build_sessions_beside_the_loop()
 import panel as pn
@@ -35,8 +35,7 @@ def spare(timeout=120):
 
 port = free_port()
 server = pn.serve({"dashboard": ROOT + "/app/dashboard.py"}, port=port, address="127.0.0.1",
-                  threaded=True, show=False, websocket_origin=[f"127.0.0.1:{port}"],
-                  static_dirs={"fd-assets": ROOT + "/assets"})
+                  threaded=True, show=False, websocket_origin=[f"127.0.0.1:{port}"])
 out = {}
 try:
     from panel.io.state import state
@@ -127,7 +126,7 @@ def test_the_next_plain_page_is_made_ahead_and_a_query_page_is_built_for_it():
     assert lines, proc.stdout[-2000:] + proc.stderr[-4000:]
     got = json.loads(lines[-1][len("RESULT "):])
     sys.path.insert(0, str(ROOT))
-    from app.state import FlangeState
+    from flangedyn_app.state import FlangeState
     default = FlangeState()
     assert got["asked"] == [False, 0.35, "linear", True, 6, 1]
     assert default.theta_dot0 != 0.35 and default.model != "linear"

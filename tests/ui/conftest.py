@@ -17,10 +17,6 @@ from playwright.sync_api import Error as PlaywrightError, expect
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "scripts"))
-# the dashboard's `app` package is not installed: test_sessions serves it in this
-# process, which finds it where `python -m panel serve` in the repository does
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
 from browser import CHROMIUM_ARGS, free_port, stop_server, wait_http  # noqa: E402,F401
 
 # a page waits on a condition, never a fixed time; on a loaded 2-core machine a
@@ -28,14 +24,19 @@ from browser import CHROMIUM_ARGS, free_port, stop_server, wait_http  # noqa: E4
 expect.set_options(timeout=15_000)
 
 
+#: the console command users serve the dashboard with, of this interpreter's install
+FLANGEDYN = str(pathlib.Path(sys.executable).with_name("flangedyn"))
+
+
 def serve_env(port: int, origin: str | None = None) -> dict:
-    """Environment for app/serve.py: the same serve command line the Docker image runs."""
+    """Environment for ``flangedyn serve``: the same serve command line the Docker
+    image runs, its options given as the image gives them."""
     return {**os.environ, "FLANGEDYN_PORT": str(port), "FLANGEDYN_ADDRESS": "127.0.0.1",
             "FLANGEDYN_ALLOWED_ORIGIN": origin or f"127.0.0.1:{port}"}
 
 
 def start_server(port: int, log, origin: str | None = None) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "app/serve.py"], cwd=ROOT, stdout=log,
+    return subprocess.Popen([FLANGEDYN, "serve"], cwd=ROOT, stdout=log,
                             stderr=subprocess.STDOUT, text=True, env=serve_env(port, origin))
 
 

@@ -135,7 +135,7 @@ def test_a_slider_step_neither_dims_nor_moves_the_page(page, server):
     longer, and then dims, as it should), and the badge above them keeps its height
     (a badge that grew and shrank made the browser lay the Response tab out twice a
     step). BokehJS runs without its CSS lookups of plot styles (assets/bokeh-paint.js)."""
-    from app.dashboard import COMPUTING_DELAY_S
+    from flangedyn_app.dashboard import COMPUTING_DELAY_S
     open_app(page, server["url"], "?preset=fig22")
     assert page.evaluate("() => window.__fdCssVisualsOff === true")
     page.evaluate(WATCH_A_STEP, [page.locator(".fd-freshness").first.element_handle(),

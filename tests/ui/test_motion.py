@@ -12,8 +12,8 @@ import pytest
 from playwright.sync_api import expect
 
 import flangedyn as fd
-from app.energy import energies
-from app.mechanism import body_outline, spring_ends
+from flangedyn_app.energy import energies
+from flangedyn_app.mechanism import body_outline, spring_ends
 from flangedyn.presets import PRESETS
 from flangedyn.system import ZONE_SPRINGS
 from conftest import (generation, open_app, open_tab, settled, source, stable_box,

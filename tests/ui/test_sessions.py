@@ -49,8 +49,7 @@ def test_closed_sessions_free_every_session_object(playwright):
                       address="127.0.0.1",
                       threaded=True, show=False, websocket_origin=[f"127.0.0.1:{port}"],
                       check_unused_sessions_milliseconds=500,
-                      unused_session_lifetime_milliseconds=500,
-                      static_dirs={"fd-assets": str(ROOT / "assets")})
+                      unused_session_lifetime_milliseconds=500)
     try:
         url = f"http://127.0.0.1:{port}/dashboard"
         wait_http(url, 120)

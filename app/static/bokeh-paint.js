@@ -1,5 +1,5 @@
-// Loaded after BokehJS, before any document is rendered (app/serve.py serves
-// assets/ at /fd-assets; app/dashboard.py lists this file in pn.config.js_files).
+// Loaded after BokehJS, before any document is rendered (app/paint.py lists it:
+// Panel serves it from the installed package and puts it in every page).
 //
 // BokehJS 3.9 reads every visual property (line colour, fill, text colour...) of
 // every glyph, axis and annotation first from the CSS cascade (`--bk-line-color`
