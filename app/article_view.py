@@ -1,4 +1,4 @@
-"""The "Article" tab (issue 15): the article's claims and what the equations say.
+"""The "Article" tab: the article's claims and what the equations say.
 
 The table is `flangedyn.reproduce.claims()` itself (the checks, their verdicts and
 reasons; cached per server process by the library, so the second session to open

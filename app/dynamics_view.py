@@ -1,4 +1,4 @@
-"""The "Dynamics" tab (issue 14): what kind of motion the current case is.
+"""The "Dynamics" tab: what kind of motion the current case is.
 
 Four views of the current case, each a HoloViews object (bokeh backend) that
 redraws once per run: the Poincaré section (δ1, δ̇1 at each upward crossing of

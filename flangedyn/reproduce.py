@@ -1,4 +1,4 @@
-"""Reproduce the article's dynamics part (Figs. 11-33) and judge its claims (issue 15).
+"""Reproduce the article's dynamics part (Figs. 11-33) and judge its claims.
 
 Every claim the article makes in its sections 5-8 is one `Claim` in `CLAIMS`: an id,
 the figure it is about, what the article says and a check that *computes* the
