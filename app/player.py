@@ -68,7 +68,7 @@ class Flag(param.Boolean):
 
 class PageMode(pn.custom.JSComponent):
     """The presentation-mode toggle (``fd-present-toggle``) in the header; it marks
-    the page (``body.fd-present``, see assets/dashboard.css) and folds the sidebar
+    the page (``body.fd-present``, see app/static/dashboard.css) and folds the sidebar
     away. On a phone-sized screen it folds the controls above the plots at load."""
 
     present = Flag(default=False, doc="presentation mode (the URL's ?present=1)")

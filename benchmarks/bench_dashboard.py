@@ -50,8 +50,7 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "scripts"))
 from browser import CHROMIUM_ARGS as ARGS, free_port, rss_mb, wait_http  # noqa: E402
 
-sys.path.insert(0, str(ROOT / "app"))
-from serve import STATIC_ARGS, server_env  # noqa: E402
+from flangedyn_app.serve import HERE, server_env  # noqa: E402
 # fd-src-time feeds the time histories and both planes; fd-src-zones the zone bands
 DASH_SOURCES = ["fd-src-time", "fd-src-zones", "fd-summary"]
 MIN_SOURCES = ["fd-src-minimal"]
@@ -329,12 +328,13 @@ def main():
     args = ap.parse_args()
     port = free_port()
     env_origin = f"127.0.0.1:{port}"
-    cmd = [sys.executable, "-m", "panel", "serve", "app/dashboard.py", "benchmarks/minimal_app.py",
+    cmd = [sys.executable, "-m", "panel", "serve", str(HERE / "dashboard.py"),
+           "benchmarks/minimal_app.py",
            "--address", "127.0.0.1", "--port", str(port), f"--allow-websocket-origin={env_origin}",
            "--num-procs", "1", "--check-unused-sessions", "2000",
-           "--unused-session-lifetime", "2000", "--setup", str(ROOT / "app" / "warm.py"),
-           "--liveness", *STATIC_ARGS]
-    env = server_env()  # the environment app/serve.py gives the server (allocator)
+           "--unused-session-lifetime", "2000", "--setup", str(HERE / "warm.py"),
+           "--liveness"]
+    env = server_env()  # the environment flangedyn serve gives the server (allocator)
     print(f"server allocator: {env.get('LD_PRELOAD') or 'default (no jemalloc)'}")
     server = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
                               stderr=subprocess.DEVNULL)

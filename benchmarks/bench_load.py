@@ -439,15 +439,14 @@ class Servers:
             self.proxy_pids = [int((run / "nginx.pid").read_text())]
             self.url = f"http://127.0.0.1:{port}/dashboard"
         elif self.url is None:
-            sys.path.insert(0, str(ROOT / "app"))
-            from serve import server_env  # the image's environment (jemalloc)
             port = args.port or free_port()
-            env = server_env({**os.environ, **extra, "FLANGEDYN_PORT": str(port),
+            env = ({**os.environ, **extra, "FLANGEDYN_PORT": str(port),
                               "FLANGEDYN_ADDRESS": "127.0.0.1",
                               "FLANGEDYN_ALLOWED_ORIGIN": f"127.0.0.1:{port}"})
             self.log = tempfile.NamedTemporaryFile("w+", prefix="fd-bench-server.", suffix=".log",
                                                    delete=False)
-            self.proc = subprocess.Popen([sys.executable, str(ROOT / "app" / "serve.py")],
+            # flangedyn serve, as the image runs it (jemalloc preloaded where installed)
+            self.proc = subprocess.Popen([sys.executable, "-m", "flangedyn", "serve"],
                                          cwd=ROOT, env=env, stdout=self.log,
                                          stderr=subprocess.STDOUT)
             self.pids = [self.proc.pid]

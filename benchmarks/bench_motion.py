@@ -128,7 +128,7 @@ def main():
     port = free_port()
     env = {**os.environ, "FLANGEDYN_PORT": str(port), "FLANGEDYN_ADDRESS": "127.0.0.1",
            "FLANGEDYN_ALLOWED_ORIGIN": f"127.0.0.1:{port}"}
-    server = subprocess.Popen([sys.executable, "app/serve.py"], cwd=ROOT, env=env,
+    server = subprocess.Popen([sys.executable, "-m", "flangedyn", "serve"], cwd=ROOT, env=env,
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     url = f"http://127.0.0.1:{port}/dashboard"
     size = {"width": args.width, "height": args.height}

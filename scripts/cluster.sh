@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # K dashboard servers behind nginx, sticky per browser (scripts/nginx.conf.template).
 #
-#   scripts/cluster.sh start K PORT   K servers (app/serve.py, one process each) on
+#   scripts/cluster.sh start K PORT   K servers (flangedyn serve, one process each) on
 #                                      127.0.0.1:PORT+1..PORT+K, nginx on PORT;
 #                                      the dashboard at http://HOST:PORT/dashboard
 #   scripts/cluster.sh proxy PORT HOST:PORT...   only nginx, in front of servers
@@ -182,7 +182,7 @@ cmd_start() {
   for ((i = 1; i <= k; i++)); do
     p=$((port + i))
     FLANGEDYN_PORT=$p FLANGEDYN_ADDRESS=127.0.0.1 FLANGEDYN_ALLOWED_ORIGIN=$(origins "$port") \
-      "$PYTHON" "$ROOT/app/serve.py" </dev/null >"$RUN/logs/server-$i.log" 2>&1 &
+      "$PYTHON" -m flangedyn serve </dev/null >"$RUN/logs/server-$i.log" 2>&1 &
     echo $! >"$RUN/server-$i.pid"
     backends+=("127.0.0.1:$p")
   done

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Build (and optionally run) the image with podman on a machine that has no Docker
-# daemon and reaches no image registry (docs: containers.md).
+# daemon and reaches no image registry (docs/deployment.md).
 #   scripts/container.sh build [TAG]     -> builds TAG (default localhost/flangedyn:test)
 # Everything podman writes lives under $FLANGEDYN_PODMAN_DIR (default a temp dir).
 set -euo pipefail

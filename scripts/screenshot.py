@@ -1,11 +1,11 @@
 """Make the README screenshots: serve the dashboard, open it in Debian's chromium,
 show fig22 at t = 0.3 s (the mechanism turned, the cursors on), save
 
-* assets/dashboard.png          the desktop, 1600×1000
-* assets/dashboard-present.png  presentation mode (?present=1), 1280×720
-* assets/dashboard-phone.png    a phone, 390×844
-* assets/dynamics.png           the Dynamics tab of fig22, 1600×1250
-* assets/bifurcation.png        a Studies bifurcation diagram (fig22, k−/k+ from 1 to 40,
+* docs/images/dashboard.png          the desktop, 1600×1000
+* docs/images/dashboard-present.png  presentation mode (?present=1), 1280×720
+* docs/images/dashboard-phone.png    a phone, 390×844
+* docs/images/dynamics.png           the Dynamics tab of fig22, 1600×1250
+* docs/images/bifurcation.png        a Studies bifurcation diagram (fig22, k−/k+ from 1 to 40,
                                 200 values × 500 returns), 1600×1250
 
 as palette PNGs (small enough for a repository).
@@ -59,9 +59,8 @@ TABS = {"dynamics": ("dynamics.png", (1600, 1250), "?preset=fig22", _dynamics),
 
 def serve(port: int) -> subprocess.Popen:
     proc = subprocess.Popen(
-        [sys.executable, "-m", "panel", "serve", "app/dashboard.py", "--port", str(port),
-         "--address", "127.0.0.1", f"--allow-websocket-origin=127.0.0.1:{port}",
-         "--static-dirs", f"fd-assets={ROOT / 'assets'}"],  # as app/serve.py serves it
+        [sys.executable, "-m", "flangedyn", "serve", "--port", str(port),
+         "--address", "127.0.0.1", f"--allow-websocket-origin=127.0.0.1:{port}"],
         cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         wait_http(f"http://127.0.0.1:{port}/dashboard")
@@ -94,7 +93,7 @@ def shoot(browser, url, name):
     page.locator(".fd-time-cursor").evaluate(
         f"(e) => {{ e.value = '{INSTANT}'; e.dispatchEvent(new Event('input')); }}")
     page.wait_for_timeout(1500)
-    out = ROOT / "assets" / file
+    out = ROOT / "docs" / "images" / file
     page.screenshot(path=str(out), full_page=False)
     ctx.close()
     small_png(out)
@@ -110,7 +109,7 @@ def shoot_tab(browser, url, name):
     page.wait_for_selector(".fd-summary-body", timeout=60000)
     action(page)
     page.wait_for_timeout(2500)
-    out = ROOT / "assets" / file
+    out = ROOT / "docs" / "images" / file
     page.screenshot(path=str(out), full_page=False)
     ctx.close()
     small_png(out)

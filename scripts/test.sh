@@ -27,13 +27,20 @@ export FLANGEDYN_IMAGE_BUILD=$(mktemp -d /tmp/flangedyn-image.XXXXXX)
 ( bash scripts/container.sh build localhost/flangedyn:test >"$FLANGEDYN_IMAGE_BUILD/log" 2>&1
   echo $? >"$FLANGEDYN_IMAGE_BUILD/rc" ) &
 
-# the project and its test extras in a virtual environment of its own
+# the project as users install it (no -e: the installed package, its static files
+# and its metadata are what the tests import and serve), with its test extras, at
+# the versions the suite last passed with (constraints.txt); pip check: nothing
+# installed conflicts with what another package declares
 [ -x .venv/bin/python ] || python3 -m venv .venv
-.venv/bin/python -m pip install -q -e ".[test]"
+.venv/bin/python -m pip install -q -c constraints.txt ".[test]"
+.venv/bin/python -m pip check
 # numba's on-disk cache filled now, once per install: no test (and no server's
 # warm-up) waits for the kernels to compile
-.venv/bin/python -c "import flangedyn; print('JIT warm-up', round(flangedyn.warmup(), 2), 's')"
+.venv/bin/python -P -c "import flangedyn; print('JIT warm-up', round(flangedyn.warmup(), 2), 's')"
 
 # two workers (2 cores): a file stays on one worker (its module fixtures: one
-# server, one image); CPU-bound tests share the cores, browser tests overlap waits
+# server, one image); CPU-bound tests share the cores, browser tests overlap waits.
+# PYTHONSAFEPATH (python -P, for the workers and every server a test starts too): the
+# checkout is not on the import path; the tests import the installed package
+export PYTHONSAFEPATH=1
 exec .venv/bin/python -m pytest -n 2 --dist loadfile --durations=25 "$@"

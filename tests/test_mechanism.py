@@ -4,7 +4,6 @@ and what the browser's player shares with Python (no browser here: tests/ui for 
 from __future__ import annotations
 
 import math
-import pathlib
 import re
 import xml.etree.ElementTree as ET
 
@@ -15,13 +14,13 @@ import flangedyn as fd
 from flangedyn_app.energy import energies
 from flangedyn_app.mechanism import (FACTORS, GEOMETRY, auto_factor, body_outline, coarse_sampling,
                            geometry, nice_floor, spring_ends, zigzag, zone_picture)
-from flangedyn_app.player import SPEEDS, Flag
+from flangedyn_app.player import SPEEDS, STATIC, Flag
 from flangedyn_app.response import PLANES, PhaseView, response_source
 from flangedyn_app.state import FlangeState, clean
 from flangedyn.presets import PRESETS
 from flangedyn.system import ZONE_SPRINGS
 
-PLAYER_JS = (pathlib.Path(__file__).resolve().parents[1] / "assets" / "player.js").read_text()
+PLAYER_JS = (STATIC / "player.js").read_text()
 
 
 @pytest.mark.parametrize("u, theta, L, f", [(0.0, 0.0, 1.0, 1.0), (3e-3, 7e-3, 1.0, 20.0),
@@ -87,7 +86,7 @@ def test_each_zone_picture_shows_its_springs_stretched_or_squeezed(zone):
 
 
 def test_the_players_geometry_is_the_same_as_pythons():
-    # assets/player.js draws from the proportions it reads from fd-src-mech-info: every
+    # app/static/player.js draws from the proportions it reads from fd-src-mech-info: every
     # one of them, and the same formulas (one zig-zag point per coil side and the ends)
     for key in GEOMETRY:
         assert f"{key}" in PLAYER_JS, key

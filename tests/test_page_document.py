@@ -8,18 +8,14 @@ each new session: the /liveness stalls of issue 12).
 from __future__ import annotations
 
 import sys
-import pathlib
 
 import pytest
 from bokeh.document import Document
 from panel.io.state import set_curdoc
 
-ROOT = pathlib.Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
-
-from flangedyn_app.dashboard import FlangeApp  # noqa: E402
-from flangedyn_app.state import FlangeState  # noqa: E402
-from flangedyn_app.warm import discard  # noqa: E402
+from flangedyn_app.dashboard import FlangeApp
+from flangedyn_app.state import FlangeState
+from flangedyn_app.warm import discard
 
 
 def stylesheets(doc):
@@ -96,7 +92,7 @@ def test_the_first_page_imports_neither_holoviews_nor_datashader():
     a page that never opens them never pays for them. In a fresh interpreter, since
     this one may have imported them for another test."""
     import subprocess
-    code = ("import sys; sys.path.insert(0, sys.argv[1])\n"
+    code = ("import sys\n"
             "from bokeh.document import Document\n"
             "from panel.io.state import set_curdoc\n"
             "from flangedyn_app import dashboard\n"
@@ -105,7 +101,7 @@ def test_the_first_page_imports_neither_holoviews_nor_datashader():
             "    dashboard.serve_app().server_doc(doc)\n"
             "assert any(m.name == 'fd-src-time' for m in doc.models)\n"
             "print(sorted(m for m in ('holoviews', 'datashader') if m in sys.modules))\n")
-    out = subprocess.run([sys.executable, "-c", code, str(ROOT)], capture_output=True,
+    out = subprocess.run([sys.executable, "-P", "-c", code], capture_output=True,
                          text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip().splitlines()[-1] == "[]"

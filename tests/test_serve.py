@@ -264,7 +264,8 @@ def test_the_servers_setup_warms_and_gives_the_loop_the_interpreter_back_quickly
     built)."""
     import subprocess
 
-    code = ("import runpy, sys; runpy.run_path('app/warm.py', run_name='panel_setup_module');"
+    code = (f"import runpy, sys; runpy.run_path({str(serve.HERE / 'warm.py')!r}, "
+            "run_name='panel_setup_module');"
             "from panel.io.application import Application;"
             "print('SWITCH', sys.getswitchinterval(),"
             " getattr(Application, '_flangedyn_beside_the_loop', False))")

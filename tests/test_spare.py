@@ -16,7 +16,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 CHILD = r"""
 import gc, json, sys, time, urllib.request
 ROOT = sys.argv[1]
-sys.path[:0] = [ROOT, ROOT + "/scripts"]
+sys.path.insert(0, ROOT + "/scripts")
 from browser import free_port
 from flangedyn_app import serve
 serve.SPARE_QUIET_S = 0.5  # the next spare once the server has been quiet that long
@@ -34,7 +34,7 @@ def spare(timeout=120):
     raise SystemExit("no spare page was made")
 
 port = free_port()
-server = pn.serve({"dashboard": ROOT + "/app/dashboard.py"}, port=port, address="127.0.0.1",
+server = pn.serve({"dashboard": str(serve.DASHBOARD)}, port=port, address="127.0.0.1",
                   threaded=True, show=False, websocket_origin=[f"127.0.0.1:{port}"])
 out = {}
 try:
@@ -121,11 +121,11 @@ print("RESULT " + json.dumps(out))
 
 
 def test_the_next_plain_page_is_made_ahead_and_a_query_page_is_built_for_it():
-    proc = subprocess.run([sys.executable, "-c", CHILD, str(ROOT)], cwd=ROOT, capture_output=True, text=True, timeout=600)
+    proc = subprocess.run([sys.executable, "-P", "-c", CHILD, str(ROOT)], cwd=ROOT,
+                          capture_output=True, text=True, timeout=600)
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
     assert lines, proc.stdout[-2000:] + proc.stderr[-4000:]
     got = json.loads(lines[-1][len("RESULT "):])
-    sys.path.insert(0, str(ROOT))
     from flangedyn_app.state import FlangeState
     default = FlangeState()
     assert got["asked"] == [False, 0.35, "linear", True, 6, 1]

@@ -286,12 +286,13 @@ def open_tab(page, name: str) -> None:
 
 
 def our_tracebacks(log: str) -> list[str]:
-    """The tracebacks in a server log that pass through the project's code (app/,
-    flangedyn/) or name an error of ours; not the web server's own noise when a
+    """The tracebacks in a server log that pass through the project's code (app/ or
+    flangedyn_app/, flangedyn/) or name an error of ours; not the web server's own noise when a
     browser goes away in the middle of a write (tornado's WebSocketClosedError)."""
     blocks = log.split("Traceback (most recent call last):")[1:]
     return [b[:2000] for b in blocks
-            if "/app/" in b or "/flangedyn/" in b or "ValueError" in b or "_csv.Error" in b]
+            if "/app/" in b or "/flangedyn_app/" in b or "/flangedyn/" in b
+            or "ValueError" in b or "_csv.Error" in b]
 
 
 def wait_settled(page, timeout=30000):

@@ -45,7 +45,8 @@ def test_closed_sessions_free_every_session_object(playwright):
     # are counted above it
     base = live(*names)
     port = free_port()
-    server = pn.serve({"dashboard": str(ROOT / "app" / "dashboard.py")}, port=port,
+    from flangedyn_app.serve import DASHBOARD  # the installed package's page
+    server = pn.serve({"dashboard": str(DASHBOARD)}, port=port,
                       address="127.0.0.1",
                       threaded=True, show=False, websocket_origin=[f"127.0.0.1:{port}"],
                       check_unused_sessions_milliseconds=500,
