@@ -1,30 +1,37 @@
 """Every way of serving the dashboard gives the same page, with no 404 and no console
 error: ``flangedyn serve`` from a directory outside the checkout, ``python
 app/serve.py`` and a plain ``panel serve app/dashboard.py`` from the checkout root
-(the HoloViz way; no warm-up, no limits of our own, the same page)."""
+(the HoloViz way; no warm-up, no limits of our own, the same page).
+
+FLANGEDYN_SERVE_PYTHON names another install's interpreter to serve with (say a
+fresh venv with ``pip install ".[app]"`` only); by default this one's."""
 
 from __future__ import annotations
 
+import os
 import pathlib
 import sys
 
 import pytest
 
-from conftest import (FLANGEDYN, ROOT, free_port, open_app, our_tracebacks, source, stop_server,
+from conftest import (ROOT, free_port, open_app, our_tracebacks, source, stop_server,
                       wait_http, wait_ready)
 
 pytestmark = pytest.mark.ui
 
-PANEL = str(pathlib.Path(sys.executable).with_name("panel"))
+#: the interpreter of the install that serves
+PYTHON = os.environ.get("FLANGEDYN_SERVE_PYTHON", sys.executable)
 
 
 def ways(port: int, outside: pathlib.Path) -> dict:
     """name -> (command line, working directory)."""
     opts = ["--address", "127.0.0.1", "--port", str(port),
             "--allow-websocket-origin", f"127.0.0.1:{port}"]
-    return {"flangedyn serve": ([FLANGEDYN, "serve", *opts], outside),
-            "python app/serve.py": ([sys.executable, "app/serve.py", *opts], ROOT),
-            "panel serve app/dashboard.py": ([PANEL, "serve", "app/dashboard.py", *opts], ROOT)}
+    bin_ = pathlib.Path(PYTHON).parent
+    return {"flangedyn serve": ([str(bin_ / "flangedyn"), "serve", *opts], outside),
+            "python app/serve.py": ([PYTHON, "app/serve.py", *opts], ROOT),
+            "panel serve app/dashboard.py": ([str(bin_ / "panel"), "serve", "app/dashboard.py",
+                                              *opts], ROOT)}
 
 
 @pytest.mark.parametrize("way", ["flangedyn serve", "python app/serve.py",
