@@ -74,8 +74,10 @@ def test_image_is_small_non_root_and_healthchecked(podman):
     assert cmd == "[flangedyn serve]"
     assert "liveness" in health
     # the runtime itself is most of it (llvmlite, scipy, panel and its pandas, numpy,
-    # the base's python3): the limit catches test tools or build caches left inside
-    assert int(size) < 1_100_000_000, size
+    # the base's python3; matplotlib with fontTools and pillow, ~105 MB, for the PNG/SVG
+    # downloads: 1.16 GB in all, measured): the limit catches a build cache left inside
+    # (pip's alone is hundreds of MB); test tools are looked for below
+    assert int(size) < 1_200_000_000, size
     # no test dependencies inside
     r = podman("run", "--rm", TAG, "python", "-c",
                "import importlib.util as u; print([m for m in ('pytest', 'playwright', "
