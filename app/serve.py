@@ -181,11 +181,14 @@ def local_stylesheets(doc) -> None:
 
 
 def mend_the_server() -> None:
-    """The server's mends of Tornado's and Panel's sending, installed once per
-    process by the first session built (app/warm.py's warm-up builds one before the
-    server accepts a connection)."""
+    """The server's mends of Tornado's, Bokeh's and Panel's internals, installed once
+    per process by the first session built (app/warm.py's warm-up builds one before
+    the server accepts a connection): here, and those of app/mends/."""
+    from .mends import install_all
+
     no_nagle()
     stranded_writes_sent()
+    install_all()
 
 
 def no_nagle() -> None:

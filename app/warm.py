@@ -76,6 +76,8 @@ if __name__ in ("__main__", "panel_setup_module"):
         log.error("warm start failed: %s: %s", type(e).__name__, e)
         took = {}
     build_sessions_beside_the_loop(ahead=DASHBOARD)  # the page this server serves
+    from flangedyn_app.mends import install_all
+    print("mends installed:", ", ".join(install_all()), file=sys.stderr, flush=True)
     # The loop hands the interpreter to the session threads (a page being built, a
     # document being serialised) at each of its reads and writes, and waits for it
     # back up to the switch interval each time (5 ms by default: a request that the
