@@ -4,8 +4,11 @@ Bounded before anything is parsed: the browser refuses a file over
 `flangedyn.limits.MAX_BYTES` (FilePond's size check, with its own message in the
 widget) and sends the others in 1 MB chunks, well under the server's websocket
 message limit (app/serve.py); the server drops an upload whose chunks add up to
-more than the limit all the same (a client that skips the browser's check). The
-content is handed to ``on_upload(name, data)``, never logged.
+more than the limit all the same (a client that skips the browser's check), and one
+whose lines pass `flangedyn.limits.MAX_ROWS` as soon as they do, while it streams,
+not after the whole file is parsed (a million short rows fit in the byte limit and
+took the event loop 0.9 s to parse before they were refused). The content is handed
+to ``on_upload(name, data)``, never logged.
 """
 
 from __future__ import annotations
@@ -15,7 +18,7 @@ import logging
 import panel as pn
 import param
 
-from flangedyn.limits import MAX_BYTES
+from flangedyn.limits import MAX_BYTES, MAX_ROWS
 
 log = logging.getLogger("flangedyn.app")
 CHUNK_BYTES = 1_000_000
@@ -38,6 +41,7 @@ class Upload(pn.widgets.FileDropper):
         params.setdefault("previews", [])
         super().__init__(**params)
         self._received = {}  # name -> bytes received so far
+        self._lines = {}     # name -> line ends received so far
 
     def _process_event(self, event):
         data = event.data if isinstance(event.data, dict) else {}
@@ -45,20 +49,30 @@ class Upload(pn.widgets.FileDropper):
             name, chunk = data.get("name"), data.get("chunk")
             if chunk == 1:
                 self._received[name] = 0
+                self._lines[name] = 0
             elif name not in self._received:  # a chunk of no upload begun: ignored
                 return
-            self._received[name] += len(data.get("data") or b"")
+            part = data.get("data") or b""
+            self._received[name] += len(part)
+            self._lines[name] += part.count(b"\n" if isinstance(part, bytes) else "\n")
+            refused = None
             if self._received[name] > MAX_BYTES:
+                refused = f"the file is larger than {MAX_BYTES // 1_000_000} MB"
+            elif self._lines[name] > MAX_ROWS + 1:  # the header line and MAX_ROWS rows
+                refused = f"the file has more than {MAX_ROWS} rows"
+            if refused is not None:
                 self._received.pop(name, None)
+                self._lines.pop(name, None)
                 self._file_buffer.pop(name, None)
-                log.warning("upload refused: over %d bytes", MAX_BYTES)
+                log.warning("upload refused: %s", refused)
                 if self.on_refused is not None:
-                    self.on_refused(f"the file is larger than {MAX_BYTES // 1_000_000} MB")
+                    self.on_refused(refused)
                 return
             if chunk != data.get("total_chunks"):
                 super()._process_event(event)
                 return
             self._received.pop(name, None)
+            self._lines.pop(name, None)
             super()._process_event(event)
             # handed on, not kept: the widget holds no upload once it is read
             content = self.value.pop(name, None)
