@@ -4,7 +4,9 @@ The table is `flangedyn.reproduce.claims()` itself (the checks, their verdicts a
 reasons; cached per server process by the library, so the second session to open
 the tab reads it at once), computed in a thread on the first opening with the
 elapsed time shown. Each row's button loads that claim's case (its preset) into the
-current session and shows the Response tab.
+current session and shows the Response tab. If the claims cannot be computed or
+shown, the status line says why (and stays: the elapsed-time ticks stop first) and
+the server's log has the traceback.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import logging
 import threading
 import time
 from collections import Counter
+from functools import partial
 
 import panel as pn
 import param
@@ -109,18 +112,28 @@ class ArticleView(pn.viewable.Viewer):
         def work():
             try:
                 claims = reproduce.claims()
-                self._later(lambda: self._show(claims))
-            except Exception as e:  # a message in the page, never a traceback
-                log.error("claims failed: %s: %s", type(e).__name__, e)
+                show = partial(self._shown, claims)
+            except Exception as e:  # a message in the page, the traceback in the log
+                log.exception("the article's claims could not be computed")
                 msg = f"**the claims could not be computed:** {type(e).__name__}: {e}"
-                self._later(lambda: setattr(self.status, "object", msg))
+                show = partial(setattr, self.status, "object", msg)
             finally:
-                done.set()
+                done.set()  # before the outcome is shown: no tick overwrites it
                 if cb is not None:
                     self._later(lambda: self._doc.remove_periodic_callback(cb))
                 self._later(lambda: setattr(self.progress, "visible", False))
+            self._later(show)
 
         threading.Thread(target=work, daemon=True, name="fd-claims").start()
+
+    def _shown(self, claims):
+        """`_show`, or why the claims cannot be shown in the status line."""
+        try:
+            self._show(claims)
+        except Exception as e:
+            log.exception("the article's claims could not be shown")
+            self.status.object = (f"**the claims could not be shown:** "
+                                  f"{type(e).__name__}: {e}")
 
     def _show(self, claims):
         rows = []

@@ -3,7 +3,8 @@ L and impact, overlaid, with the difference from the linear case.
 
 The current model keeps the coefficients set in the sidebar; the other laws use
 the article's values. Recomputed when the tab is shown and, while it is shown,
-whenever a control changes.
+whenever a control changes. A comparison refused (over the page's budget) or failed
+says so in the info line (a failure's traceback goes to the server's log).
 """
 
 from __future__ import annotations
@@ -128,12 +129,22 @@ class CompareView(pn.viewable.Viewer):
         except ValueError as e:
             self._cannot(str(e))
             return
+        except Exception as e:  # a bug: said here, never raised into the state's watchers
+            self._failed(e)
+            return
         run = partial(compare_laws, system.m, system.J, system.L, initial, t_end=st.t_end,
                       n_points=n_points, coefficients=coefficients)
         beside_the_loop(pn.state.curdoc, run, then=partial(self._computed, ticket))
 
     def _cannot(self, message: str):
         self.info.object = f"<b class='fd-compare-error'>cannot compare:</b> {html.escape(message)}"
+
+    def _failed(self, e: Exception):
+        """(In an ``except`` block) the comparison failed with ``e``, a bug: the
+        traceback to the log, the error to the info line."""
+        log.exception("compare failed")
+        self.info.object = (f"<b class='fd-compare-error'>compare failed:</b> "
+                            f"{html.escape(type(e).__name__)}: {html.escape(str(e)[:300])}")
 
     def _computed(self, ticket, future):
         if ticket != self._ticket:  # the controls changed meanwhile: a newer one is coming
@@ -143,11 +154,13 @@ class CompareView(pn.viewable.Viewer):
         except ValueError as e:
             self._cannot(str(e))
             return
-        except Exception as e:  # a bug, not a value: its type in the log
-            log.error("compare failed: %s", type(e).__name__)
-            self._cannot(f"internal error ({type(e).__name__})")
+        except Exception as e:  # a bug, not a value
+            self._failed(e)
             return
-        self._draw(cases)
+        try:
+            self._draw(cases)
+        except Exception as e:
+            self._failed(e)
 
     def _draw(self, cases):
         diffs = difference_from_linear(cases)

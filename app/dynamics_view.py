@@ -13,9 +13,13 @@ module only draws. The tab is built when first opened and computes only while it
 is shown, in a thread (never on the server's event loop), one view after the
 other with a progress line; each computation is bounded before it starts
 (`flangedyn.limits.check_budget` on its ``*_cost`` estimate, `PAGE_SECONDS`) and a
-refused one says why in its place. HoloViews is imported by that thread the first
-time (a session that never opens the tab never pays for it); any view can be saved
-as PNG or SVG by `hv.save` with the matplotlib backend (no browser).
+refused one says why in its place, a failed one its error (and the server's log its
+traceback), the other views computed all the same. HoloViews (bokeh backend) is
+imported by that thread the first time (a session that never opens the tab never
+pays for it); any view can be saved as PNG or SVG by `hv.save` with the matplotlib
+backend (no browser), imported at the first export: without matplotlib the live
+views work and an export says what to install. A download sends the file or shows
+why not, never an empty file.
 """
 
 from __future__ import annotations
@@ -63,18 +67,29 @@ HEIGHT = 330
 
 _HV = {}           # the holoviews modules, once imported (per server process)
 _HV_LOCK = threading.Lock()
+_MPL = []          # [True] once HoloViews' matplotlib backend is imported
+#: what an export says when HoloViews' matplotlib backend cannot be imported
+NEEDS_MATPLOTLIB = "PNG/SVG export needs matplotlib: pip install 'flangedyn[app]'"
+
+
+class DownloadFailed(RuntimeError):
+    """A download that cannot be made; its message is for the page. Raised by a
+    `pn.widgets.FileDownload` callback it makes Panel (1.9) send nothing: the
+    widget's ``data`` and transfer count are set only after the callback returns a
+    file (one returning None, or an empty file, would not do: the first makes Panel
+    raise a misleading error of its own, the second downloads an empty file)."""
 
 
 def holoviews():
-    """holoviews (bokeh backend current, matplotlib loaded for `hv.save`), rasterize and
-    datashader, imported once per process; datashader's kernels compiled on a tiny
-    cloud here (in the caller's thread), not on the first real one."""
+    """holoviews (bokeh backend current), rasterize and datashader, imported once per
+    process; datashader's kernels compiled on a tiny cloud here (in the caller's
+    thread), not on the first real one. The matplotlib backend is not imported here
+    (the live views draw with bokeh): `matplotlib_backend` does, for an export."""
     with _HV_LOCK:
         if not _HV:
             import datashader
             import holoviews as hv
             import holoviews.plotting.bokeh  # noqa: F401
-            import holoviews.plotting.mpl  # noqa: F401  (hv.save to PNG/SVG)
             from holoviews.operation.datashader import rasterize
             hv.Store.set_current_backend("bokeh")
             pts = hv.Points((np.random.default_rng(0).normal(size=(256, 2)).T.tolist()
@@ -83,6 +98,25 @@ def holoviews():
                 rasterize(pts, aggregator=agg, dynamic=False, width=32, height=32)
             _HV.update(hv=hv, rasterize=rasterize, ds=datashader)
     return _HV
+
+
+def matplotlib_backend():
+    """`holoviews` with its matplotlib backend loaded too (for `hv.save` to PNG/SVG),
+    the current backend left bokeh; `DownloadFailed` saying what to install if
+    matplotlib (or HoloViews' backend for it) cannot be imported."""
+    mods = holoviews()
+    with _HV_LOCK:
+        if not _MPL:
+            hv = mods["hv"]
+            try:
+                import holoviews.plotting.mpl as _mpl  # noqa: F401  (hv.save to PNG/SVG)
+            except ImportError as e:
+                log.warning("PNG/SVG export unavailable: %s: %s", type(e).__name__, e)
+                raise DownloadFailed(NEEDS_MATPLOTLIB) from e
+            finally:
+                hv.Store.set_current_backend("bokeh")  # the live views' backend
+            _MPL.append(True)
+    return mods
 
 
 # ---- the builders: library objects -> HoloViews objects (no Panel, no session) ----
@@ -308,11 +342,14 @@ def spectrum_view(spec, L=1.0, hv=None, backend="bokeh"):
 
 def export(kind: str, data, fmt: str = "png") -> bytes:
     """One view (``kind`` of `VIEWS`, ``data`` what its builder takes) as PNG or SVG
-    bytes, drawn by matplotlib through `hv.save` (no browser)."""
-    mods = holoviews()
-    hv = mods["hv"]
+    bytes, drawn by matplotlib through `hv.save` (no browser); HoloViews' matplotlib
+    backend is imported here the first time (`DownloadFailed` without it)."""
     if fmt not in ("png", "svg"):
         raise ValueError(f"format must be png or svg, got {fmt!r}")
+    if kind not in VIEWS:
+        raise ValueError(f"kind must be one of {', '.join(VIEWS)}, got {kind!r}")
+    mods = matplotlib_backend()
+    hv = mods["hv"]
     mpl = "matplotlib"
     if kind == "section":
         obj = section_view(data, **mods, backend=mpl)
@@ -327,7 +364,10 @@ def export(kind: str, data, fmt: str = "png") -> bytes:
     obj = obj.opts(backend=mpl, fig_inches=(9, 4.5), aspect=2, title=_title(kind, data))
     buf = io.BytesIO()
     hv.save(obj, buf, fmt=fmt, backend=mpl)
-    return buf.getvalue()
+    out = buf.getvalue()
+    if not out:  # never an empty file
+        raise RuntimeError(f"hv.save gave no {fmt.upper()} bytes")
+    return out
 
 
 def _title(kind, data) -> str:
@@ -342,7 +382,8 @@ def _title(kind, data) -> str:
 class DynamicsView(pn.viewable.Viewer):
     """The tab: four HoloViews panes fed by `hv.streams.Pipe`s (a new run replaces
     the data of the same plot), a duration control, progress, one message per view
-    and a download of any view as PNG or SVG."""
+    and a download of any view as PNG or SVG (disabled, saying why, while that view
+    has nothing to draw)."""
 
     state = param.ClassSelector(class_=FlangeState)
     active = param.Boolean(default=False, doc="the tab is shown: keep it up to date")
@@ -357,6 +398,10 @@ class DynamicsView(pn.viewable.Viewer):
         self._done_key = None
         self._running = False
         self.data = dict.fromkeys(VIEWS)   # the library objects each view shows
+        #: why a view has no data, for the download's label (None: it has data)
+        self.missing = dict.fromkeys(VIEWS, "not computed yet")
+        self._error = None   # the token of a run whose error the status line shows
+        self._no_export = False  # matplotlib is missing: no PNG/SVG this session
         self.pipes = {}
         self.panes = {}
         self.progress = pn.indicators.Progress(value=-1, active=True, visible=False,
@@ -376,9 +421,13 @@ class DynamicsView(pn.viewable.Viewer):
                                        width=90, css_classes=["fd-dyn-export-fmt"])
         self.download = pn.widgets.FileDownload(
             callback=self._export, filename="flangedyn-section.png", label="Download view",
-            css_classes=["fd-dyn-download"], width=170, margin=(22, 10, 5, 10))
+            css_classes=["fd-dyn-download"], width=240, margin=(22, 10, 5, 10))
+        #: why the last download sent nothing ("" once one is sent or the choice changes)
+        self.export_note = pn.pane.Markdown("", css_classes=["fd-dyn-export-note"],
+                                            margin=(28, 10, 0, 10))
         for w in (self.w_kind, self.w_fmt):
             w.param.watch(self._filename, "value")
+        self._downloadable()
         tile = dict(styles={"flex": "1 1 520px", "min-width": "0"}, sizing_mode="stretch_width")
         self._layout = pn.Column(
             pn.pane.Markdown(
@@ -388,7 +437,7 @@ class DynamicsView(pn.viewable.Viewer):
                 "its frequencies move with the impact energy, and its spectrum. Computed "
                 "while this tab is shown; each computation is refused beforehand if it "
                 f"would need more than {PAGE_SECONDS:g} s."),
-            pn.Row(self.w_t, self.w_kind, self.w_fmt, self.download,
+            pn.Row(self.w_t, self.w_kind, self.w_fmt, self.download, self.export_note,
                    sizing_mode="stretch_width"),
             self.progress, self.status,
             pn.FlexBox(*[pn.Column(self.holders[k], **tile)
@@ -412,10 +461,16 @@ class DynamicsView(pn.viewable.Viewer):
         st = self.state
         self._token += 1
         token, key = self._token, self._key()
+        self._error = None
         try:
             system, initial = st.build()
         except ValueError as e:
             self.status.object = f"**cannot compute:** {e}"
+            return
+        except Exception as e:  # a bug: said here, never raised into the state's watchers
+            log.exception("dynamics: the case could not be built")
+            self._error = token
+            self.status.object = f"**Dynamics failed:** {type(e).__name__}: {e}"
             return
         result, T = st.result, float(self.t_section)
         self._done_key = key
@@ -428,7 +483,16 @@ class DynamicsView(pn.viewable.Viewer):
         later(self._doc, fn)
 
     def _say(self, token, text):
-        self._later(lambda: token == self._token and setattr(self.status, "object", text))
+        self._later(lambda: token == self._token and self._error != token
+                    and setattr(self.status, "object", text))
+
+    def _fail(self, token, text):
+        """The run's error in the status line, which `_finish` then leaves."""
+        if token != self._token:
+            return
+        self._error = token
+        self._done_key = None  # shown again, the tab tries again
+        self.status.object = text
 
     def _work(self, token, system, initial, result, T):
         try:
@@ -436,7 +500,7 @@ class DynamicsView(pn.viewable.Viewer):
                 self._say(token, "loading the plotting library (once per server)…")
             mods = holoviews()
             if not self.pipes:
-                self._later(lambda: self._build(mods))
+                self._later(lambda: self._build(token, mods))
             tasks = self._tasks(system, initial, result, T)
             for i, (kind, cost, t_end, run) in enumerate(tasks, 1):
                 if token != self._token:
@@ -456,6 +520,9 @@ class DynamicsView(pn.viewable.Viewer):
                 except ValueError as e:
                     self._later(lambda k=kind, m=str(e): self._refused(token, k, m))
                     continue
+                except Exception as e:  # a bug in the estimate: this view's, not the tab's
+                    self._view_failed(token, kind, e)
+                    continue
                 self._say(token, f"computing {i} of {len(tasks)}: the {kind}…")
                 t0 = time.perf_counter()
                 try:
@@ -463,13 +530,24 @@ class DynamicsView(pn.viewable.Viewer):
                 except ValueError as e:
                     self._later(lambda k=kind, m=str(e): self._refused(token, k, m))
                     continue
+                except Exception as e:  # this view fails in its place; the next ones go on
+                    self._view_failed(token, kind, e)
+                    continue
                 dt = time.perf_counter() - t0
                 self._later(lambda k=kind, d=data, s=dt: self._apply(token, k, d, s))
-        except Exception as e:  # a message in the page, never a traceback
-            log.error("dynamics failed: %s: %s", type(e).__name__, e)
-            self._say(token, f"internal error: {type(e).__name__}: {e}")
+        except Exception as e:  # before the views (the plotting library, the case)
+            log.exception("dynamics failed")
+            msg = f"**Dynamics failed:** {type(e).__name__}: {e}"
+            self._later(lambda: self._fail(token, msg))
         finally:
             self._later(lambda: self._finish(token))
+
+    def _view_failed(self, token, kind, e):
+        """(In the computing thread) ``kind``'s computation raised ``e``: its
+        traceback to the log, its error to its note."""
+        log.exception("dynamics: the %s failed", kind)
+        msg = f"**{kind} failed:** {type(e).__name__}: {e}"
+        self._later(lambda: self._failed(token, kind, msg))
 
     def _tasks(self, system, initial, result, T):
         """(view, its cost estimate or None, the time it covers, the computation)."""
@@ -505,8 +583,26 @@ class DynamicsView(pn.viewable.Viewer):
         ]
 
     # ---- applying (on the session's loop) --------------------------------------
-    def _build(self, mods):
+    def _build(self, token, mods):
+        """The four panes, made once (all or none: a failure leaves no pipe, and the
+        next run tries again), or the error in the status line."""
+        if self.pipes:  # made meanwhile, for an earlier run
+            return
+        try:
+            pipes, panes = self._make(mods)
+        except Exception as e:
+            log.exception("dynamics: the views could not be made")
+            self._fail(token, f"**Dynamics failed:** the views could not be made: "
+                              f"{type(e).__name__}: {e}")
+            return
+        self.pipes.update(pipes)
+        self.panes.update(panes)
+        for k in VIEWS:
+            self.holders[k].objects = [self.notes[k], self.panes[k]]
+
+    def _make(self, mods):
         hv = mods["hv"]
+        pipes, panes = {}, {}
         makers = {"section": None,
                   "lyapunov": lambda data: lyapunov_view(*(data or (None, None)), hv=hv),
                   "backbone": lambda data: backbone_view(*(data or (None, None)), hv=hv),
@@ -515,7 +611,7 @@ class DynamicsView(pn.viewable.Viewer):
             pipe = hv.streams.Pipe(data=self._plotted(k))
             obj = (live_section(pipe, mods) if k == "section"
                    else hv.DynamicMap(make, streams=[pipe]))
-            self.pipes[k] = pipe
+            pipes[k] = pipe
             if k == "backbone":
                 layer = tap_layer(hv, ["energy_J", "f_hz"])
                 self.tap = hv.streams.Tap(source=layer)
@@ -524,13 +620,13 @@ class DynamicsView(pn.viewable.Viewer):
                     responsive=True, height=HEIGHT, title=TITLES["backbone"],
                     legend_position="bottom_right", hooks=[_house("fd-dyn-backbone")],
                     show_grid=True))
-            self.panes[k] = pn.pane.HoloViews(obj, backend="bokeh",
-                                              sizing_mode="stretch_width", height=HEIGHT + 10)
-            self.holders[k].objects = [self.notes[k], self.panes[k]]
+            panes[k] = pn.pane.HoloViews(obj, backend="bokeh", sizing_mode="stretch_width",
+                                         height=HEIGHT + 10)
+        return pipes, panes
 
-    def _plotted(self, kind):
-        """What the view's builder takes, from what the tab keeps."""
-        d = self.data[kind]
+    def _plotted(self, kind, d=None):
+        """What the view's builder takes, from what the tab keeps (or ``d``)."""
+        d = self.data[kind] if d is None else d
         if kind == "lyapunov" and d is not None:
             return (d[0], d[1])
         return d
@@ -538,7 +634,21 @@ class DynamicsView(pn.viewable.Viewer):
     def _apply(self, token, kind, data, seconds):
         if token != self._token:
             return
+        try:
+            note = self._note(kind, data)
+            if kind in self.pipes:
+                self.pipes[kind].send(self._plotted(kind, data))
+        except Exception as e:  # drawing it failed: this view's error, in its place
+            log.exception("dynamics: the %s could not be drawn", kind)
+            self._failed(token, kind, f"**{kind} failed:** {type(e).__name__}: {e}")
+            return
         self.data[kind] = data
+        self.missing[kind] = None
+        self.notes[kind].object = note
+        self._downloadable()
+
+    @staticmethod
+    def _note(kind, data) -> str:
         note = ""
         if kind == "lyapunov":
             lyap, horizon, cls = data
@@ -563,23 +673,34 @@ class DynamicsView(pn.viewable.Viewer):
                 note += " Not ok: " + "; ".join(bad[:3]) + ("…" if len(bad) > 3 else "")
         elif kind == "spectrum":
             note = f"resolution {data[0].resolution_hz:.3g} Hz (the Response tab's run)."
-        self.notes[kind].object = note
-        if kind in self.pipes:
-            self.pipes[kind].send(self._plotted(kind))
+        return note
 
     def _refused(self, token, kind, message):
+        self._nothing(token, kind, f"**{kind} not computed:** {message}", "not computed")
+
+    def _failed(self, token, kind, message):
+        self._nothing(token, kind, message, "failed")
+
+    def _nothing(self, token, kind, note, why):
+        """``kind`` has no data this run: ``note`` in its place, its plot emptied."""
         if token != self._token:
             return
         self.data[kind] = None
-        self.notes[kind].object = f"**{kind} not computed:** {message}"
+        self.missing[kind] = why
+        self.notes[kind].object = note
+        self._downloadable()
         if kind in self.pipes:
-            self.pipes[kind].send(None)
+            try:
+                self.pipes[kind].send(None)
+            except Exception:  # the note says what went wrong already
+                log.exception("dynamics: the %s could not be emptied", kind)
 
     def _finish(self, token):
         if token != self._token:
             return
         self.progress.visible = False
-        self.status.object = ""
+        if self._error != token:  # an error stays until the next run
+            self.status.object = ""
 
     def _tapped(self, **_):
         """A click on the backbone loads the nearest impact into the current case."""
@@ -601,13 +722,40 @@ class DynamicsView(pn.viewable.Viewer):
     # ---- export -------------------------------------------------------------------
     def _filename(self, *_):
         self.download.filename = f"flangedyn-{self.w_kind.value}.{self.w_fmt.value}"
+        if not self._no_export:  # (that message stays)
+            self.export_note.object = ""
+        self._downloadable()
+
+    def _downloadable(self):
+        """The download enabled while the chosen view has data; else disabled, its
+        label saying why."""
+        why = "needs matplotlib" if self._no_export else self.missing[self.w_kind.value]
+        self.download.param.update(disabled=why is not None,
+                                   label="Download view" + (f" ({why})" if why else ""))
 
     def _export(self):
+        """The chosen view's file, or `DownloadFailed` (Panel then sends nothing) with
+        the reason in `export_note`."""
         kind, fmt = self.w_kind.value, self.w_fmt.value
         data = self._plotted(kind)
-        if data is None:
-            return io.BytesIO(b"")
-        return io.BytesIO(export(kind, data, fmt))
+        try:
+            if data is None:  # (the button is disabled meanwhile)
+                raise DownloadFailed(f"nothing to download: the {kind} has no data "
+                                     f"({self.missing[kind] or 'not computed'})")
+            out = io.BytesIO(export(kind, data, fmt))
+        except DownloadFailed as e:
+            self.export_note.object = f"**no download:** {e}"
+            if str(e) == NEEDS_MATPLOTLIB:  # no use trying again: disabled, saying why
+                self._no_export = True
+                self._downloadable()
+            raise
+        except Exception as e:
+            log.exception("dynamics: the %s export as %s failed", kind, fmt)
+            msg = f"{kind} export failed: {type(e).__name__}: {e}"
+            self.export_note.object = f"**no download:** {msg}"
+            raise DownloadFailed(msg) from None
+        self.export_note.object = ""
+        return out
 
     def __panel__(self):
         return self._layout

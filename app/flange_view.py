@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import html
 import logging
+import traceback
 
 import numpy as np
 import panel as pn
@@ -116,10 +117,15 @@ class FlangeView(pn.viewable.Viewer):
         except ArithmeticError:  # the dimensions overflow the model's arithmetic
             self._error("these dimensions give no finite load curve", upload=False)
             return
+        except Exception as e:  # a bug: said in the page (never a stale table), logged
+            log.exception("flange: the static model failed")
+            self._error(f"the load curve could not be computed: {type(e).__name__}: {e}",
+                        upload=False)
+            return
         self.source_label = "static model"
-        self._show(d, f, f"static model: tension F/δ0 = {k0:.4g} N/m at small load, "
-                         f"{kt:.4g} N/m at {self.F_max:g} N; compression (springs in series) "
-                         f"{kc:.4g} N/m", fit_laws(d, f))
+        self._shown(d, f, f"static model: tension F/δ0 = {k0:.4g} N/m at small load, "
+                          f"{kt:.4g} N/m at {self.F_max:g} N; compression (springs in "
+                          f"series) {kc:.4g} N/m", lambda: fit_laws(d, f), upload=False)
 
     def _uploaded(self, name, data):
         # read and fitted on the solve threads: a large file holds up no page
@@ -132,12 +138,28 @@ class FlangeView(pn.viewable.Viewer):
         except ValueError as e:
             self._error(str(e))
             return
-        except Exception as e:  # a bug, not the file: its type in the log, never the data
-            log.error("load curve upload: %s", type(e).__name__)
+        except Exception as e:  # a bug, not the file
+            private_exception("load curve upload failed", e)
             self._error(f"the file could not be read ({type(e).__name__})")
             return
         self.source_label = f"uploaded {name}"
-        self._show(d, f, f"{self.source_label}: {d.size} points", fits)
+        self._shown(d, f, f"{self.source_label}: {d.size} points", lambda: fits)
+
+    def _shown(self, d, f, header, fits, upload=True):
+        """`_show` of ``fits()``, or the failure in the info line (never the last
+        curve's table under a new curve) and the log."""
+        try:
+            self._show(d, f, header, fits())
+        except Exception as e:
+            self.fits = {}  # nothing half-made to simulate with
+            if upload:  # of the file: never its message, which may quote its data
+                private_exception("flange: the uploaded curve could not be drawn", e)
+                self._error(f"the curve could not be fitted or drawn ({type(e).__name__})")
+            else:
+                log.exception("flange: the load curve could not be drawn")
+                self._error(f"the load curve could not be fitted or drawn: "
+                            f"{type(e).__name__}: {e}",
+                            upload=False)
 
     def _error(self, message: str, upload: bool = True):
         what = "upload: " if upload else ""
@@ -190,6 +212,13 @@ class FlangeView(pn.viewable.Viewer):
 
     def __panel__(self):
         return self._layout
+
+
+def private_exception(what: str, e: Exception) -> None:
+    """Log ``e`` as `log.exception` would, but without its message (an uploaded file's
+    error may quote the file's data): its type and traceback."""
+    log.error("%s: %s\n%s", what, type(e).__name__,
+              "".join(traceback.format_tb(e.__traceback__)).rstrip())
 
 
 def fit_laws(d, f) -> dict:

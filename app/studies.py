@@ -10,13 +10,17 @@ workers it asks for (capped at that size) and the page shows its place in line; 
 session runs one study at a time; a study whose estimated work is over
 `STUDY_SECONDS` is refused before it starts, saying what to lower. A study is drawn
 by `app.bifurcation.StudyPlots` (HoloViews, linked selections, the bifurcation
-diagram of the runs' Poincaré sections).
+diagram of the runs' Poincaré sections). A study that fails shows its error in the
+place of its figures (the server's log has the traceback); a diagram that fails
+alone leaves the study drawn and says why it is missing. The CSV download is
+enabled once there is a study to download.
 """
 
 from __future__ import annotations
 
 import io
 import itertools
+import logging
 import os
 import threading
 import time
@@ -33,8 +37,11 @@ from flangedyn.sweep import NUMERIC, Vary, sweep
 
 from .bifurcation import (DERIVED, MAX_RETURNS, RETURNS, case, check_sections, expand, relabel,
                           returns_table, sections)
+from .dynamics_view import DownloadFailed
 from .state import FlangeState
 from .work import on_the_loop
+
+log = logging.getLogger("flangedyn.app")
 
 NONE = "(none)"
 #: the server's study workers, all sessions together: the machine's cores
@@ -195,11 +202,17 @@ class StudyState(param.Parameterized):
                 note = f"No bifurcation diagram: {e}."
             else:
                 t0 = time.perf_counter()
-                secs = sections(cases, self.returns, workers=self.workers, progress=step(n),
-                                cancel=cancel)
-                returns = returns_table(table.column(names[0]).astype(float), secs)
-                note = (f"Bifurcation diagram: {n} runs × {self.returns} returns in "
-                        f"{time.perf_counter() - t0:.1f} s on {self.workers} workers.")
+                try:
+                    secs = sections(cases, self.returns, workers=self.workers,
+                                    progress=step(n), cancel=cancel)
+                    returns = returns_table(table.column(names[0]).astype(float), secs)
+                except Exception as e:  # the diagram's failure, not the study's
+                    log.exception("study: the bifurcation diagram failed")
+                    returns = None
+                    note = f"No bifurcation diagram: it failed: {type(e).__name__}: {e}."
+                else:
+                    note = (f"Bifurcation diagram: {n} runs × {self.returns} returns in "
+                            f"{time.perf_counter() - t0:.1f} s on {self.workers} workers.")
         self.param.update(returns_data=returns, note=note)
         self.table = table
         return table
@@ -274,6 +287,7 @@ class StudiesView(pn.viewable.Viewer):
         self.download = pn.widgets.FileDownload(callback=self._csv, filename="flangedyn-study.csv",
                                                 label="Download study (CSV)",
                                                 css_classes=["fd-study-download"])
+        self._downloadable()
         self.run_btn.on_click(lambda e: self._start())
         self.cancel_btn.on_click(lambda e: self._cancel.set())
         self.plots = None  # app.bifurcation.StudyPlots, made with the first study
@@ -311,6 +325,10 @@ class StudiesView(pn.viewable.Viewer):
         except ValueError as e:
             self.info.object = f"**{e}**"
             return
+        except Exception as e:  # a bug, not a refusal: said here, the traceback logged
+            log.exception("study: could not start")
+            self.info.object = f"**study failed:** {type(e).__name__}: {e}"
+            return
         self._running = True
         self._cancel.clear()
         self.run_btn.disabled, self.cancel_btn.disabled = True, False
@@ -345,9 +363,10 @@ class StudiesView(pn.viewable.Viewer):
             except Cancelled:
                 self._later(lambda: setattr(self.info, "object",
                                             "cancelled before it started"))
-            except Exception as e:  # a message in the page, never a traceback
+            except Exception as e:  # a message in the page; the traceback in the log
+                log.exception("study failed")
                 msg = f"study failed: {type(e).__name__}: {e}"
-                self._later(lambda: setattr(self.info, "object", msg))
+                self._later(lambda: self._failed(msg, forget=True))
             finally:
                 self._later(self._done)
 
@@ -363,8 +382,28 @@ class StudiesView(pn.viewable.Viewer):
         self._running = False
         self.run_btn.disabled, self.cancel_btn.disabled = False, True
         self.progress.visible = False
+        self._downloadable()
+
+    def _failed(self, message: str, forget: bool = False):
+        """``message`` in the info line and in the place of the figures (the last
+        study's, which no longer stand for what was asked); ``forget``: its table too
+        (the study did not finish: nothing to load or download)."""
+        if forget:
+            self.study.param.update(table=None, returns_data=None, note="")
+        self.info.object = f"**{message}**"
+        self._plots.objects = [pn.pane.Markdown(f"**{message}**",
+                                                css_classes=["fd-study-error"])]
+        self._downloadable()
 
     def _show(self, table):
+        """Draw ``table``, or say in the figures' place why it cannot be."""
+        try:
+            self._draw(table)
+        except Exception as e:
+            log.exception("study: the figures could not be drawn")
+            self._failed(f"the study's figures could not be drawn: {type(e).__name__}: {e}")
+
+    def _draw(self, table):
         names = table.varied
         how = SHOWN[self.study.metric]
         cancelled = sum(r["status"] == "cancelled" for r in table.rows)
@@ -386,10 +425,10 @@ class StudiesView(pn.viewable.Viewer):
         if self.plots is None:
             from .bifurcation import StudyPlots
             self.plots = StudyPlots(load=self._load_run)
-            self._plots.objects = [self.plots.layout]
         returns = self.study.returns_data if table is self.study.table else None
         self.plots.show(table, self.study.metric, how.categorical, how.label, returns, fit,
                         metric_view=how.one is not None)
+        self._plots.objects = [self.plots.layout]  # (in place of an error shown before)
 
     def _load_run(self, i: int):
         """Load run ``i`` of the last study into the current case."""
@@ -398,10 +437,31 @@ class StudiesView(pn.viewable.Viewer):
             return
         self.state.param.update(**case(table, i))
 
+    def _downloadable(self):
+        """The CSV download enabled while there is a study; else disabled, saying so."""
+        none = self.study.table is None
+        self.download.param.update(
+            disabled=none, label="Download study (CSV" + (", no study yet)" if none else ")"))
+
     def _csv(self):
-        buf = io.StringIO()
-        if self.study.table is not None:
-            self.study.table.to_csv(buf)
+        """The last study's table as CSV, or `DownloadFailed` (Panel then sends
+        nothing; never an empty file) with the reason in the info line."""
+        table = self.study.table
+        try:
+            if table is None:  # (the button is disabled meanwhile)
+                raise DownloadFailed("nothing to download: no study yet")
+            buf = io.StringIO()
+            table.to_csv(buf)
+            if not buf.tell():
+                raise RuntimeError("the table wrote no CSV")
+        except DownloadFailed as e:
+            self.info.object = f"**no download:** {e}"
+            raise
+        except Exception as e:
+            log.exception("study: the CSV download failed")
+            msg = f"the CSV download failed: {type(e).__name__}: {e}"
+            self.info.object = f"**no download:** {msg}"
+            raise DownloadFailed(msg) from None
         buf.seek(0)
         return buf
 

@@ -315,6 +315,74 @@ def test_a_study_over_its_budget_is_refused_and_one_runs_per_session():
     assert view.study.param.workers.bounds[1] <= (__import__("os").cpu_count() or 1)
 
 
+def _study(view, **fields):
+    """Run a small study of ``view`` (workers=1) and wait for it to end."""
+    import time
+    view.study.param.update(**{"p1": "L", "start1": 0.5, "stop1": 2.0, "count1": 3,
+                               "workers": 1, "returns": 20, **fields})
+    view._start()
+    end = time.monotonic() + 120
+    while view._running and time.monotonic() < end:
+        time.sleep(0.05)
+    assert not view._running
+
+
+def _broken(message):
+    def broken(*a, **k):
+        raise RuntimeError(message)
+    return broken
+
+
+def test_a_failed_study_shows_its_error_in_the_place_of_its_figures(monkeypatch, caplog):
+    from flangedyn_app import studies
+    st = FlangeState()
+    view = studies.StudiesView(state=st)
+    # no study yet: nothing to download (never an empty file)
+    assert view.download.disabled and view.download.label == "Download study (CSV, no study yet)"
+    with pytest.raises(studies.DownloadFailed):  # a click all the same: Panel sends nothing
+        view.download._clicks += 1
+    assert view.download.data is None
+    _study(view)
+    assert view.study.table is not None and view._plots.objects == [view.plots.layout]
+    assert not view.download.disabled and view.download.label == "Download study (CSV)"
+    view.download._clicks += 1
+    assert view.download.data.startswith("data:text/plain") and view.download._transfers == 1
+    # the next study fails: its error in the place of the last one's figures, logged
+    monkeypatch.setattr(studies, "sweep", _broken("the pool broke"))
+    with caplog.at_level("ERROR", logger="flangedyn.app"):
+        _study(view)
+    msg = "study failed: RuntimeError: the pool broke"
+    assert msg in view.info.object
+    (shown,) = view._plots.objects
+    assert msg in shown.object and "fd-study-error" in shown.css_classes
+    assert any("study failed" in r.getMessage() and r.exc_info for r in caplog.records)
+    assert view.study.table is None and view.download.disabled
+    assert not view.run_btn.disabled and not view.progress.visible
+
+
+def test_a_study_whose_figures_or_diagram_fail_says_which(monkeypatch, caplog):
+    from flangedyn_app import bifurcation, studies
+    view = studies.StudiesView(state=FlangeState())
+    # the diagram fails alone: the study is drawn, and says why it has no diagram
+    monkeypatch.setattr(studies, "sections", _broken("no returns"))
+    with caplog.at_level("ERROR", logger="flangedyn.app"):
+        _study(view)
+    assert "No bifurcation diagram: it failed: RuntimeError: no returns" in view.info.object
+    assert view.study.returns_data is None and "3 runs, 0 not ok" in view.info.object
+    assert "curves" in view.plots.views and "bifurcation" not in view.plots.views
+    assert view._plots.objects == [view.plots.layout] and not view.download.disabled
+    assert any("bifurcation" in r.getMessage() and r.exc_info for r in caplog.records)
+    # the figures cannot be drawn: the error in their place (not the last ones)
+    monkeypatch.undo()
+    monkeypatch.setattr(bifurcation.StudyPlots, "show", _broken("cannot draw"))
+    _study(view)
+    (shown,) = view._plots.objects
+    assert "figures could not be drawn: RuntimeError: cannot draw" in shown.object
+    assert "cannot draw" in view.info.object
+    # (the table itself is there: it downloads)
+    assert view.study.table is not None and not view.download.disabled
+
+
 def test_uploads_over_the_limit_are_dropped_and_never_kept():
     from types import SimpleNamespace
 

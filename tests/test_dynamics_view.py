@@ -17,6 +17,8 @@ from flangedyn.params import build
 from flangedyn.presets import PRESETS
 from flangedyn.sweep import Vary, sweep
 
+import holoviews as hv
+
 from flangedyn_app import bifurcation as bif
 from flangedyn_app import dynamics_view as dv
 from flangedyn_app.state import FlangeState
@@ -278,3 +280,150 @@ def test_a_large_map_is_one_image_of_the_table_and_still_loads_a_cell(monkeypatc
     plots.show(table, "zones_visited", True, "zones", None)
     plots.taps["map"].event(x=1.0, y=2.0)
     assert loaded == [1 * 6 + 3]  # L = 1.0, θ̇0 = 2.0
+
+
+# ---- failures: each shown where it happened, none an empty file --------------------
+
+def _run(view, seconds=120.0):
+    """Show the tab and wait for its run to end."""
+    view.active = True
+    _wait(lambda: not view.progress.visible, seconds)
+
+
+def _logged(caplog, needle):
+    """The log records with ``needle`` in their message and a traceback."""
+    return [r for r in caplog.records if needle in r.getMessage() and r.exc_info]
+
+
+NO_MATPLOTLIB = r"""
+import json, sys, time
+sys.modules["matplotlib"] = None  # import matplotlib fails, so holoviews.plotting.mpl does
+from flangedyn_app import dynamics_view as dv
+from flangedyn_app.state import FlangeState
+view = dv.DynamicsView(state=FlangeState(preset="fig22"), t_section=2.0)
+view.active = True
+end = time.monotonic() + 120
+while view.progress.visible and time.monotonic() < end:
+    time.sleep(0.05)
+out = {"data": {k: v is not None for k, v in view.data.items()}, "panes": sorted(view.panes),
+       "notes": {k: n.object for k, n in view.notes.items()}, "status": view.status.object,
+       "disabled": view.download.disabled}
+try:
+    view._export()
+except Exception as e:
+    out["export"] = [type(e).__name__, str(e)]
+out["export_note"] = view.export_note.object
+try:  # the button's click, as Panel handles it
+    view.download._clicks += 1
+except Exception as e:
+    out["click"] = type(e).__name__
+out["sent"] = view.download.data
+out["after"] = [view.download.disabled, view.download.label]
+import holoviews as hv
+out["backend"] = hv.Store.current_backend
+print(json.dumps(out))
+"""
+
+
+def test_without_matplotlib_the_views_are_drawn_and_an_export_says_what_to_install():
+    import json
+    import subprocess
+    import sys
+    proc = subprocess.run([sys.executable, "-c", NO_MATPLOTLIB], capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = json.loads(proc.stdout.strip().splitlines()[-1])
+    # the live views (bokeh) need no matplotlib
+    assert out["data"] == dict.fromkeys(dv.VIEWS, True), out
+    assert out["panes"] == sorted(dv.VIEWS) and out["status"] == ""
+    assert "returns over 2 s" in out["notes"]["section"]
+    assert out["disabled"] is False and out["backend"] == "bokeh"
+    # the export says what to install, in the page; Panel sends nothing
+    assert out["export"] == ["DownloadFailed", dv.NEEDS_MATPLOTLIB]
+    assert dv.NEEDS_MATPLOTLIB in out["export_note"]
+    assert out["click"] == "DownloadFailed" and out["sent"] is None
+    # no use trying again: the button says why it is disabled
+    assert out["after"] == [True, "Download view (needs matplotlib)"]
+
+
+def test_a_failing_view_says_so_in_its_place_and_the_others_are_computed(monkeypatch,
+                                                                         caplog):
+    def broken(*a, **k):
+        raise RuntimeError("no exponent today")
+    monkeypatch.setattr(dv, "lyapunov", broken)
+    view = dv.DynamicsView(state=FlangeState(preset="fig22"), t_section=2.0)
+    with caplog.at_level("ERROR", logger="flangedyn.app"):
+        _run(view)
+    note = view.notes["lyapunov"].object
+    assert "lyapunov failed" in note and "RuntimeError: no exponent today" in note
+    assert view.data["lyapunov"] is None
+    for k in ("spectrum", "section", "backbone"):  # computed all the same, after it too
+        assert view.data[k] is not None and "failed" not in view.notes[k].object, k
+    assert "impacts" in view.notes["backbone"].object
+    assert view.status.object == ""  # the tab itself did not fail
+    assert _logged(caplog, "lyapunov")  # with its traceback
+    # its download is disabled, saying why; another view's is enabled
+    view.w_kind.value = "lyapunov"
+    assert view.download.disabled and view.download.label == "Download view (failed)"
+    view.w_kind.value = "backbone"
+    assert not view.download.disabled and view.download.label == "Download view"
+
+
+@pytest.mark.parametrize("where", ["holoviews", "live_section"])
+def test_a_failure_before_the_views_stays_in_the_status_line(where, monkeypatch, caplog):
+    """The plotting library cannot be imported, or the views cannot be made: the error
+    is in the tab's status line after the run has ended (not cleared by `_finish`)."""
+    def broken(*a, **k):
+        raise ModuleNotFoundError("No module named 'datashader'")
+    monkeypatch.setattr(dv, where, broken)
+    view = dv.DynamicsView(state=FlangeState(preset="fig22"), t_section=2.0)
+    with caplog.at_level("ERROR", logger="flangedyn.app"):
+        _run(view)
+    assert not view.progress.visible
+    status = view.status.object
+    assert "Dynamics failed" in status, status
+    assert "ModuleNotFoundError: No module named 'datashader'" in status
+    assert view.panes == {} and view.pipes == {}
+    assert _logged(caplog, "dynamics")
+    # shown again, the tab tries again (and, the library back, draws)
+    monkeypatch.undo()
+    view.active = False
+    _run(view)
+    assert sorted(view.panes) == sorted(dv.VIEWS) and view.status.object == ""
+
+
+def test_a_download_is_the_file_or_a_message_never_an_empty_file(case, monkeypatch, caplog):
+    system, initial = case
+    view = dv.DynamicsView(state=FlangeState(preset="fig22"))
+    # nothing computed: the button is disabled, saying why, and sends nothing
+    assert view.download.disabled
+    assert view.download.label == "Download view (not computed yet)"
+    with pytest.raises(dv.DownloadFailed, match="nothing to download"):
+        view._export()
+    assert "nothing to download" in view.export_note.object
+    with pytest.raises(dv.DownloadFailed):  # a click all the same, as Panel handles it
+        view.download._clicks += 1
+    assert view.download.data is None and view.download._transfers == 0
+    # the spectrum computed: its download is enabled
+    spec = spectrum(fd.simulate(system, initial, t_end=0.5, n_points=1001))
+    view._apply(view._token, "spectrum", (spec, system.L), 0.0)
+    view.w_kind.value = "spectrum"
+    assert not view.download.disabled and view.download.label == "Download view"
+    assert view.export_note.object == ""  # a new choice: the last message goes
+    # an export that fails: its error in the page, the traceback in the log, no file
+    real = dv.export
+
+    def broken(*a, **k):
+        raise RuntimeError("the renderer broke")
+    monkeypatch.setattr(dv, "export", broken)
+    with caplog.at_level("ERROR", logger="flangedyn.app"):
+        with pytest.raises(dv.DownloadFailed):
+            view.download._clicks += 1
+    assert "spectrum export failed: RuntimeError: the renderer broke" in \
+        view.export_note.object
+    assert view.download.data is None and _logged(caplog, "export")
+    # one that works: the file, and the message gone
+    monkeypatch.setattr(dv, "export", real)
+    view.download._clicks += 1
+    assert view.download.data.startswith("data:image/png;base64,")
+    assert view.download._transfers == 1 and view.export_note.object == ""

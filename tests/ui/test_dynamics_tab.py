@@ -149,6 +149,17 @@ def test_a_computation_over_the_page_budget_is_refused_with_a_message(page, serv
     box.press("Enter")
     expect(page.locator(".fd-dyn-section-note")).to_contain_text("not computed", timeout=30000)
     expect(page.locator(".fd-dyn-section-note")).to_contain_text("limit of 2 s")
+    # nothing to download for it: the button is disabled and says why (never an
+    # empty file); the spectrum, computed, still downloads
+    button = page.locator(".fd-dyn-download button")
+    expect(button).to_be_disabled()
+    expect(button).to_contain_text("Download view (not computed)")
+    page.locator(".fd-dyn-export-kind select").select_option("spectrum")
+    expect(button).to_be_enabled()
+    expect(button).to_have_text("Download view")
+    with page.expect_download() as dl:
+        button.click()
+    assert open(dl.value.path(), "rb").read(8) == b"\x89PNG\r\n\x1a\n"
 
 
 def _run_study(page, server, returns=100, **fields):
