@@ -350,6 +350,8 @@ DASHBOARD = HERE / "dashboard.py"
 SPARE_QUIET_S = 30.0
 #: each application context's spare: (document, stand-in session context, its build)
 SPARES: dict = {}
+#: pages whose build was dropped because their client had gone before it started
+DROPPED = {"pages": 0}
 def local_dist_url(doc) -> str:
     """The address of Panel's own static files as ``doc``'s page sees it."""
     from panel.io.resources import LOCAL_DIST
@@ -407,7 +409,7 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
     if getattr(Application, "_flangedyn_beside_the_loop", False):
         return
     bokeh.io.doc._PATCHED_CURDOCS = _CurdocStacks(bokeh.io.doc._PATCHED_CURDOCS)
-    builder = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flangedyn-session")
+    builder = FairBuilder()
     puller = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flangedyn-pull")
     created, initialize = Application.on_session_created, Application.initialize_document
     built = weakref.WeakSet()
@@ -415,12 +417,16 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
     offered = []   # the spare that Bokeh's next Document() call returns
     count = itertools.count(1)
     busy = {"last": 0.0}  # when a session was last made or a page last sent [monotonic s]
+    dropped = DROPPED
 
     def build(app, doc):
         # the thread is reused: the document is its current one for this build only.
         # Frozen: Bokeh walks the document's whole model graph again at every root
         # added and at every model that gains references (the template adds seven
         # roots, Panel's design hooks restyle each model); once, at the end, is enough
+        if client_gone(request_of(doc)):  # asked for, then abandoned: not built
+            dropped["pages"] += 1
+            return
         with set_curdoc(doc), doc.models.freeze():
             initialize(app, doc)
 
@@ -436,8 +442,8 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
                                                 app_context.server_context, doc)
         stand_in._request = contexts._RequestProxy(None, arguments={}, cookies={}, headers={})
         doc._session_context = weakref.ref(stand_in)
-        future = asyncio.get_running_loop().run_in_executor(
-            builder, contextvars.Context().run, build, app_context.application, doc)
+        future = asyncio.wrap_future(builder.submit(
+            "", contextvars.Context().run, build, app_context.application, doc))
         future.add_done_callback(lambda f: f.cancelled() or f.exception())  # seen when taken
         SPARES[app_context] = (doc, stand_in, future)
 
@@ -505,8 +511,10 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
         doc = session_context._document
         spare = taken.pop(doc, None)
         if spare is None:
-            await asyncio.get_running_loop().run_in_executor(
-                builder, contextvars.Context().run, build, self, doc)
+            request = request_of(doc)
+            await asyncio.wrap_future(builder.submit(
+                getattr(request, "remote_ip", None) or "", contextvars.Context().run,
+                build, self, doc))
         else:
             await spare  # built, or being built: a failure is raised (and logged) here
         built.add(doc)
@@ -545,6 +553,90 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
     Application.initialize_document = initialize_document
     ServerSession._handle_pull = _handle_pull
     Application._flangedyn_beside_the_loop = True
+
+
+class FairBuilder:
+    """One thread that builds pages one at a time, taking the addresses in turn: the
+    next build is the oldest one of the address after the last one served. A
+    visitor whose address asked for one page waits for at most one build of every
+    other address, however many pages one address asks for (100 page requests from
+    one client kept a real visitor behind 60 of them waiting 48 s). A class behind
+    one NAT is one address: it is served as before, one page after the other."""
+
+    def __init__(self, name: str = "flangedyn-session"):
+        import collections
+
+        self._queues = collections.OrderedDict()  # address -> deque of (fn, future)
+        self._ready = threading.Condition()
+        self._thread = threading.Thread(target=self._work, name=name, daemon=True)
+        self._thread.start()
+
+    def submit(self, address: str, fn, *args):
+        """``fn(*args)`` on the builder's thread, in turn; a concurrent Future."""
+        import collections
+        from concurrent.futures import Future
+
+        future = Future()
+        with self._ready:
+            self._queues.setdefault(address, collections.deque()).append((fn, args, future))
+            self._ready.notify()
+        return future
+
+    def pending(self) -> dict:
+        with self._ready:
+            return {a: len(q) for a, q in self._queues.items()}
+
+    def _next(self):
+        with self._ready:
+            while not self._queues:
+                self._ready.wait()
+            address, queue = next(iter(self._queues.items()))
+            item = queue.popleft()
+            del self._queues[address]
+            if queue:  # the address goes to the end of the turn
+                self._queues[address] = queue
+            return item
+
+    def _work(self):
+        while True:
+            fn, args, future = self._next()
+            if not future.set_running_or_notify_cancel():
+                continue
+            try:
+                future.set_result(fn(*args))
+            except BaseException as e:  # handed to whoever awaits the page
+                future.set_exception(e)
+
+
+def request_of(doc):
+    """The tornado request that asked for ``doc``'s page, or None (a spare's)."""
+    ctx = doc.session_context
+    proxy = getattr(ctx, "request", None) if ctx is not None else None
+    return getattr(proxy, "_request", None)
+
+
+def client_gone(request) -> bool:
+    """The client of ``request`` closed its connection (a page nobody will see).
+
+    Tornado reads nothing more of a connection while its request is handled, so it
+    would learn of the close only when it writes the page: the socket is asked
+    (a peek: nothing is consumed, and an end of file means the client is gone)."""
+    import socket
+
+    stream = getattr(getattr(request, "connection", None), "stream", None)
+    if stream is None:
+        return False
+    if stream.closed():
+        return True
+    sock = getattr(stream, "socket", None)
+    if sock is None:
+        return True
+    try:
+        return sock.recv(1, socket.MSG_PEEK | socket.MSG_DONTWAIT) == b""
+    except (BlockingIOError, InterruptedError):
+        return False
+    except OSError:
+        return True
 
 
 #: jemalloc: purge freed pages after 1 s, in its own thread (no request waits for it)

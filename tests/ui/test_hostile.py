@@ -184,3 +184,26 @@ def test_a_message_promising_a_million_buffers_is_refused_at_its_first(target):
     closed, sent, grew = run(attack())
     assert closed
     assert grew < 60, (sent, grew)
+
+
+def test_pages_asked_for_and_abandoned_are_not_built_and_keep_no_one_waiting(target):
+    """60 page requests whose client goes at once, then a real visitor. Before: the
+    server built every abandoned page (94.6 s of CPU for 100) and the visitor behind
+    60 of them waited 48 s for a page that takes 0.2 s."""
+    import socket
+    import urllib.parse
+    import urllib.request
+
+    u = urllib.parse.urlsplit(target["url"])
+    cpu0 = sum(target["ps"].cpu_times()[:2])
+    for _ in range(60):
+        s = socket.create_connection((u.hostname, u.port))
+        s.sendall(f"GET {u.path} HTTP/1.1\r\nHost: {u.netloc}\r\n\r\n".encode())
+        s.close()
+    t0 = time.monotonic()
+    page = urllib.request.urlopen(target["url"], timeout=120).read().decode()
+    waited = time.monotonic() - t0
+    assert '"token"' in page
+    cpu = sum(target["ps"].cpu_times()[:2]) - cpu0
+    assert waited < 10, waited
+    assert cpu < 20, cpu
