@@ -523,10 +523,30 @@ class FlangeApp(pn.viewable.Viewer):
         return tpl
 
 
+#: what the page shows, at once, when its connection to the server is lost (the
+#: server stopped, a proxy's backend died): a reload reaches a living server, and the
+#: controls' values are in the address (`location.sync`), so it comes back as it was
+CONNECTION_LOST_JS = """
+if (document.querySelector('.fd-lost')) { return; }
+const el = document.createElement('div');
+el.className = 'fd-lost';
+el.setAttribute('role', 'alert');
+el.innerHTML = '<b>The connection to the server was lost.</b> Nothing you change is ' +
+  'computed until the page is reloaded; your values are kept in its address. ';
+const button = document.createElement('button');
+button.className = 'fd-lost-reload';
+button.textContent = 'Reload';
+button.addEventListener('click', () => window.location.reload());
+el.appendChild(button);
+document.body.appendChild(el);
+"""
+
+
 def serve_app():
     if pn.state.curdoc is not None:
         local_stylesheets(pn.state.curdoc)  # before any model is made: offline styles
         mend_the_server()  # before the page's websocket opens
+        pn.state.curdoc.js_on_event("connection_lost", CustomJS(code=CONNECTION_LOST_JS))
     pn.state.on_session_destroyed(free_session_memory)
     st = FlangeState()
     app = FlangeApp(state=st)

@@ -55,6 +55,8 @@ HERE = pathlib.Path(__file__).resolve().parent
 #: the largest websocket message the server takes (Bokeh's default is 20 MB): an
 #: upload chunk (1 MB, app/upload.py) with room to spare
 MAX_MESSAGE_BYTES = 4 * 1024 * 1024
+#: the interval of the server's websocket pings [ms]
+KEEP_ALIVE_MS = 5000
 #: the packages whose versions the server is tested with (pyproject.toml's ``app``
 #: extra gives the ranges: `check_versions` reads them from the installed metadata)
 TESTED = ("panel", "bokeh", "param", "holoviews")
@@ -134,6 +136,11 @@ def command(argv=None, environ=None) -> list[str]:
            # session made at its websocket's connection instead, built a second time)
            "--check-unused-sessions", "1000", "--unused-session-lifetime", "5000",
            "--websocket-max-message-size", str(MAX_MESSAGE_BYTES),
+           # a ping to every page every KEEP_ALIVE_MS: a proxy in front (nginx's
+           # proxy_read_timeout, scripts/nginx.conf.template) then closes the
+           # websockets of a server that stopped answering within seconds, and their
+           # pages say the connection was lost (Bokeh's default: 37 s)
+           "--keep-alive", str(KEEP_ALIVE_MS),
            "--setup", str(HERE / "warm.py")]
     cmd += [f"--allow-websocket-origin={o}" for o in args.origins]
     return cmd
