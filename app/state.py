@@ -109,7 +109,27 @@ def clean(x: float) -> float:
     return float(f"{x:.12g}") if math.isfinite(x) else x
 
 
-class Rounded(param.Number):
+class _KeepsWhenEmptied:
+    """A number control that an emptied field (its text deleted: the browser sends
+    None) leaves as it was: the owner says so (``_emptied``), and the fields show the
+    value again. None never reaches a watcher (a slider cannot show it)."""
+
+    def __set__(self, obj, val):
+        if val is None and isinstance(obj, param.Parameterized):
+            obj._emptied(self.name)
+            return
+        super().__set__(obj, val)
+
+
+class Number(_KeepsWhenEmptied, param.Number):
+    pass
+
+
+class Integer(_KeepsWhenEmptied, param.Integer):
+    pass
+
+
+class Rounded(Number):
     """A Number stored `clean`: what a slider sends (1 + 20 × 0.01 is
     1.2000000000000002 in floating point) is kept, shown and put in the URL as 1.2.
     Rounded when set, before any watcher sees it: every field and the URL agree."""
@@ -134,9 +154,9 @@ class FlangeState(param.Parameterized):
                             doc="An article parameter set; sets every control at once.")
     model = param.Selector(default="bilinear", objects=list(fd.SPRING_MODELS),
                            doc="The spring law (from the library's registry).")
-    a = param.Number(default=_DEFAULT_COEFFS["bilinear"]["a"], doc="Coefficient a [SI].")
-    b = param.Number(default=_DEFAULT_COEFFS["bilinear"]["b"], doc="Coefficient b [SI].")
-    c = param.Number(default=_DEFAULT_COEFFS["cubic"]["c"], doc="Coefficient c [N/m] (cubic).")
+    a = Number(default=_DEFAULT_COEFFS["bilinear"]["a"], doc="Coefficient a [SI].")
+    b = Number(default=_DEFAULT_COEFFS["bilinear"]["b"], doc="Coefficient b [SI].")
+    c = Number(default=_DEFAULT_COEFFS["cubic"]["c"], doc="Coefficient c [N/m] (cubic).")
     formulation = param.Selector(default="paper", objects=list(fd.FORMULATIONS))
     # the sliders' values (Rounded: no float noise from a slider's steps)
     m = Rounded(default=1000.0, softbounds=(100.0, 5000.0), doc="Mass [kg].")
@@ -144,15 +164,15 @@ class FlangeState(param.Parameterized):
     L = Rounded(default=1.0, softbounds=(0.1, 5.0), doc="Spring distance [m].")
     theta_dot0 = Rounded(default=1.0, softbounds=(0.0, 10.0),
                          doc="Transverse impact θ̇0 [rad/s].")
-    u0 = param.Number(default=0.0, doc="Initial axial displacement [m].")
-    theta0 = param.Number(default=0.0, doc="Initial rotation [rad].")
-    u_dot0 = param.Number(default=0.0, doc="Initial axial velocity [m/s].")
+    u0 = Number(default=0.0, doc="Initial axial displacement [m].")
+    theta0 = Number(default=0.0, doc="Initial rotation [rad].")
+    u_dot0 = Number(default=0.0, doc="Initial axial velocity [m/s].")
     spring1_only = param.Boolean(default=False,
                                  doc="Start with only spring 1 moving: δ̇1(0) given, δ̇2(0) = 0.")
-    delta_dot1_0 = param.Number(default=1.0, doc="δ̇1(0) [m/s] when only spring 1 moves.")
-    damping = param.Number(default=0.0, doc="Viscous damper in parallel with each spring [N·s/m].")
-    t_end = param.Number(default=1.0, softbounds=(0.05, 10.0), doc="Duration [s].")
-    n_points = param.Integer(default=2001, doc="Output points.")
+    delta_dot1_0 = Number(default=1.0, doc="δ̇1(0) [m/s] when only spring 1 moves.")
+    damping = Number(default=0.0, doc="Viscous damper in parallel with each spring [N·s/m].")
+    t_end = Number(default=1.0, softbounds=(0.05, 10.0), doc="Duration [s].")
+    n_points = Integer(default=2001, doc="Output points.")
 
     # outputs (not controls)
     result = param.Parameter(default=None, precedence=-1)
@@ -361,8 +381,20 @@ class FlangeState(param.Parameterized):
         if not self._applying and self.preset != CUSTOM:
             self.apply_preset(self.preset)
 
+    def _emptied(self, name: str) -> None:
+        """``name``'s field was emptied: it keeps its value, and the page says so."""
+        value = getattr(self, name)
+        self.param.update(message=f"the {name} field was emptied: {name} keeps its value "
+                                  f"{value:g} (type a number to change it)",
+                          message_kind="warning")
+        self.param.trigger(name)  # the fields show the value again
+
     def _on_controls(self, *events):
-        if self._applying:
+        # a value shown again (`_emptied`'s trigger; inside Panel's batch of a widget's
+        # change it comes as a change to the same value)
+        events = [e for e in events if e.type != "triggered" and e.old is not e.new
+                  and e.old != e.new]
+        if self._applying or not events:
             return
         names = {e.name for e in events}
         self._applying = True

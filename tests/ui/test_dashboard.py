@@ -236,6 +236,29 @@ def test_bad_value_shows_a_message_and_the_page_stays_usable(page, server, conso
     assert our_tracebacks(log) == []
 
 
+def test_an_emptied_field_keeps_its_value_and_says_why(page, server, console_errors):
+    """Deleting the text of the J field used to log a traceback (a None for a
+    number) and leave the old value without a word."""
+    open_app(page, server["url"])
+    log_from = server["log"].stat().st_size
+    g = generation(page)
+    set_entry(page, ".fd-J-entry", "")
+    msg = page.locator(".fd-message")
+    expect(msg).to_contain_text("the J field was emptied: J keeps its value 2500")
+    expect(page.locator(".fd-J-entry input")).to_have_value(re.compile(r"^2,?500(\.0*)?$"))
+    # nothing recomputed, nothing refused: the figures are of the controls
+    assert generation(page) == g
+    wait_settled(page)
+    set_entry(page, ".fd-J-entry", 2000)
+    wait_generation_above(page, g)
+    expect(msg).to_be_hidden()
+    with open(server["log"], errors="replace") as f:
+        f.seek(log_from)
+        logged = f.read()
+    assert "Traceback" not in logged and "Callback failed" not in logged, logged[-2000:]
+    assert console_errors == []
+
+
 def test_downloaded_csv_equals_the_library_result(page, server, tmp_path):
     open_app(page, server["url"], "?preset=fig17")
     g = generation(page)
