@@ -19,6 +19,7 @@ Studies tab never pays for it).
 from __future__ import annotations
 
 import math
+import multiprocessing
 import os
 import threading
 from collections.abc import Callable, Sequence
@@ -253,7 +254,11 @@ def sections(cases: Sequence[dict], n_returns: int = RETURNS, *, workers: int = 
                 break
             record(idx, _sections_chunk([cases[i] for i in idx], n_returns))
         return out
+    # from a fork server, not forked from the server: a forked worker would inherit
+    # its listening socket (and keep the port after a killed server) and fork a
+    # multi-threaded process
     with ProcessPoolExecutor(max_workers=min(workers, os.cpu_count() or workers),
+                             mp_context=multiprocessing.get_context("forkserver"),
                              initializer=_warm, initargs=(nice,)) as ex:
         pending = {ex.submit(_sections_chunk, [cases[i] for i in idx], n_returns): idx
                    for idx in chunks}

@@ -35,6 +35,7 @@ from flangedyn.params import build
 from flangedyn.simulate import estimate_cost
 from flangedyn.sweep import NUMERIC, Vary, sweep
 
+from . import shutdown
 from .bifurcation import (DERIVED, MAX_RETURNS, RETURNS, case, check_sections, expand, relabel,
                           returns_table, sections)
 from .dynamics_view import DownloadFailed
@@ -263,6 +264,7 @@ class StudiesView(pn.viewable.Viewer):
         self.study = StudyState()
         self._doc = pn.state.curdoc
         self._cancel = threading.Event()
+        shutdown.CANCELS.add(self._cancel)  # the server stops: the study too
         self._running = False  # one study per session (this view is the session's)
         if self._doc is not None and self._doc.session_context is not None:
             # a closed page's study gives its workers back to the others' at once

@@ -78,6 +78,19 @@ if __name__ in ("__main__", "panel_setup_module"):
     build_sessions_beside_the_loop(ahead=DASHBOARD)  # the page this server serves
     from flangedyn_app.mends import install_all
     print("mends installed:", ", ".join(install_all()), file=sys.stderr, flush=True)
+    # the study workers' fork server, started beside the warm-up (app/worker.py)
+    import multiprocessing
+    import multiprocessing.forkserver
+    import threading
+
+    multiprocessing.set_forkserver_preload(["flangedyn_app.worker"])
+    threading.Thread(target=multiprocessing.forkserver.ensure_running, daemon=True,
+                     name="flangedyn-forkserver").start()
+    # SIGTERM cancels the studies and ends their workers first (app/shutdown.py)
+    from tornado.ioloop import IOLoop
+
+    from flangedyn_app import shutdown
+    IOLoop.current().add_callback(shutdown.install)
     # The loop hands the interpreter to the session threads (a page being built, a
     # document being serialised) at each of its reads and writes, and waits for it
     # back up to the switch interval each time (5 ms by default: a request that the
