@@ -24,6 +24,7 @@ why not, never an empty file.
 
 from __future__ import annotations
 
+import asyncio
 import io
 import logging
 import math
@@ -42,7 +43,7 @@ from flangedyn.simulate import estimate_cost
 from flangedyn.system import State
 
 from .plotting import FIRST, MM, SECOND, THIRD, ZONE_COLORS, ticks
-from .state import FlangeState
+from .state import SOLVE_POOL, FlangeState
 from .work import later
 
 log = logging.getLogger("flangedyn.app")
@@ -340,6 +341,10 @@ def spectrum_view(spec, L=1.0, hv=None, backend="bokeh"):
     return _overlay(hv, parts, backend, **opts)
 
 
+#: one export drawn at a time in the server (they run on the solve threads)
+_EXPORT_LOCK = threading.Lock()
+
+
 def export(kind: str, data, fmt: str = "png") -> bytes:
     """One view (``kind`` of `VIEWS`, ``data`` what its builder takes) as PNG or SVG
     bytes, drawn by matplotlib through `hv.save` (no browser); HoloViews' matplotlib
@@ -363,7 +368,8 @@ def export(kind: str, data, fmt: str = "png") -> bytes:
         raise ValueError(f"kind must be one of {', '.join(VIEWS)}, got {kind!r}")
     obj = obj.opts(backend=mpl, fig_inches=(9, 4.5), aspect=2, title=_title(kind, data))
     buf = io.BytesIO()
-    hv.save(obj, buf, fmt=fmt, backend=mpl)
+    with _EXPORT_LOCK:  # matplotlib draws one figure at a time (it is not thread-safe)
+        hv.save(obj, buf, fmt=fmt, backend=mpl)
     out = buf.getvalue()
     if not out:  # never an empty file
         raise RuntimeError(f"hv.save gave no {fmt.upper()} bytes")
@@ -733,16 +739,18 @@ class DynamicsView(pn.viewable.Viewer):
         self.download.param.update(disabled=why is not None,
                                    label="Download view" + (f" ({why})" if why else ""))
 
-    def _export(self):
+    async def _export(self):
         """The chosen view's file, or `DownloadFailed` (Panel then sends nothing) with
-        the reason in `export_note`."""
+        the reason in `export_note`. Drawn on the solve threads, not on the event
+        loop (a first export imports matplotlib: about a second)."""
         kind, fmt = self.w_kind.value, self.w_fmt.value
         data = self._plotted(kind)
         try:
             if data is None:  # (the button is disabled meanwhile)
                 raise DownloadFailed(f"nothing to download: the {kind} has no data "
                                      f"({self.missing[kind] or 'not computed'})")
-            out = io.BytesIO(export(kind, data, fmt))
+            out = io.BytesIO(await asyncio.wrap_future(SOLVE_POOL.submit(export, kind, data,
+                                                                         fmt)))
         except DownloadFailed as e:
             self.export_note.object = f"**no download:** {e}"
             if str(e) == NEEDS_MATPLOTLIB:  # no use trying again: disabled, saying why

@@ -4,6 +4,7 @@ page)."""
 
 from __future__ import annotations
 
+import asyncio
 import time
 
 import numpy as np
@@ -309,12 +310,13 @@ out = {"data": {k: v is not None for k, v in view.data.items()}, "panes": sorted
        "notes": {k: n.object for k, n in view.notes.items()}, "status": view.status.object,
        "disabled": view.download.disabled}
 try:
-    view._export()
+    import asyncio
+    asyncio.run(view._export())
 except Exception as e:
     out["export"] = [type(e).__name__, str(e)]
 out["export_note"] = view.export_note.object
-try:  # the button's click, as Panel handles it
-    view.download._clicks += 1
+try:  # the button's click, as Panel handles an async callback
+    view.download._sync_data(asyncio.run(view.download.callback()))
 except Exception as e:
     out["click"] = type(e).__name__
 out["sent"] = view.download.data
@@ -392,6 +394,12 @@ def test_a_failure_before_the_views_stays_in_the_status_line(where, monkeypatch,
     assert sorted(view.panes) == sorted(dv.VIEWS) and view.status.object == ""
 
 
+def click(download):
+    """A click on ``download`` as Panel handles its async callback (drawn off the
+    event loop): awaited, and its file, if any, handed to the widget."""
+    download._sync_data(asyncio.run(download.callback()))
+
+
 def test_a_download_is_the_file_or_a_message_never_an_empty_file(case, monkeypatch, caplog):
     system, initial = case
     view = dv.DynamicsView(state=FlangeState(preset="fig22"))
@@ -399,10 +407,10 @@ def test_a_download_is_the_file_or_a_message_never_an_empty_file(case, monkeypat
     assert view.download.disabled
     assert view.download.label == "Download view (not computed yet)"
     with pytest.raises(dv.DownloadFailed, match="nothing to download"):
-        view._export()
+        asyncio.run(view._export())
     assert "nothing to download" in view.export_note.object
     with pytest.raises(dv.DownloadFailed):  # a click all the same, as Panel handles it
-        view.download._clicks += 1
+        click(view.download)
     assert view.download.data is None and view.download._transfers == 0
     # the spectrum computed: its download is enabled
     spec = spectrum(fd.simulate(system, initial, t_end=0.5, n_points=1001))
@@ -418,12 +426,12 @@ def test_a_download_is_the_file_or_a_message_never_an_empty_file(case, monkeypat
     monkeypatch.setattr(dv, "export", broken)
     with caplog.at_level("ERROR", logger="flangedyn.app"):
         with pytest.raises(dv.DownloadFailed):
-            view.download._clicks += 1
+            click(view.download)
     assert "spectrum export failed: RuntimeError: the renderer broke" in \
         view.export_note.object
     assert view.download.data is None and _logged(caplog, "export")
     # one that works: the file, and the message gone
     monkeypatch.setattr(dv, "export", real)
-    view.download._clicks += 1
+    click(view.download)
     assert view.download.data.startswith("data:image/png;base64,")
     assert view.download._transfers == 1 and view.export_note.object == ""
