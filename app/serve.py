@@ -412,6 +412,7 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
     from panel.io.location import _get_location_params
     from panel.io.state import set_curdoc, state
     from panel.util import edit_readonly
+    from tornado.web import Finish
 
     if getattr(Application, "_flangedyn_beside_the_loop", False):
         return
@@ -465,6 +466,11 @@ def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> No
             session_id not in self._pending_sessions)
         if new:
             busy["last"] = time.monotonic()
+            if page_request(request) and client_gone(request):
+                # asked for and abandoned before its turn: no session, no page, no
+                # log line (tornado's Finish ends the request quietly)
+                dropped["pages"] += 1
+                raise Finish()
         spare = SPARES.get(self)
         if new and spare is not None and not asks_anything(request, token):
             # Bokeh's Document() comes before its first await: it takes this one
@@ -620,6 +626,12 @@ def request_of(doc):
     ctx = doc.session_context
     proxy = getattr(ctx, "request", None) if ctx is not None else None
     return getattr(proxy, "_request", None)
+
+
+def page_request(request) -> bool:
+    """``request`` asks for a page (not a websocket's upgrade)."""
+    headers = getattr(request, "headers", None)
+    return headers is not None and headers.get("Upgrade", "").lower() != "websocket"
 
 
 def client_gone(request) -> bool:

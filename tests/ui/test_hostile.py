@@ -9,9 +9,6 @@ session, its token, the document pulled); the attack frames are written by hand.
 from __future__ import annotations
 
 import asyncio
-import base64
-import gzip
-import json
 import pathlib
 import sys
 import time
@@ -23,6 +20,7 @@ from browser import rss_mb, stop_server
 from conftest import ROOT, free_port, start_server, wait_ready
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
+import bench_hostile as bh  # noqa: E402  (the attacks, as the benchmark sends them)
 import bench_load as bl  # noqa: E402
 
 pytestmark = pytest.mark.ui
@@ -92,15 +90,11 @@ def test_a_compressed_bomb_closes_its_connection_and_nothing_else(target):
     """A slider value given as a ``bytes`` value of gzip'd zeros: 16 MB -> 64 KB sent.
     Before: decoded without a limit (64 MB from 87 KB, RSS +3 GB for 348 KB) and
     logged as its repr (604 MB of log)."""
-    bomb = base64.b64encode(gzip.compress(b"\0" * (64 * 2**20), 9)).decode()
-
     async def attack():
         honest, bad = await opened(target["url"], 1), await opened(target["url"], 2)
         rss0, log0 = rss_mb(target["proc"].pid), log_size(target)
         peak = [rss0]
-        await bad._send(bl.frames("PATCH-DOC", {"events": [{
-            "kind": "ModelChanged", "model": {"id": bad.slider}, "attr": "value",
-            "new": {"type": "bytes", "data": bomb}}]}, bad._id()))
+        await bad._send(bh.bomb_frames(bad, decoded_mb=64))
         closed, _ = await closed_by_server(bad)
         peak.append(rss_mb(target["proc"].pid))
         step = await honest_step(honest)
@@ -120,13 +114,7 @@ def test_a_flood_of_invalid_patches_is_a_few_short_lines_and_a_closed_connection
     async def attack():
         bad = await opened(target["url"], 3)
         log0 = log_size(target)
-        for i in range(500):
-            try:
-                await bad._send(bl.frames("PATCH-DOC", {"events": [{
-                    "kind": "ModelChanged", "model": {"id": bad.slider}, "attr": "value",
-                    "new": f"not a number {i}"}]}, bad._id()))
-            except Exception:  # the server closed the socket under us
-                break
+        await bh.send_all(bad, (bh.invalid_patch(bad, i) for i in range(500)))
         closed, replies = await closed_by_server(bad)
         return closed, replies, log_size(target) - log0, log_since(target, log0)
 
@@ -167,17 +155,7 @@ def test_a_message_promising_a_million_buffers_is_refused_at_its_first(target):
     async def attack():
         bad = await opened(target["url"], 5)
         rss0 = rss_mb(target["proc"].pid)
-        header = {"msgid": bad._id(), "msgtype": "PATCH-DOC", "num_buffers": 1_000_000}
-        await bad._send([json.dumps(header), "{}", json.dumps({"events": []})])
-        payload = b"\1" * (3 * 2**20)
-        sent = 0
-        try:
-            for i in range(100):
-                await bad._ws.write_message(json.dumps({"id": f"b{i}"}))
-                await bad._ws.write_message(payload, binary=True)
-                sent += 1
-        except Exception:  # closed under us: refused
-            pass
+        sent = await bh.buffers_attack(bad, frames=100, mb=3)
         closed, _ = await closed_by_server(bad)
         return closed, sent, rss_mb(target["proc"].pid) - rss0
 
@@ -190,16 +168,10 @@ def test_pages_asked_for_and_abandoned_are_not_built_and_keep_no_one_waiting(tar
     """60 page requests whose client goes at once, then a real visitor. Before: the
     server built every abandoned page (94.6 s of CPU for 100) and the visitor behind
     60 of them waited 48 s for a page that takes 0.2 s."""
-    import socket
-    import urllib.parse
     import urllib.request
 
-    u = urllib.parse.urlsplit(target["url"])
     cpu0 = sum(target["ps"].cpu_times()[:2])
-    for _ in range(60):
-        s = socket.create_connection((u.hostname, u.port))
-        s.sendall(f"GET {u.path} HTTP/1.1\r\nHost: {u.netloc}\r\n\r\n".encode())
-        s.close()
+    bh.abandoned_gets(target["url"], 60)
     t0 = time.monotonic()
     page = urllib.request.urlopen(target["url"], timeout=120).read().decode()
     waited = time.monotonic() - t0
