@@ -8,14 +8,15 @@ energy error and the predictability horizon (`flangedyn.dynamics`).
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
 from .dynamics import DEFAULT_REL_PERTURBATION, DEFAULT_THRESHOLD, separation
-from .result import Result
+from .result import Result, source_of
 from .springs import Bilinear
-from .system import ZONE_NAMES, ZONE_SPRINGS, System
+from .system import ZONE_NAMES, ZONE_SPRINGS, State, System
 
 
 @dataclass(frozen=True)
@@ -69,14 +70,25 @@ def natural_frequencies_hz(system: System) -> dict[str, list[float]]:
 
 @dataclass(frozen=True)
 class Peak:
-    """A dominant frequency, or ``None`` with the reason."""
+    """A dominant frequency, or ``None`` with the reason (``reason`` may also hold
+    a note on how a found frequency was read, e.g. from a re-sampled run)."""
 
     frequency_hz: float | None
     reason: str = ""
 
 
+#: output instants per period of the fastest motion a dominant frequency is read at
+SAMPLES_PER_PERIOD = 20
+#: the most output instants a re-sampling for frequencies takes (`frequency_sampling`):
+#: at the cap the re-run and its zero-padded FFTs (at most 2**21 points) peak at ~42 MB
+#: (tracemalloc), ~15 MB kept while the run lives, 0.3-0.5 s on a loaded core (fig22 /
+#: fig17 over 340 s); beyond it the frequency is None with a note
+MAX_FREQUENCY_POINTS = 2**18
+
+
 def dominant_frequency(t: np.ndarray, x: np.ndarray, *, min_cycles: float = 2.0,
-                       rel_floor: float = 1e-9, scale: float | None = None) -> Peak:
+                       rel_floor: float = 1e-9, scale: float | None = None,
+                       max_frequency_hz: float | None = None) -> Peak:
     """Dominant frequency of a sampled signal [Hz].
 
     A Hann-windowed FFT (zero-padded 8×) whose highest non-DC peak is refined by
@@ -85,7 +97,41 @@ def dominant_frequency(t: np.ndarray, x: np.ndarray, *, min_cycles: float = 2.0,
     ``rel_floor`` of ``scale``, by default of its own magnitude), when the
     record holds fewer than ``min_cycles`` periods of the peak, or when it has
     fewer than 8 samples.
+
+    Honest on coarse records too. A sampling coarser than the motion aliases it
+    (a 34 Hz motion sampled 20 times a second reads as 6 Hz), and the samples
+    alone cannot tell. So:
+
+    * when ``t`` and ``x`` are a `Result`'s own output arrays (``r.t`` and
+      ``r.u``, ``r.theta``, ``r.delta1``, … themselves, as `flangedyn.sweep` and
+      `flangedyn.reproduce` pass them), the run is known and the frequency is
+      `resolved_frequency`'s: read from a sampling that resolves the motion
+      (the output if it does, else a re-run at `SAMPLES_PER_PERIOD` instants per
+      period of its fastest motion, at most `MAX_FREQUENCY_POINTS`; None with a
+      note beyond), and from the motion up to an escape only;
+    * for other arrays, pass ``max_frequency_hz``, the highest frequency the
+      signal can hold: a record with fewer than `SAMPLES_PER_PERIOD` samples per
+      period of it gives None with the reason.
     """
+    src_t, src_x = source_of(t), source_of(x)
+    if (src_t is not None and src_x is not None and src_t[0] is src_x[0]
+            and src_t[1] == "t" and src_x[1] != "t"):
+        return resolved_frequency(src_x[0], src_x[1], min_cycles=min_cycles,
+                                  rel_floor=rel_floor, scale=scale)
+    t = np.asarray(t, dtype=float)
+    if max_frequency_hz is not None and t.size >= 2:
+        dt = (t[-1] - t[0]) / (t.size - 1)
+        per = 1.0 / (dt * max_frequency_hz) if dt > 0 and max_frequency_hz > 0 else math.inf
+        if per < SAMPLES_PER_PERIOD * (1 - 1e-9):
+            return Peak(None, f"sampling too coarse: {per:.3g} samples per period of "
+                              f"the fastest motion ({max_frequency_hz:.4g} Hz), fewer than "
+                              f"the {SAMPLES_PER_PERIOD} a frequency needs (aliasing)")
+    return _peak(t, x, min_cycles=min_cycles, rel_floor=rel_floor, scale=scale)
+
+
+def _peak(t, x, *, min_cycles: float = 2.0, rel_floor: float = 1e-9,
+          scale: float | None = None) -> Peak:
+    """`dominant_frequency` of the samples as they are."""
     t = np.asarray(t, dtype=float)
     x = np.asarray(x, dtype=float)
     n = x.size
@@ -108,6 +154,162 @@ def dominant_frequency(t: np.ndarray, x: np.ndarray, *, min_cycles: float = 2.0,
     if f * span < min_cycles:
         return Peak(None, f"record too short: {f * span:.2g} cycles of the peak")
     return Peak(float(f), "")
+
+
+def highest_frequency_hz(system: System, initial: State | None = None, *,
+                         method: str | None = None) -> float:
+    """The highest frequency a motion of ``system`` from ``initial`` can have [Hz]:
+    the largest of the zones' natural frequencies (`zone_modes`) and
+    `flangedyn.simulate.estimate_cost`'s bound (for a polynomial law: from the
+    stiffest tangent the motion's energy can reach)."""
+    from .simulate import estimate_cost
+    f = max(max(m.frequencies_hz) for m in zone_modes(system).values())
+    try:
+        f = max(f, estimate_cost(system, 1.0, 2, initial, method=method).frequency_hz)
+    except ValueError:   # no such solver for this system: the zones' figure alone
+        pass
+    return float(f)
+
+
+@dataclass(frozen=True)
+class FrequencySampling:
+    """A sampling of a run's motion fine enough for its frequencies
+    (`frequency_sampling`).
+
+    ``t`` [s] and ``arrays`` (name -> samples, the `Result` output names) cover the
+    motion from 0 to ``t_span`` (to the escape for an escaped run); both None when
+    it would need more than the cap, ``note`` then saying why. ``resampled``: read
+    from a re-run (``n`` instants) rather than from the output.
+    ``highest_frequency_hz``: the fastest motion it resolves (`highest_frequency_hz`),
+    ``samples_per_period`` of it.
+    """
+
+    t: np.ndarray | None
+    arrays: dict | None
+    resampled: bool
+    n: int
+    t_span: float
+    highest_frequency_hz: float
+    samples_per_period: float
+    note: str
+
+
+# at most one (weak ref to the Result, key, FrequencySampling); single list
+# operations only (atomic), no lock: see `flangedyn.result`'s registry
+_CACHE: list = []
+
+
+def frequency_sampling(result: Result, *, samples_per_period: int = SAMPLES_PER_PERIOD,
+                       max_points: int = MAX_FREQUENCY_POINTS) -> FrequencySampling:
+    """The motion of ``result`` sampled finely enough to read its frequencies.
+
+    The output itself when it holds at least ``samples_per_period`` instants per
+    period of the fastest motion (`highest_frequency_hz`); otherwise the same run
+    computed again (same solver and tolerance) at that many, if that is at most
+    ``max_points`` (`MAX_FREQUENCY_POINTS`: bounded cost and memory); otherwise
+    nothing, with a note. For an escaped run only the motion up to `Result.t_escape`
+    counts. The last sampling is cached (one entry): reading u and then θ of the
+    same run re-runs it once.
+    """
+    key = (samples_per_period, max_points)
+    cached = _CACHE[:]   # one atomic copy: `drop` may empty the list at any time
+    if cached and cached[0][0]() is result and cached[0][1] == key:
+        return cached[0][2]
+    out = _frequency_sampling(result, samples_per_period, max_points)
+
+    def drop(ref):   # the run is gone: so is its sampling (up to ~15 MB)
+        if _CACHE and _CACHE[0][0] is ref:
+            _CACHE.clear()
+
+    _CACHE[:] = [(weakref.ref(result, drop), key, out)]
+    return out
+
+
+def _frequency_sampling(result, samples, max_points) -> FrequencySampling:
+    from .simulate import simulate
+    from .solvers import SOLVERS
+    names = ("u", "theta", "u_dot", "theta_dot", "delta1", "delta2")
+    t = result.t
+    n = t.size if result.escape_index is None else result.escape_index
+    method = result.solver if result.solver in SOLVERS else None
+    f_top = highest_frequency_hz(result.system, result.initial, method=method)
+    span = float(t[n - 1] - t[0]) if n >= 2 else 0.0
+    before = " before the escape" if n < t.size else ""
+
+    def own(note=""):
+        per = span / (n - 1) if n >= 2 else 0.0
+        spp = 1.0 / (per * f_top) if per > 0 and f_top > 0 else math.inf
+        return FrequencySampling(t[:n], {k: getattr(result, k)[:n] for k in names}, False,
+                                 n, span, f_top, spp, note)
+
+    if n < 2 or span <= 0 or f_top <= 0 or not math.isfinite(f_top):
+        return own()
+    per_period = (n - 1) / (span * f_top)
+    if per_period >= samples * (1 - 1e-9):
+        return own()
+    need = math.ceil(samples * f_top * span) + 1
+    if need > max_points:
+        total = math.ceil(samples * f_top * result.t_requested) + 1
+        return FrequencySampling(
+            None, None, False, need, span, f_top, per_period,
+            f"not computed: the output ({n} instants over {span:.4g} s{before}) has "
+            f"{per_period:.2g} per period of the fastest motion ({f_top:.4g} Hz) and "
+            f"would alias it; resolving it ({samples} per period) needs {need} instants, "
+            f"over the cap of {max_points}: raise n_points to at least {total} or shorten "
+            "t_end")
+    from .limits import MAX_STEPS, MAX_SWITCHES
+    rtol = result.stats.get("rtol")
+    # the budgets the run itself needed (it may have been given more than the defaults)
+    n_sw = len(result.switches) + len(result.switches_after_escape)
+    budget = {"max_switches": max(MAX_SWITCHES, 2 * n_sw + 16),
+              "max_steps": max(MAX_STEPS, 2 * int(result.stats.get("steps", 0)) + 16)}
+    try:
+        r = simulate(result.system, result.initial, t_end=span, n_points=need, rtol=rtol,
+                     method=method, **budget)
+    except ValueError as e:
+        return FrequencySampling(None, None, False, need, span, f_top, per_period,
+                                 f"not computed: the output would alias the motion and "
+                                 f"re-running it failed: {e}")
+    m = r.t.size if r.escape_index is None else r.escape_index
+    return FrequencySampling(
+        r.t[:m], {k: getattr(r, k)[:m] for k in names}, True, m, span, f_top,
+        (need - 1) / (span * f_top),
+        f"read from a re-run sampled at {need} instants ({samples} per period of the "
+        f"fastest motion, {f_top:.4g} Hz): the output's {n} would alias it")
+
+
+def resolved_frequency(result: Result, name: str = "u", *, min_cycles: float = 2.0,
+                       rel_floor: float = 1e-9, scale: float | None = None,
+                       samples_per_period: int = SAMPLES_PER_PERIOD,
+                       max_points: int = MAX_FREQUENCY_POINTS) -> Peak:
+    """Dominant frequency [Hz] of the coordinate ``name`` ("u", "theta", "u_dot",
+    "theta_dot", "delta1", "delta2") of a run, read (`dominant_frequency`'s FFT)
+    from `frequency_sampling`: never from an output too coarse for the motion,
+    never past an escape. None with the reason when the resolving sampling is over
+    ``max_points``; a found frequency read from a re-run says so in ``reason``."""
+    fs = frequency_sampling(result, samples_per_period=samples_per_period,
+                            max_points=max_points)
+    if fs.t is None:
+        return Peak(None, fs.note)
+    if name not in fs.arrays:
+        raise ValueError(f"name must be one of {', '.join(fs.arrays)}, got {name!r}")
+    p = _peak(fs.t, fs.arrays[name], min_cycles=min_cycles, rel_floor=rel_floor, scale=scale)
+    if p.frequency_hz is not None and fs.note:
+        return Peak(p.frequency_hz, fs.note)
+    return p
+
+
+def dominant_frequencies(result: Result, *, scale: float | None = None,
+                         **kw) -> dict[str, Peak]:
+    """``{"u": Peak, "theta": Peak}`` of a run (`resolved_frequency`), with the
+    summary's "no motion" scale: the larger spring amplitude (divided by L for θ)
+    up to the escape, unless ``scale`` is given."""
+    if scale is None:
+        i = result.escape_index
+        d1, d2 = result.delta1[:i], result.delta2[:i]
+        scale = max(np.max(np.abs(d1), initial=0.0), np.max(np.abs(d2), initial=0.0), 1e-300)
+    return {"u": resolved_frequency(result, "u", scale=scale, **kw),
+            "theta": resolved_frequency(result, "theta", scale=scale / result.system.L, **kw)}
 
 
 @dataclass(frozen=True)
@@ -242,13 +444,17 @@ def summary(result: Result, *, predictability_horizon: bool = True) -> dict:
     older name). ``predictability_horizon_s``: see `predictability`; with
     ``predictability_horizon=False`` it is not computed (None, and the
     ``predictability`` entry says so), which saves one simulation.
+
+    ``dominant_frequency_hz`` (u, θ): `dominant_frequencies`, read from a sampling
+    that resolves the motion (a re-run when the output is too coarse for it, at most
+    `MAX_FREQUENCY_POINTS` instants) and up to an escape; None beyond the cap, with
+    ``dominant_frequency_note`` saying why (the note also says when a frequency was
+    read from a re-run). ``zones_visited`` and ``switches`` stop at an escape
+    (`Result.t_escape`).
     """
     s = result.system
-    L = s.L
-    amp_scale = max(np.max(np.abs(result.delta1), initial=0.0),
-                    np.max(np.abs(result.delta2), initial=0.0), 1e-300)
-    fu = dominant_frequency(result.t, result.u, scale=amp_scale)
-    fth = dominant_frequency(result.t, result.theta, scale=amp_scale / L)
+    peaks = dominant_frequencies(result)
+    fu, fth = peaks["u"], peaks["theta"]
 
     def mx(a):
         return float(np.max(np.abs(a))) if a.size else None

@@ -1110,8 +1110,9 @@ def classify(section: PoincareSection, lyap: Lyapunov | None = None) -> Classifi
 BACKBONE_T_END = 2.0
 #: the most impacts one backbone sweeps
 MAX_BACKBONE = 1000
-#: output instants per period of the fastest motion in a backbone run
-_SAMPLES_BACKBONE = 16
+#: output instants per period of the fastest motion in a backbone run: what
+#: `flangedyn.analysis.resolved_frequency` needs to read the output as it is
+_SAMPLES_BACKBONE = 20
 
 
 @dataclass(frozen=True)
@@ -1119,8 +1120,9 @@ class Backbone:
     """Dominant frequencies of u and θ against the impact (`backbone`).
 
     Arrays of shape (k,), one entry per impact θ̇0 [rad/s]: ``f_u_hz``,
-    ``f_theta_hz`` [Hz] (NaN where `flangedyn.analysis.dominant_frequency` finds
-    none: no motion, too short, escaped), ``energy_J`` [J] the initial energy;
+    ``f_theta_hz`` [Hz] (NaN where `flangedyn.analysis.resolved_frequency` finds
+    none: no motion, too short, escaped early, too long to resolve), ``energy_J``
+    [J] the initial energy;
     ``status`` and ``note`` per run; ``t_end`` [s] of each run.
     """
 
@@ -1152,9 +1154,11 @@ def _impacts(values) -> np.ndarray:
 
 
 def _backbone_points(system, state, t_end, method) -> int:
+    from .analysis import highest_frequency_hz
     from .simulate import estimate_cost
-    f = estimate_cost(system, t_end, 2, state, method=method).frequency_hz
-    return int(min(max(_SAMPLES_BACKBONE * f * t_end + 1, 2001), MAX_SECTION_POINTS))
+    f = max(estimate_cost(system, t_end, 2, state, method=method).frequency_hz,
+            highest_frequency_hz(system, state, method=method))
+    return int(min(max(math.ceil(_SAMPLES_BACKBONE * f * t_end) + 1, 2001), MAX_SECTION_POINTS))
 
 
 def backbone(system: System, initial: State, theta_dot0, *, t_end: float = BACKBONE_T_END,
@@ -1181,13 +1185,15 @@ def backbone(system: System, initial: State, theta_dot0, *, t_end: float = BACKB
 
     Notes
     -----
-    Each run is sampled at 16 points per period of its fastest motion and its
-    dominant frequencies read by `flangedyn.analysis.dominant_frequency`. A
+    Each run is sampled at 20 points per period of its fastest motion (at most
+    `MAX_SECTION_POINTS`) and its dominant frequencies read by
+    `flangedyn.analysis.dominant_frequencies`: from the motion up to an escape, and
+    None with a note where the run is too long to be resolved. A
     bilinear (or linear) law is positively homogeneous, f(λδ) = λ f(δ): the
     motion from λ·θ̇0 is λ times the motion from θ̇0, so its backbone is flat;
     a polynomial law's frequencies move with the energy (hardening or softening).
     """
-    from .analysis import dominant_frequency
+    from .analysis import dominant_frequencies
     values = _impacts(theta_dot0)
     t_end = _t_end(t_end)
     fu, fth, energy, status, note = [], [], [], [], []
@@ -1204,10 +1210,8 @@ def backbone(system: System, initial: State, theta_dot0, *, t_end: float = BACKB
             continue
         r = simulate(system, st, t_end=t_end, n_points=_backbone_points(system, st, t_end, method),
                      rtol=rtol, method=method)
-        amp = max(np.max(np.abs(r.delta1), initial=0.0), np.max(np.abs(r.delta2), initial=0.0),
-                  1e-300)
-        pu = dominant_frequency(r.t, r.u, scale=amp)
-        pt = dominant_frequency(r.t, r.theta, scale=amp / system.L)
+        peaks = dominant_frequencies(r)
+        pu, pt = peaks["u"], peaks["theta"]
         fu.append(math.nan if pu.frequency_hz is None else pu.frequency_hz)
         fth.append(math.nan if pt.frequency_hz is None else pt.frequency_hz)
         status.append(r.status)

@@ -2,7 +2,10 @@
 
 Least squares through the origin (F(0) = 0): linear F = aδ; bilinear F = aδ for
 δ ≥ 0, bδ for δ < 0 (a = tension, b = compression slope, each branch fitted on
-its own); quadratic F = aδ² + bδ; cubic F = aδ³ + bδ² + cδ. Reports the
+its own); quadratic F = aδ² + bδ; cubic F = aδ³ + bδ² + cδ. A displacement may
+repeat (repeated measurements); a fit needs one point more than its coefficients,
+as many distinct displacements off δ = 0 as coefficients (polynomial laws) and
+loads that are not all equal, else ValueError naming the law. Reports the
 coefficients, R², the largest residual, and warnings where the fitted spring is
 not stiff at δ = 0 or has a load maximum or minimum (a turning point of the load
 curve, dF/dδ = 0: the fitted stiffness changes sign there) inside the range of
@@ -60,11 +63,40 @@ def _check(delta, load):
         raise ValueError("displacement and load must be finite numbers")
     if d.size > MAX_ROWS:
         raise ValueError(f"at most {MAX_ROWS} rows, got {d.size}")
-    ds = np.sort(d)
-    dup = ds[1:][np.diff(ds) == 0]
-    if dup.size:
-        raise ValueError(f"duplicate displacement values (e.g. {dup[0]:g} m appears twice)")
+    # repeated displacements (repeated measurements) are fine: least squares
+    # weighs them; what a fit needs is enough *distinct* ones (`_check_enough`)
     return d, f
+
+
+def _repeats(values: np.ndarray) -> str:
+    """" (1e-05 m given 3 times)" for the most repeated of ``values``, or ""."""
+    if values.size == 0:
+        return ""
+    u, counts = np.unique(values, return_counts=True)
+    i = int(np.argmax(counts))
+    return f" ({u[i]:g} m given {counts[i]} times)" if counts[i] > 1 else ""
+
+
+def _check_enough(model: str, d: np.ndarray, f: np.ndarray, n_coef: int) -> None:
+    """Refuse data that cannot determine ``model``'s ``n_coef`` coefficients and
+    judge the fit: at least n_coef + 1 points (one to spare, or R² is undefined), the
+    loads not all equal, and for the polynomial laws at least n_coef distinct
+    displacements off δ = 0 (the bilinear branches are checked by the caller)."""
+    names = "coefficient" if n_coef == 1 else "coefficients"
+    if d.size < n_coef + 1:
+        raise ValueError(f"too few points for a {model} fit: it has {n_coef} {names}, so it "
+                         f"needs at least {n_coef + 1} points (one more than its {names}, "
+                         f"to judge the fit by R²), got {d.size}")
+    if model != "bilinear":
+        off = d[d != 0]
+        distinct = np.unique(off).size
+        if distinct < n_coef:
+            raise ValueError(f"too few distinct displacements for a {model} fit: its "
+                             f"{n_coef} {names} need at least {n_coef} distinct "
+                             f"displacements off δ = 0, got {distinct}{_repeats(off)}")
+    if np.ptp(f) == 0:
+        raise ValueError(f"all {f.size} loads are {f[0]:g} N: nothing to fit (R² is "
+                         "undefined for a constant load)")
 
 
 def fit_spring(delta, load, model: str) -> Fit:
@@ -72,7 +104,7 @@ def fit_spring(delta, load, model: str) -> Fit:
     if model not in SPRING_MODELS:
         raise ValueError(f"model must be one of {', '.join(SPRING_MODELS)}, got {model!r}")
     d, f = _check(delta, load)
-    nonzero = d != 0
+    _check_enough(model, d, f, 2 if model == "bilinear" else len(_TERMS[model]))
     warnings = []
     if model == "bilinear":
         pos, neg = d > 0, d < 0
@@ -90,9 +122,6 @@ def fit_spring(delta, load, model: str) -> Fit:
     else:
         names = _TERMS[model]
         need = len(names)
-        if np.count_nonzero(nonzero) < need:
-            raise ValueError(f"a {model} fit needs at least {need} points off δ = 0, "
-                             f"got {np.count_nonzero(nonzero)}")
         powers = np.arange(need, 0, -1)
         # scale δ so the columns are of order one (δ ~ 1e-5 m, δ³ ~ 1e-15)
         s = float(np.max(np.abs(d)))

@@ -46,6 +46,12 @@ PARAMETERS = {
     "t_C": ("m", "compression contact thickness (Eq. 8)"),
     "l": ("m", "compression contact length (Eq. 8)"),
 }
+#: plausible range of a load-curve's largest load magnitude F_max (and of |F_min|):
+#: (low, high, unit), as `flangedyn.limits.RANGES` writes them (it has no load entry).
+#: Per bolt segment: from a thousandth of a newton (below, the contact solution
+#: reaches round-off) to 100 MN, beyond any bolt's strength (an M100 bolt holds
+#: ~5 MN); the worked example's preload is 30 kN.
+LOAD_RANGE = (1e-3, 1e8, "N")
 RECONSTRUCTION_NOTE = ("Reconstructed static model (docs/model.md §7): the article's "
                        "Eqs. 1–9 are garbled and its Table 1 is lost; the defaults are "
                        "illustrative assumptions, not the article's values.")
@@ -128,12 +134,23 @@ class Flange:
         """Displacement [m] and load [N], compression (F < 0) then tension, with the
         contact a and l_C of each tension point (NaN in compression).
 
-        ``F_min`` (default −F_max) is the most compressive load."""
-        if not (math.isfinite(F_max) and F_max > 0):
-            raise ValueError(f"F_max must be finite and > 0 N, got {F_max!r}")
+        ``F_min`` (default −F_max) is the most compressive load. ValueError when
+        F_max or |F_min| is outside `LOAD_RANGE` (1e-3 … 1e8 N) or F_min is not < 0."""
+        lo, hi, unit = LOAD_RANGE
+        try:
+            F_max = float(F_max)
+        except (TypeError, ValueError):
+            raise ValueError(f"F_max (the largest load) must be a number in {unit}, "
+                             f"got {F_max!r}") from None
+        if not (math.isfinite(F_max) and lo <= F_max <= hi):
+            raise ValueError(f"F_max (the largest load) must be from {lo:g} to {hi:g} {unit}, "
+                             f"got {F_max:g}")
         if n < 4:
             raise ValueError(f"points must be >= 4, got {n}")
-        F_min = -F_max if F_min is None else F_min
+        F_min = -F_max if F_min is None else float(F_min)
+        if not (math.isfinite(F_min) and -hi <= F_min <= -lo):
+            raise ValueError(f"F_min (the most compressive load) must be from {-hi:g} to "
+                             f"{-lo:g} {unit}, got {F_min:g}")
         nc = n // 2
         Fc = np.linspace(F_min, 0.0, nc, endpoint=False)
         Ft = np.linspace(0.0, F_max, n - nc)[1:]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -79,12 +80,62 @@ class Switches(Sequence):
         return f"Switches({len(self)} switches)"
 
 
+#: the output arrays a `Result` registers as its own (`source_of`)
+OUTPUT_ARRAYS = ("t", "u", "theta", "u_dot", "theta_dot", "delta1", "delta2")
+
+# id(array) -> (weak ref to the array, weak ref to its Result, the array's name).
+# No lock: each access is one dict operation (atomic), and a weak reference's
+# callback may run inside any allocation, where a lock could deadlock. An id is
+# not reused before its array's callback has run.
+_OWNERS: dict = {}
+
+
+def _register(arr, result, name: str) -> None:
+    if not isinstance(arr, np.ndarray):
+        return
+    key = id(arr)
+
+    def forget(ref, key=key):
+        entry = _OWNERS.get(key)
+        if entry is not None and entry[0] is ref:
+            _OWNERS.pop(key, None)
+
+    try:
+        ref = weakref.ref(arr, forget)
+    except TypeError:   # pragma: no cover - every ndarray takes weak references
+        return
+    _OWNERS[key] = (ref, weakref.ref(result), name)
+
+
+def source_of(arr) -> tuple[Result, str] | None:
+    """``(result, name)`` when ``arr`` is one of a live `Result`'s own output arrays
+    (the very object: ``r.t``, ``r.u``, ``r.theta``, ``r.u_dot``, ``r.theta_dot``,
+    ``r.delta1``, ``r.delta2``; not a copy, a slice or an expression of one), else
+    None. Lets `flangedyn.analysis.dominant_frequency` know the run behind the
+    arrays it is given, and so re-sample it when the output is too coarse."""
+    entry = _OWNERS.get(id(arr))
+    if entry is None or entry[0]() is not arr:
+        return None
+    result = entry[1]()
+    return None if result is None else (result, entry[2])
+
+
 @dataclass
 class Result:
     """A computed motion.
 
     Arrays have shape ``(n,)`` with ``n`` the number of output instants reached
     (fewer than requested when the motion escaped or failed). Units: SI.
+
+    **Escape.** A run whose spring passed its potential barrier has status
+    ``"escaped"`` and ``stats["t_escape"]`` (also `t_escape`), the instant of the
+    passage; the solver goes on a little past it (to `t_stop`). What the run says
+    about the *motion* stops at ``t_escape``: `switches` (the switch table) and
+    `zones_visited` hold only what happened up to it; the switches after it are in
+    `switches_after_escape`. The arrays keep the whole computed motion, the part
+    past the escape included, marked by `past_escape` (a boolean array, True at
+    the instants ``t > t_escape``) and `escape_index` (``arrays[:escape_index]``
+    is the motion up to the escape; None without an escape).
     """
 
     system: System
@@ -102,21 +153,62 @@ class Result:
     solver: str
     solve_seconds: float
     t_requested: float
-    t_stop: float | None = None  # time of escape / failure
+    t_stop: float | None = None  # time the solver stopped (escape / failure)
     stats: dict = field(default_factory=dict)
+    #: the zone switches computed after `t_escape` (empty without an escape)
+    switches_after_escape: Switches = field(default_factory=Switches)
 
     def __post_init__(self):
         s = self.system
+        self.switches = Switches.of(self.switches)
+        self.switches_after_escape = Switches.of(self.switches_after_escape)
+        te = self.t_escape
+        if te is not None:
+            keep = int(np.searchsorted(self.switches.t, te, side="right"))
+            if keep < len(self.switches):   # the switch table stops at the escape
+                late = self.switches[keep:]
+                rest = self.switches_after_escape
+                self.switches_after_escape = Switches(
+                    np.r_[late.t, rest.t], np.r_[late.from_zone, rest.from_zone],
+                    np.r_[late.to_zone, rest.to_zone])
+                self.switches = self.switches[:keep]
         self.u, self.theta = s.from_delta(self.delta1, self.delta2)
         self.u_dot, self.theta_dot = s.from_delta(self.delta_dot1, self.delta_dot2)
         self.energy = s.energy(self.delta1, self.delta2, self.delta_dot1, self.delta_dot2)
         d1, d2 = s.to_delta(self.initial.u, self.initial.theta)
         v1, v2 = s.to_delta(self.initial.u_dot, self.initial.theta_dot)
         self.energy0 = float(s.energy(d1, d2, v1, v2))
+        for name in OUTPUT_ARRAYS:
+            _register(getattr(self, name), self, name)
 
     @property
     def ok(self) -> bool:
         return self.status == "ok"
+
+    @property
+    def t_escape(self) -> float | None:
+        """The instant a spring passed its potential barrier [s] (status "escaped"),
+        else None: ``stats["t_escape"]``."""
+        te = self.stats.get("t_escape") if self.status == "escaped" else None
+        return None if te is None else float(te)
+
+    @property
+    def escape_index(self) -> int | None:
+        """The number of output instants at or before `t_escape`: ``arrays[:i]`` is
+        the motion up to the escape, ``arrays[i:]`` the part past it. None without
+        an escape."""
+        te = self.t_escape
+        return None if te is None else int(np.searchsorted(self.t, te, side="right"))
+
+    @property
+    def past_escape(self) -> np.ndarray:
+        """Boolean array, shape ``(n,)``: True at the output instants past `t_escape`
+        (``t > t_escape``); all False without an escape."""
+        i = self.escape_index
+        out = np.zeros(self.t.size, dtype=bool)
+        if i is not None:
+            out[i:] = True
+        return out
 
     @property
     def energy_scale(self) -> float:
@@ -202,7 +294,8 @@ class Result:
 
     @property
     def zones_visited(self) -> list[int]:
-        """Zones in order of first visit, from the exact switch list."""
+        """Zones in order of first visit, from the exact switch list (up to
+        `t_escape` for an escaped run: a zone entered only after it is not listed)."""
         seen = [self.initial_zone]
         for sw in self.switches:
             if sw.to_zone not in seen:

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 import flangedyn as fd
+from flangedyn import analysis
 from flangedyn.analysis import dominant_frequency, natural_frequencies_hz, summary, zone_modes
 from helpers import article_system
 
@@ -85,3 +86,66 @@ def test_summary_energy_headline_is_literal():
         lit * abs(info["energy0_J"]), rel=1e-12)
     keys = list(info)
     assert keys.index("energy_drift_over_E0") < keys.index("energy_drift_over_scale")
+
+
+# ---- frequencies from a sampling that resolves the motion --------------------------
+# fig22 (the article's bilinear case, θ̇0 = 1 rad/s): its dominant frequencies, from
+# the independent check of the library (a run sampled far finer than the motion)
+FIG22_F_U, FIG22_F_THETA = 33.96, 21.83
+
+
+def _fig22(t_end, n_points=2001):
+    from flangedyn.presets import PRESETS
+    p = PRESETS["fig22"]
+    return fd.simulate(p.system(), p.initial(), t_end=t_end, n_points=n_points)
+
+
+def test_a_long_coarse_run_reports_the_frequencies_of_the_motion_not_its_alias():
+    r = _fig22(100.0)          # 2001 instants over 100 s: 20 a second for a 34 Hz motion
+    resolution = 1.0 / 100.0   # the record's: 1 / T
+    info = summary(r, predictability_horizon=False)
+    f = info["dominant_frequency_hz"]
+    assert f["u"] == pytest.approx(FIG22_F_U, abs=resolution)
+    assert f["theta"] == pytest.approx(FIG22_F_THETA, abs=resolution)
+    assert "re-run" in info["dominant_frequency_note"]["u"]
+    # the output itself is what aliases: its own samples read elsewhere (copies,
+    # which no run stands behind) give the alias ...
+    alias = dominant_frequency(r.t.copy(), r.u.copy()).frequency_hz
+    assert abs(alias - FIG22_F_U) > 10
+    # ... unless the caller says how fast the signal can be: then no number
+    fmax = analysis.highest_frequency_hz(r.system, r.initial)
+    honest = dominant_frequency(r.t.copy(), r.u.copy(), max_frequency_hz=fmax)
+    assert honest.frequency_hz is None and "aliasing" in honest.reason
+    # the run's own arrays: the function knows the run and resolves it
+    assert dominant_frequency(r.t, r.theta).frequency_hz == pytest.approx(
+        FIG22_F_THETA, abs=resolution)
+
+
+def test_an_output_that_resolves_the_motion_is_read_as_it_is():
+    r = _fig22(1.0)            # 2000 instants a second: > 20 per period of 38.4 Hz
+    fs = analysis.frequency_sampling(r)
+    assert not fs.resampled and fs.samples_per_period >= analysis.SAMPLES_PER_PERIOD
+    peaks = analysis.dominant_frequencies(r)
+    assert peaks["u"].reason == "" and peaks["theta"].reason == ""
+    assert peaks["u"].frequency_hz == pytest.approx(FIG22_F_U, abs=1.0)   # 1 s: 1 Hz
+
+
+def test_beyond_the_cap_the_frequency_is_null_with_a_note():
+    r = _fig22(400.0)          # resolving 400 s needs 20 × 38.4 × 400 > 2**18 instants
+    info = summary(r, predictability_horizon=False)
+    assert info["dominant_frequency_hz"] == {"u": None, "theta": None}
+    note = info["dominant_frequency_note"]["u"]
+    assert "cap" in note and f"{analysis.MAX_FREQUENCY_POINTS}" in note and "alias" in note
+    # the same at a lower cap on a run that the default cap resolves
+    r = _fig22(100.0)
+    p = analysis.resolved_frequency(r, "u", max_points=10_000)
+    assert p.frequency_hz is None and "over the cap of 10000" in p.reason
+
+
+def test_frequencies_stop_at_an_escape():
+    from flangedyn.presets import PRESETS
+    p = PRESETS["fig17"]
+    r = fd.simulate(p.system(), theta_dot0=20.0, t_end=1.0)
+    assert r.status == "escaped" and r.past_escape.any()
+    fs = analysis.frequency_sampling(r)
+    assert fs.t[-1] <= r.t_escape and fs.t.size == r.escape_index

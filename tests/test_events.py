@@ -22,9 +22,11 @@ from helpers import article_system
 
 def zones_from_switches(r, t):
     """The zone at each instant ``t`` implied by the switch list alone (a switch at
-    t_s is in force from t_s on: its instant is the first point past the root)."""
-    ts = np.array([sw.t for sw in r.switches])
-    after = np.array([r.initial_zone] + [sw.to_zone for sw in r.switches])
+    t_s is in force from t_s on: its instant is the first point past the root); past
+    an escape, by the switches computed after it."""
+    every = list(r.switches) + list(r.switches_after_escape)
+    ts = np.array([sw.t for sw in every])
+    after = np.array([r.initial_zone] + [sw.to_zone for sw in every])
     return after[np.searchsorted(ts, t, side="right")]
 
 
@@ -35,7 +37,7 @@ def sign_zones(d1, d2):
 def assert_switches_consistent(r):
     # every switch changes the zone, and starts from the zone the last one ended in
     zone = r.initial_zone
-    for sw in r.switches:
+    for sw in list(r.switches) + list(r.switches_after_escape):
         assert sw.from_zone == zone and sw.to_zone != zone, (sw, zone)
         zone = sw.to_zone
     # the zone the switches imply is the zone reported at every output instant
@@ -192,3 +194,74 @@ def test_a_run_that_passed_the_barrier_is_never_ok():
     r = fd.simulate(s, theta_dot0=5.0, t_end=1.0)
     assert r.ok and "t_escape" not in r.stats
     assert min(r.delta1.min(), r.delta2.min()) > lo
+
+
+def _scipy_zones_until_escape(s, state, t_end, n=20001):
+    """Independently (scipy's DOP853, rtol 1e-13): the instant either spring first
+    passes its barrier δ*, and the zones, in order of first visit, from the springs'
+    signs sampled ``n`` times up to that instant and from it to ``t_end``."""
+    lo, _ = s.spring.escape_barriers(s.formulation)
+    t_bar = min(np.concatenate([_scipy_crossings(s, state, t_end, i, lo) for i in (1, 2)]))
+    p1, p2, p3 = s.spring.force_poly(s.formulation)
+    L = s.L
+
+    def f(d):
+        return d * (p1 + d * (p2 + d * p3))
+
+    def rhs(t, y):
+        d1, d2 = y[0] + L * y[1], y[0] - L * y[1]
+        return [y[2], y[3], -(f(d1) + f(d2)) / s.m, -L * (f(d1) - f(d2)) / s.J]
+
+    sol = solve_ivp(rhs, (0, t_end), [state.u, state.theta, state.u_dot, state.theta_dot],
+                    method="DOP853", rtol=1e-13, atol=1e-18, dense_output=True)
+
+    def zones(t):
+        y = sol.sol(t)
+        z = sign_zones(y[0] + L * y[1], y[0] - L * y[1])
+        return list(dict.fromkeys(z[1:].tolist()))   # t = 0 is on a boundary: skip it
+
+    return t_bar, zones(np.linspace(0, t_bar, n)), zones(np.linspace(t_bar, t_end, n))
+
+
+def test_zones_and_switches_stop_at_the_escape():
+    # fig13 (quadratic, uncoupled) hit at 50 rad/s: spring 2 passes its barrier in
+    # zone II, and the motion, running away, then enters zone III
+    p = PRESETS["fig13"]
+    s = p.system()
+    r = fd.simulate(s, theta_dot0=50.0, t_end=1.0)
+    assert r.status == "escaped" and r.t_escape == r.stats["t_escape"]
+    t_bar, before, after = _scipy_zones_until_escape(s, r.initial, r.t_stop)
+    assert r.t_escape == pytest.approx(t_bar, abs=1e-10)
+    assert 3 in after and 3 not in before      # zone III only after the escape
+    assert r.zones_visited == before == [2]
+    assert all(sw.t <= r.t_escape for sw in r.switches)
+    assert len(r.switches_after_escape) >= 1
+    assert all(sw.t > r.t_escape for sw in r.switches_after_escape)
+    # the motion past the escape stays in the arrays, marked
+    i = r.escape_index
+    assert np.array_equal(r.past_escape, r.t > r.t_escape) and r.past_escape.any()
+    assert r.t[i - 1] <= r.t_escape < r.t[i]
+    assert 3 in r.zone[r.past_escape] and 3 not in r.zone[~r.past_escape]
+    assert_switches_consistent(r)
+    # the summary (the CLI's --json, the page) lists the same
+    from flangedyn.analysis import summary
+    info = summary(r, predictability_horizon=False)
+    assert info["zones_visited"] == ["II"] and info["switches"] == []
+
+
+def test_escape_on_the_command_line_lists_only_the_zones_before_it():
+    import json
+
+    from helpers import run_cli
+    out = run_cli("simulate", "--preset", "fig13", "--theta-dot0", "50", "--json")
+    info = json.loads(out.stdout)
+    assert info["status"] == "escaped" and info["t_escape"] is not None
+    assert info["zones_visited"] == ["II"]
+    assert all(sw["t"] <= info["t_escape"] for sw in info["switches"])
+
+
+def test_a_run_without_escape_has_nothing_past_it():
+    r = fd.simulate(PRESETS["fig13"].system(), theta_dot0=1.0, t_end=0.2)
+    assert r.t_escape is None and r.escape_index is None
+    assert not r.past_escape.any() and r.past_escape.shape == r.t.shape
+    assert len(r.switches_after_escape) == 0

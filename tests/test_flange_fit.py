@@ -116,7 +116,6 @@ def test_load_maximum_is_not_the_escape_barrier():
     ("displacement_m,load_N\n", "no data rows"),
     ("displacement_m,load_N\n1e-5,1\nabc,2\n", "line 3: not a number"),
     ("displacement_m,load_N\n1e-5,1\n2e-5,\n", "line 3: missing value"),
-    ("displacement_m,load_N\n1e-5,1\n1e-5,2\n", "duplicate"),
     ("displacement_m,load_N\n1e-5,1\nnan,2\n", "not a finite"),
 ])
 def test_bad_csv_gets_its_message(text, msg):
@@ -158,3 +157,74 @@ def test_cli_fit_bad_data_exits_2_with_one_line(tmp_path, capsys):
     assert e.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "line 3" in err[0]
+
+
+# ---- too few points, repeated displacements, implausible loads ---------------------
+def test_one_point_is_too_few_for_any_law(tmp_path, capsys):
+    one = tmp_path / "one.csv"
+    one.write_text("displacement_m,load_N\n1e-5,100\n")
+    with pytest.raises(SystemExit) as e:
+        cli.main(["fit", str(one), "--model", "linear"])
+    assert e.value.code == 2
+    err = capsys.readouterr().err
+    assert "too few points for a linear fit" in err and "R² = nan" not in err
+    # each law needs one point more than its coefficients
+    for model, n_coef in (("linear", 1), ("bilinear", 2), ("quadratic", 2), ("cubic", 3)):
+        d = np.array([-2e-5, 1e-5, 2e-5, 3e-5][:n_coef])
+        with pytest.raises(ValueError, match=f"too few points for a {model} fit"):
+            fit_spring(d, 1e8 * d, model)
+        d = np.array([-2e-5, 1e-5, 2e-5, 3e-5][:n_coef + 1])
+        fit = fit_spring(d, 1e8 * d + 1e3 * d**2 / 1e-5, model)   # enough: R² a number
+        assert math.isfinite(fit.r2)
+
+
+def test_a_constant_load_is_refused_rather_than_r2_nan():
+    d = np.array([1e-5, 2e-5, 3e-5])
+    with pytest.raises(ValueError, match="all 3 loads are 5 N"):
+        fit_spring(d, np.full(3, 5.0), "linear")
+
+
+def test_repeated_displacements_are_fitted_by_least_squares():
+    # repeated measurements at the same displacements: the least-squares slope
+    # through the origin is Σ δF / Σ δ² (closed form, computed here independently)
+    text = ("displacement_m,load_N\n1e-5,1000\n1e-5,1100\n1e-5,900\n2e-5,2100\n"
+            "-1e-5,-3000\n-1e-5,-3100\n")
+    d, f = parse_curve_csv(text)
+    assert d.size == 6
+    fit = fit_spring(d, f, "linear")
+    assert fit.coefficients["a"] == pytest.approx(float(d @ f / (d @ d)), rel=1e-12)
+    bil = fit_spring(d, f, "bilinear")
+    t = d > 0
+    assert bil.coefficients["a"] == pytest.approx(float(d[t] @ f[t] / (d[t] @ d[t])), rel=1e-12)
+    assert bil.coefficients["b"] == pytest.approx(3050 / 1e-5, rel=1e-12)   # mean of the two
+    # the quadratic's two coefficients from the normal equations
+    X = np.column_stack([d**2, d])
+    a, b = np.linalg.solve(X.T @ X, X.T @ f)
+    q = fit_spring(d, f, "quadratic")
+    assert q.coefficients["a"] == pytest.approx(a, rel=1e-9)
+    assert q.coefficients["b"] == pytest.approx(b, rel=1e-9)
+
+
+def test_too_few_distinct_displacements_counts_the_repeats():
+    d = np.array([1e-5, 1e-5, 1e-5, 0.0])    # one displacement off 0, given 3 times
+    with pytest.raises(ValueError, match="given 3 times") as e:
+        fit_spring(d, np.array([1.0, 2.0, 3.0, 0.0]), "quadratic")
+    assert "twice" not in str(e.value) and "2 distinct displacements" in str(e.value)
+
+
+@pytest.mark.parametrize("F_max", [1e30, 1e9, 1e-6, 0.0, -5.0, math.inf, math.nan])
+def test_implausible_largest_load_is_refused_with_its_range(F_max):
+    with pytest.raises(ValueError, match=r"F_max .*from 0\.001 to 1e\+08 N"):
+        Flange().load_curve(F_max=F_max)
+
+
+def test_implausible_largest_load_on_the_command_line(tmp_path, capsys):
+    out = tmp_path / "c.csv"
+    with pytest.raises(SystemExit) as e:
+        cli.main(["flange", "--out", str(out), "--f-max", "1e30"])
+    assert e.value.code == 2 and not out.exists()
+    assert "F_max" in capsys.readouterr().err
+    # the ends of the range are accepted, and F_min is checked the same way
+    assert Flange().load_curve(F_max=1e8, n=8)["load_N"].max() == 1e8
+    with pytest.raises(ValueError, match="F_min"):
+        Flange().load_curve(F_max=1e3, F_min=-1e30)
