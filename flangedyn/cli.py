@@ -12,8 +12,9 @@ import time
 from . import analysis
 from .params import DEFAULTS, build
 from .presets import PRESETS, get_preset
-from .limits import CLI_SECONDS, MAX_POINTS, check_budget
-from .simulate import estimate_cost, simulate
+from .limits import CLI_MEMORY, CLI_SECONDS, MAX_POINTS, check_budget
+from .simulate import (RESULT_BYTES_PER_SWITCH, SPECTRUM_BYTES_PER_POINT, estimate_cost,
+                       simulate)
 from .solvers import warmup
 from .springs import FORMULATIONS, SPRING_MODELS
 
@@ -96,15 +97,65 @@ def _budget(args):
     return args.max_seconds
 
 
+def _memory(args) -> float:
+    """The memory budget [bytes] of --max-memory-mb."""
+    mb = args.max_memory_mb
+    if not (mb > 0 and math.isfinite(mb)):
+        raise ValueError(f"--max-memory-mb must be > 0, got {mb}")
+    return mb * 1e6
+
+
+def _check(args, cost, t_end, points_name: str | None = "--points") -> None:
+    """`check_budget` against --max-seconds and --max-memory-mb. ``points_name``
+    None: the command has no --points, its output grid grows with the duration."""
+    if points_name is None:
+        cost = cost._replace(switch_bytes=cost.memory_bytes)
+    check_budget(cost, t_end, seconds=_budget(args), knob="--max-seconds",
+                 memory=_memory(args), memory_knob="--max-memory-mb",
+                 points_name=points_name)
+
+
+#: bytes per zone switch of the summary `simulate` prints: its dict in
+#: `analysis.summary` (~216 B with its list slot), and with --json `json_safe`'s copy
+#: (~200 B) and the text (~50 B a switch, held about three times while dumped and
+#: printed); measured with tracemalloc
+SUMMARY_BYTES_PER_SWITCH = 230
+JSON_BYTES_PER_SWITCH = 600
+#: bytes per output instant of `Result.to_csv` (--out): its nine float copies and
+#: the (n, 9) table stacked from them
+CSV_BYTES_PER_POINT = 2 * 9 * 8
+#: the separation arrays of the predictability run (distance, gap, times, |Δδ|)
+_SEPARATION_BYTES_PER_POINT = 5 * 8
+
+
+def simulate_cost(cost, *, json_out: bool = False, csv_out: bool = False):
+    """`estimate_cost` of ``flangedyn simulate``: the run, held while the summary
+    works on it, plus the most its steps add on top, one after the other: the
+    perturbed run of the predictability horizon and its separation, the spectra of
+    the dominant frequencies, the CSV, and the switches as the summary's dicts and
+    the JSON text. An upper estimate (the point and switch peaks are added though
+    they come at different moments)."""
+    n = cost.points
+    run_point = (cost.memory_bytes - cost.switch_bytes) / max(n, 1)
+    point_extra = max(run_point + _SEPARATION_BYTES_PER_POINT, SPECTRUM_BYTES_PER_POINT,
+                      CSV_BYTES_PER_POINT if csv_out else 0) * n
+    per_switch = JSON_BYTES_PER_SWITCH if json_out else SUMMARY_BYTES_PER_SWITCH
+    switch_extra = max(cost.switch_bytes, per_switch * cost.switches)
+    held_switches = RESULT_BYTES_PER_SWITCH * cost.switches
+    return cost._replace(memory_bytes=int(cost.result_bytes + point_extra + switch_extra),
+                         switch_bytes=int(held_switches + switch_extra))
+
+
 def _cmd_simulate(args) -> int:
     params = resolve_parameters(args)
     if not 2 <= args.points <= MAX_POINTS:
         raise ValueError(f"--points must be from 2 to {MAX_POINTS}, got {args.points}")
     params["points"] = args.points
     system, state = build(params)
-    # bounded before it starts: the estimate, against --max-seconds
-    check_budget(estimate_cost(system, params["t_end"], args.points, state),
-                 params["t_end"], seconds=_budget(args), knob="--max-seconds")
+    # bounded before it starts: the estimate, against --max-seconds and --max-memory-mb
+    cost = estimate_cost(system, params["t_end"], args.points, state)
+    _check(args, simulate_cost(cost, json_out=args.json, csv_out=bool(args.out)),
+           params["t_end"])
     warmup()  # so that solve_seconds is the solve alone
     result = simulate(system, state, t_end=params["t_end"], n_points=args.points)
     if args.out:
@@ -193,23 +244,31 @@ class _Progress:
 
 
 def _cmd_sweep(args) -> int:
-    from .sweep import Vary, sweep
+    from .sweep import Vary, check_grid, sweep, sweep_memory
 
     params = resolve_parameters(args)
-    vary = [Vary.parse(v) for v in args.vary]
+    vary = [Vary.parse(v) for v in args.vary]   # each COUNT bounded before its values
+    runs = check_grid(vary, "the --vary COUNTs")  # and their product, before the grid
     if args.workers is not None and args.workers < 0:
         raise ValueError(f"--workers must be >= 0, got {args.workers}")
+    if not 2 <= args.points <= MAX_POINTS:
+        raise ValueError(f"--points must be from 2 to {MAX_POINTS}, got {args.points}")
     system, state = build(params)  # the base case itself must be valid
     _check_writable(args.out)
     cost = estimate_cost(system, params["t_end"], args.points, state)
-    runs = 1
-    for v in vary:
-        runs *= len(v.values)
     # the base case's cost times the runs, against --max-seconds per worker
     per_run = cost.seconds
     check_budget(cost._replace(seconds=per_run * runs / max(1, args.workers or
                                                              (os.cpu_count() or 1))),
-                 params["t_end"], seconds=_budget(args), knob="--max-seconds")
+                 params["t_end"], seconds=_budget(args), knob="--max-seconds", memory=None)
+    # and the runs in memory at once (one a worker) with the table, against --max-memory-mb
+    need, limit = sweep_memory(cost, runs, args.workers, args.scheduler), _memory(args)
+    if need > limit:
+        raise ValueError(f"this sweep needs about {need / 1e6:.3g} MB of memory ({runs} runs "
+                         f"of {args.points} output points and {cost.switches:.2g} zone "
+                         f"switches, one a worker at a time), over this limit of "
+                         f"{limit / 1e6:.3g} MB: lower --points, --t-end, --workers or the "
+                         f"--vary COUNTs, or raise --max-memory-mb")
     table = sweep(params, vary, t_end=params["t_end"], n_points=args.points,
                   workers=args.workers, client=args.scheduler, progress=_Progress())
     try:
@@ -294,7 +353,11 @@ def _total(*costs):
                           switches=sum(c.switches for c in costs),
                           steps=sum(c.steps for c in costs),
                           points=sum(c.points for c in costs),
-                          frequency_hz=max(c.frequency_hz for c in costs))
+                          frequency_hz=max(c.frequency_hz for c in costs),
+                          # an upper bound: as if every run's data were held at once
+                          memory_bytes=sum(c.memory_bytes for c in costs),
+                          switch_bytes=sum(c.switch_bytes for c in costs),
+                          result_bytes=sum(c.result_bytes for c in costs))
 
 
 def _write(out, write) -> None:
@@ -311,9 +374,8 @@ def _cmd_poincare(args) -> int:
     t_end = params["t_end"]
     # bounded before it starts: the section and, when the points do not decide,
     # the Lyapunov exponent that classifies them
-    check_budget(_total(dynamics.poincare_cost(system, state, t_end, args.section),
-                        dynamics.lyapunov_cost(system, state, t_end)),
-                 t_end, seconds=_budget(args), knob="--max-seconds")
+    _check(args, _total(dynamics.poincare_cost(system, state, t_end, args.section),
+                        dynamics.lyapunov_cost(system, state, t_end)), t_end, None)
     if args.out:
         _check_writable(args.out)
     warmup()
@@ -369,8 +431,7 @@ def _cmd_lyapunov(args) -> int:
     t_end = params["t_end"]
     n = _horizon_points(system, state, t_end)
     one = estimate_cost(system, t_end, n, state)
-    check_budget(_total(dynamics.lyapunov_cost(system, state, t_end), one, one),
-                 t_end, seconds=_budget(args), knob="--max-seconds")
+    _check(args, _total(dynamics.lyapunov_cost(system, state, t_end), one, one), t_end, None)
     warmup()
     lyap = dynamics.lyapunov(system, state, t_end)
     horizon = dynamics.predictability_horizon(system, state, t_end, n_points=n)
@@ -442,8 +503,7 @@ def _cmd_backbone(args) -> int:
     system, state = build(params)
     for v in values:   # each impact in the plausible range, before anything runs
         build({**params, "theta_dot0": v})
-    check_budget(dynamics.backbone_cost(system, state, values, t_end=t_end), t_end,
-                 seconds=_budget(args), knob="--max-seconds")
+    _check(args, dynamics.backbone_cost(system, state, values, t_end=t_end), t_end, None)
     warmup()
     bb = dynamics.backbone(system, state, values, t_end=t_end)
     info = {**bb.as_dict(), "parameters": params}
@@ -463,6 +523,10 @@ def _add_budget(p) -> None:
     p.add_argument("--max-seconds", dest="max_seconds", type=float, default=CLI_SECONDS,
                    help=f"refuse a run estimated to need more solver time [s] than this "
                         f"(default {CLI_SECONDS:g}; sweep: per worker)")
+    p.add_argument("--max-memory-mb", dest="max_memory_mb", type=float,
+                   default=CLI_MEMORY / 1e6,
+                   help=f"refuse a run estimated to need more memory [MB] for its data "
+                        f"than this (default {CLI_MEMORY / 1e6:g}; sweep: all its workers)")
 
 
 def make_parser() -> argparse.ArgumentParser:

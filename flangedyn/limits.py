@@ -37,6 +37,15 @@ PAGE_SECONDS = 1.0
 PAGE_POINTS = 100_000
 #: the command line's default budget (``--max-seconds`` raises it)
 CLI_SECONDS = 60.0
+#: estimated peak memory [bytes] of a run's data (`estimate_cost`'s ``memory_bytes``;
+#: the interpreter and its libraries, ~200 MB, are not counted): the command line's
+#: default (``--max-memory-mb`` raises it) and the page's, smaller (many sessions
+#: share one server; at `PAGE_SECONDS` and `PAGE_POINTS` a run's own arrays stay
+#: under ~40 MB)
+CLI_MEMORY = 500e6
+PAGE_MEMORY = 64e6
+#: runs of one sweep (the product of its value counts), checked before any is built
+MAX_SWEEP_RUNS = 100_000
 
 
 def _check(name: str, value: float, key: str, label: str | None = None) -> None:
@@ -91,15 +100,22 @@ def check_parameters(params) -> None:
             _check("delta_dot0", abs(float(v)), "speed", "|δ̇0|")
 
 
+def _size(n_bytes: float) -> str:
+    return f"{n_bytes / 1e9:.3g} GB" if n_bytes >= 1e9 else f"{n_bytes / 1e6:.3g} MB"
+
+
 def check_budget(cost, t_end: float, *, seconds: float, points: int | None = None,
-                 knob: str = "", duration: str = "t_end") -> None:
+                 knob: str = "", duration: str = "t_end", memory: float | None = CLI_MEMORY,
+                 memory_knob: str = "", points_name: str = "n_points") -> None:
     """Refuse a run whose `estimate_cost` is over the budget, saying what to lower
-    (ValueError). ``knob`` names how the caller raises the budget, if it can;
-    ``duration``, what the caller calls the run's duration."""
+    (ValueError). ``knob`` names how the caller raises the time budget, if it can;
+    ``duration``, what the caller calls the run's duration. ``memory`` [bytes] is the
+    budget of the run's ``memory_bytes`` (None: unchecked), ``memory_knob`` how the
+    caller raises it; ``points_name``, what the caller calls the output instants."""
     raise_it = f", or raise {knob}" if knob else ""
     if points is not None and cost.points > points:
         raise ValueError(f"{cost.points} output points is over this limit of {points}: "
-                         f"lower n_points{raise_it}")
+                         f"lower {points_name}{raise_it}")
     if cost.seconds > seconds:
         fixed = cost.points * 6e-8
         t_ok = t_end * max(seconds - fixed, 0.0) / max(cost.seconds - fixed, 1e-300)
@@ -111,3 +127,21 @@ def check_budget(cost, t_end: float, *, seconds: float, points: int | None = Non
             f"to {cost.frequency_hz:.3g} Hz over {t_end:g} s), over this limit of "
             f"{seconds:g} s: lower {duration} to about {t_ok:.3g} s, or the stiffness or "
             f"impact{raise_it}")
+    need = getattr(cost, "memory_bytes", 0)
+    if memory is not None and need > memory:
+        by_switches = min(getattr(cost, "switch_bytes", 0), need)
+        by_points = need - by_switches
+        lower = []
+        if by_switches > 0 and memory > by_points:
+            lower.append(f"{duration} to about {t_end * (memory - by_points) / by_switches:.3g} s")
+        if points_name and by_points > 0 and memory > by_switches:
+            n_ok = int(cost.points * (memory - by_switches) / by_points)
+            if n_ok >= 2:
+                lower.append(f"{points_name} to about {n_ok:.3g}")
+        advice = " or ".join(lower) if lower else " and ".join(filter(None, (duration,
+                                                                            points_name)))
+        raise_mem = f", or raise {memory_knob}" if memory_knob else ""
+        raise ValueError(
+            f"this run needs about {_size(need)} of memory ({cost.points} output points, "
+            f"{cost.switches:.2g} zone switches over {t_end:g} s), over this limit of "
+            f"{_size(memory)}: lower {advice}{raise_mem}")

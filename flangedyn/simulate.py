@@ -156,6 +156,14 @@ class Cost(NamedTuple):
     points: int       # output instants
     seconds: float    # solve time on one core of a 2020s machine, within ~3×
     frequency_hz: float  # the highest frequency the motion can have
+    #: peak bytes of the run's arrays (an upper estimate, within ~2× for the
+    #: article's cases; the interpreter and its libraries are not counted)
+    memory_bytes: int = 0
+    #: the part of ``memory_bytes`` that grows with the duration: the switch records
+    #: (the rest grows with ``points``)
+    switch_bytes: int = 0
+    #: what the returned Result's arrays hold (its output arrays and switches)
+    result_bytes: int = 0
 
 
 #: per-unit costs [s] measured on the article's presets (benchmarks/bench_solvers.py)
@@ -164,6 +172,39 @@ _SECONDS_PER_SWITCH = 2.5e-6
 _SECONDS_PER_POINT = 6e-8
 #: DOP853 steps per period of the fastest motion at rtol 1e-12 (the presets: 30-60)
 _STEPS_PER_PERIOD = 60
+
+#: bytes per output instant a Result holds: ten float64 arrays (t, δ1, δ2, δ̇1, δ̇2,
+#: u, θ, u̇, θ̇, energy) and the int8 zone
+RESULT_BYTES_PER_POINT = 10 * 8 + 1
+#: bytes per zone switch a Result holds (`Switches`: t float64, from/to int8)
+RESULT_BYTES_PER_SWITCH = 8 + 1 + 1
+#: peak bytes per output instant while `simulate` runs, by solver: the Result's
+#: arrays, the output grid (8) and the solver's working arrays: closed-form keeps
+#: its u, θ, their rates, cos/sin of both modes and the piecewise run's outputs;
+#: dop853 its (n, 4) output beside the δ arrays made from it; exact-modal writes
+#: the Result's δ arrays in place. Measured with tracemalloc at 10⁶ points
+#: (193, 122, 161: tests/test_memory_budget.py checks the estimate against a Result).
+_PEAK_BYTES_PER_POINT = {"closed-form": 24 * 8 + 1, "exact-modal": 15 * 8 + 2,
+                         "dop853": 20 * 8 + 1}
+#: what a run allocates whatever its size (the problem, the kernels' small arrays,
+#: Python objects): ~10 kB measured
+_FIXED_BYTES = 64_000
+#: `flangedyn.analysis.dominant_frequency` of an output (the CLI's summary, a sweep's
+#: row): an FFT zero-padded 8× to a power of two (nfft <= 16 n) needs ~24 bytes per
+#: padded point (numpy's pocketfft, measured as RSS), so at most this per instant
+SPECTRUM_BYTES_PER_POINT = 16 * 24
+
+
+def _switch_memory(n_switches: int, f_max: float, t_end: float) -> int:
+    """Peak bytes of the switch records of a run with ``n_switches``: the solver's
+    arrays (`solvers.common.grow_until_fits`: a first guess, four times longer each
+    time they fill, up to ``MAX_SWITCHES + 1``) beside the Result's copy. No solver
+    keeps per-segment or per-step records (only their counts)."""
+    n_switches = max(int(n_switches), 0)   # (a t_end <= 0 is refused by simulate)
+    cap = max(int(min(8 * max(t_end, 0.0) * f_max + 64, 65_536, MAX_SWITCHES + 1)), 1)
+    while cap <= min(n_switches, MAX_SWITCHES):
+        cap = min(cap * 4, MAX_SWITCHES + 1)
+    return RESULT_BYTES_PER_SWITCH * (cap + n_switches)
 
 
 def _reach(system, e0: float) -> tuple[float, float]:
@@ -193,6 +234,11 @@ def estimate_cost(system: System, t_end: float, n_points: int,
     for the others the stiffer of k+ and k−). Each spring crosses zero at most about
     twice per period of that frequency. Cheap (microseconds): callers use it to
     refuse a run before it starts.
+
+    Memory (``memory_bytes``): the output arrays (`RESULT_BYTES_PER_POINT` per
+    instant, more while the solver works: `_PEAK_BYTES_PER_POINT`) and the switch
+    records (`RESULT_BYTES_PER_SWITCH` each, in the Result and in the solver's
+    growing arrays), from the same upper count of switches.
     """
     solver = choose(system, method)
     if initial is None:
@@ -214,4 +260,11 @@ def estimate_cost(system: System, t_end: float, n_points: int,
     steps = 0 if solver.exact else int(_STEPS_PER_PERIOD * periods) + 16
     seconds = (steps * _SECONDS_PER_STEP + switches * _SECONDS_PER_SWITCH
                + int(n_points) * _SECONDS_PER_POINT)
-    return Cost(solver.name, switches, steps, int(n_points), seconds, f_max)
+    n = int(n_points)
+    per_point = _PEAK_BYTES_PER_POINT.get(solver.name, max(_PEAK_BYTES_PER_POINT.values()))
+    switch_bytes = _switch_memory(switches, f_max, float(t_end))
+    return Cost(solver.name, switches, steps, n, seconds, f_max,
+                memory_bytes=_FIXED_BYTES + per_point * n + switch_bytes,
+                switch_bytes=switch_bytes,
+                result_bytes=RESULT_BYTES_PER_POINT * n
+                + RESULT_BYTES_PER_SWITCH * max(switches, 0))

@@ -21,8 +21,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .analysis import dominant_frequency
+from .limits import MAX_SWEEP_RUNS
 from .params import build
-from .simulate import simulate
+from .simulate import SPECTRUM_BYTES_PER_POINT, simulate
 from .springs import FORMULATIONS, SPRING_MODELS
 from .system import ZONE_NAMES
 
@@ -30,6 +31,9 @@ NUMERIC = ("m", "J", "L", "u0", "theta0", "u_dot0", "theta_dot0", "a", "b", "c",
 VARIABLE = NUMERIC + ("formulation", "model")
 #: how long to wait for a dask scheduler before giving up with a message
 SCHEDULER_TIMEOUT = "5s"
+#: bytes a run's entry in the sweep costs this process (its parameters in the grid,
+#: its row of metrics, the table's row): ~1.3-1.5 kB measured with tracemalloc
+ROW_BYTES = 2000
 METRICS = ("f_u_hz", "f_theta_hz", "zones_visited", "axial_ratio", "switches",
            "energy_drift", "status")
 UNITS = {"m": "kg", "J": "kg·m²", "L": "m", "u0": "m", "theta0": "rad", "u_dot0": "m/s",
@@ -83,8 +87,9 @@ class Vary:
             except ValueError:
                 raise ValueError(f"--vary {name}: START:STOP:COUNT must be numbers, "
                                  f"got {spec!r}") from None
-            if count < 1:
-                raise ValueError(f"--vary {name}: COUNT must be >= 1, got {count}")
+            if not 1 <= count <= MAX_SWEEP_RUNS:  # before the values are built
+                raise ValueError(f"--vary {name}: COUNT must be from 1 to {MAX_SWEEP_RUNS}, "
+                                 f"got {count}")
             return cls(name, tuple(np.linspace(start, stop, count)))
         items = [s.strip() for s in spec.split(",") if s.strip()]
         if name in NUMERIC:
@@ -167,6 +172,30 @@ def _warm(nice: int = 0):
     warmup()
 
 
+def check_grid(vary: Sequence[Vary], what: str = "the number of values varied") -> int:
+    """The number of runs of the grid of ``vary`` (the product of its value counts),
+    checked against `MAX_SWEEP_RUNS` before any case is built (ValueError naming
+    ``what`` to lower)."""
+    counts = [len(v.values) for v in vary]
+    runs = math.prod(counts)
+    if runs > MAX_SWEEP_RUNS:
+        raise ValueError(f"the grid has {runs:.3g} runs ({' × '.join(map(str, counts))}), "
+                         f"over this limit of {MAX_SWEEP_RUNS}: lower {what}")
+    return runs
+
+
+def sweep_memory(cost, runs: int, workers: int | None = None, client=None) -> int:
+    """Estimated peak memory [bytes] of a sweep's data on this machine, from one
+    run's `flangedyn.estimate_cost`: each local worker holds one run at a time (its
+    solve, or its Result and the spectra of the metrics), and this process the grid
+    and the table (`ROW_BYTES` a run). On a Dask cluster the runs are the cluster's."""
+    per_run = max(cost.memory_bytes,
+                  cost.result_bytes + SPECTRUM_BYTES_PER_POINT * cost.points)
+    workers = (os.cpu_count() or 1) if workers is None else workers
+    local = 0 if client is not None else min(max(1, workers), runs)
+    return local * per_run + runs * ROW_BYTES
+
+
 def _grid(base: dict, vary: Sequence[Vary]) -> list[dict]:
     cases = [{}]
     for v in vary:
@@ -216,6 +245,7 @@ def sweep(base: dict, vary: Sequence[Vary], *, t_end: float | None = None,
     if len(set(names)) != len(names):
         raise ValueError(f"vary each parameter once, got {names}")
     t_end = float(t_end if t_end is not None else base.get("t_end", 1.0))
+    check_grid(vary)
     cases = _grid(base, vary)
     total = len(cases)
     workers = (os.cpu_count() or 1) if workers is None else workers

@@ -82,3 +82,66 @@ def test_sweep_checks_its_output_before_running(tmp_path, capsys):
         main(["sweep", "--preset", "fig22", "--vary", "L=0.5:4:400", "--out", str(out)])
     assert e.value.code == 2 and "--out: cannot write" in capsys.readouterr().err
     assert time.perf_counter() - t0 < 2   # refused before 400 runs, not after
+
+
+def _one_line_error(capsys, *args):
+    with pytest.raises(SystemExit) as e:
+        main(list(args))
+    err = capsys.readouterr().err
+    assert e.value.code == 2 and err.count("\n") == 1 and "Traceback" not in err, err
+    assert err.startswith("flangedyn: error: ")
+    return err
+
+
+def test_a_sweep_of_a_trillion_values_is_refused_at_parse_time(tmp_path, capsys):
+    # the values were built (np.linspace) before any check: a MemoryError traceback
+    t0 = time.perf_counter()
+    err = _one_line_error(capsys, "sweep", "--vary", "L=0.5:1:1000000000000",
+                          "--out", str(tmp_path / "s.csv"))
+    assert "--vary L: COUNT must be from 1 to 100000, got 1000000000000" in err
+    assert time.perf_counter() - t0 < 1
+
+
+def test_a_sweep_grid_too_large_is_refused_before_it_is_built(tmp_path, capsys):
+    # each count is allowed, their product is not: refused as a grid, not as a run
+    t0 = time.perf_counter()
+    err = _one_line_error(capsys, "sweep", "--vary", "L=0.5:1:1000", "--vary",
+                          "m=100:200:1000", "--out", str(tmp_path / "s.csv"))
+    assert "the grid has 1e+06 runs (1000 × 1000), over this limit of 100000" in err
+    assert "lower the --vary COUNTs" in err
+    assert time.perf_counter() - t0 < 1
+
+
+def test_a_long_simulate_is_refused_for_its_memory():
+    # within the time budget (~40 s of solver work) but ~10^7 switches: 3-5 GB of
+    # dicts and ~450 MB of JSON; refused before it starts (a real process: the one
+    # the user runs)
+    p, _ = run("simulate", "--t-end", "1e5", "--json", timeout=20)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "Traceback" not in p.stderr
+    assert "of memory" in p.stderr and "over this limit of 500 MB" in p.stderr
+    assert "lower t_end to about" in p.stderr and "raise --max-memory-mb" in p.stderr
+    assert p.stdout == ""
+
+
+def _advised(err, knob):
+    import re
+    return re.search(rf"lower {knob} to about ([0-9.e+]+)", err).group(1)
+
+
+def test_the_memory_refusal_names_a_knob_that_works(capsys):
+    # switches: lower --t-end as advised, or raise --max-memory-mb
+    args = ["simulate", "--t-end", "500", "--json"]
+    err = _one_line_error(capsys, *args, "--max-memory-mb", "20")
+    assert "of memory" in err and "over this limit of 20 MB" in err
+    assert "raise --max-memory-mb" in err
+    t_ok = _advised(err, "t_end")
+    assert main(["simulate", "--t-end", t_ok, "--json", "--max-memory-mb", "20"]) == 0
+    assert main([*args, "--max-memory-mb", "200"]) == 0
+    capsys.readouterr()
+    # points: lower --points as advised
+    err = _one_line_error(capsys, "simulate", "--points", "200001", "--max-memory-mb", "50")
+    n_ok = int(float(_advised(err, "--points")))
+    assert 2 <= n_ok < 200001
+    assert main(["simulate", "--points", str(n_ok), "--max-memory-mb", "50"]) == 0
+    err = _one_line_error(capsys, "simulate", "--max-memory-mb", "0")
+    assert "--max-memory-mb must be > 0" in err

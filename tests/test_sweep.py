@@ -105,3 +105,42 @@ def test_run_case_matches_simulate():
     row = run_case({**BASE, "theta_dot0": 2.0}, 1.0, 2001)
     r = fd.simulate(PRESETS["fig22"].system(), theta_dot0=2.0)
     assert row["switches"] == len(r.switches) and row["energy_drift"] == r.energy_drift
+
+
+def test_the_grid_size_is_checked_before_the_grid_is_built(monkeypatch):
+    import flangedyn.sweep as sw
+    monkeypatch.setattr(sw, "MAX_SWEEP_RUNS", 3)
+    built = []
+    monkeypatch.setattr(sw, "_grid", lambda *a: built.append(a) or [])
+    with pytest.raises(ValueError, match=r"the grid has 4 runs \(2 × 2\), over this limit "
+                                         r"of 3"):
+        sweep(BASE, [Vary("L", (1.0, 2.0)), Vary("m", (1.0, 2.0))], workers=0)
+    assert built == []
+    with pytest.raises(ValueError, match="COUNT must be from 1 to 3, got 4"):
+        Vary.parse("L=1:2:4")
+
+
+def test_a_sweep_over_its_memory_budget_is_refused(tmp_path):
+    from helpers import run_cli
+    out = tmp_path / "s.csv"
+    args = ["sweep", "--preset", "fig22", "--vary", "L=1,2", "--points", "200001",
+            "--workers", "0", "--out", str(out)]
+    p = run_cli(*args, "--max-memory-mb", "50")
+    assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
+    assert "this sweep needs about" in p.stderr and "over this limit of 50 MB" in p.stderr
+    assert "raise --max-memory-mb" in p.stderr and not out.exists()
+    p = run_cli(*args, "--max-memory-mb", "200")
+    assert p.returncode == 0 and out.exists(), p.stderr
+
+
+def test_sweep_memory_counts_each_local_worker_and_the_table():
+    import flangedyn as fd
+    from flangedyn.params import build
+    from flangedyn.sweep import ROW_BYTES, sweep_memory
+    s, st = build(BASE)
+    c = fd.estimate_cost(s, 1.0, 100_001, st)
+    one = sweep_memory(c, 10, workers=1)
+    assert one > c.result_bytes
+    assert sweep_memory(c, 10, workers=4) - 10 * ROW_BYTES == 4 * (one - 10 * ROW_BYTES)
+    assert sweep_memory(c, 2, workers=4) == 2 * (one - 10 * ROW_BYTES) + 2 * ROW_BYTES
+    assert sweep_memory(c, 10, client="tcp://somewhere:8786") == 10 * ROW_BYTES
