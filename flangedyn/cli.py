@@ -13,8 +13,8 @@ from . import analysis
 from .params import DEFAULTS, build
 from .presets import PRESETS, get_preset
 from .limits import CLI_MEMORY, CLI_SECONDS, MAX_POINTS, check_budget
-from .simulate import (RESULT_BYTES_PER_SWITCH, SPECTRUM_BYTES_PER_POINT, estimate_cost,
-                       simulate)
+from .simulate import (RESULT_BYTES_PER_POINT, RESULT_BYTES_PER_SWITCH,
+                       SPECTRUM_BYTES_PER_POINT, estimate_cost, simulate)
 from .solvers import warmup
 from .springs import FORMULATIONS, SPRING_MODELS
 
@@ -109,7 +109,7 @@ def _check(args, cost, t_end, points_name: str | None = "--points") -> None:
     """`check_budget` against --max-seconds and --max-memory-mb. ``points_name``
     None: the command has no --points, its output grid grows with the duration."""
     if points_name is None:
-        cost = cost._replace(switch_bytes=cost.memory_bytes)
+        cost = cost._replace(point_bytes=0, switch_bytes=cost.memory_bytes)
     check_budget(cost, t_end, seconds=_budget(args), knob="--max-seconds",
                  memory=_memory(args), memory_knob="--max-memory-mb",
                  points_name=points_name)
@@ -128,22 +128,27 @@ CSV_BYTES_PER_POINT = 2 * 9 * 8
 _SEPARATION_BYTES_PER_POINT = 5 * 8
 
 
-def simulate_cost(cost, *, json_out: bool = False, csv_out: bool = False):
+def simulate_cost(cost, t_end: float, *, json_out: bool = False, csv_out: bool = False):
     """`estimate_cost` of ``flangedyn simulate``: the run, held while the summary
     works on it, plus the most its steps add on top, one after the other: the
     perturbed run of the predictability horizon and its separation, the spectra of
     the dominant frequencies, the CSV, and the switches as the summary's dicts and
-    the JSON text. An upper estimate (the point and switch peaks are added though
-    they come at different moments)."""
+    the JSON text; and the frequencies' re-run at a resolving sampling, kept till
+    the end (`sweep.frequency_memory`). An upper estimate (the point and switch
+    peaks are added though they come at different moments)."""
+    from .sweep import frequency_memory
     n = cost.points
-    run_point = (cost.memory_bytes - cost.switch_bytes) / max(n, 1)
-    point_extra = max(run_point + _SEPARATION_BYTES_PER_POINT, SPECTRUM_BYTES_PER_POINT,
-                      CSV_BYTES_PER_POINT if csv_out else 0) * n
+    run_point = cost.point_bytes / max(n, 1)
+    points = (RESULT_BYTES_PER_POINT + max(run_point + _SEPARATION_BYTES_PER_POINT,
+                                           SPECTRUM_BYTES_PER_POINT,
+                                           CSV_BYTES_PER_POINT if csv_out else 0)) * n
     per_switch = JSON_BYTES_PER_SWITCH if json_out else SUMMARY_BYTES_PER_SWITCH
-    switch_extra = max(cost.switch_bytes, per_switch * cost.switches)
-    held_switches = RESULT_BYTES_PER_SWITCH * cost.switches
-    return cost._replace(memory_bytes=int(cost.result_bytes + point_extra + switch_extra),
-                         switch_bytes=int(held_switches + switch_extra))
+    sw = max(cost.switches, 0)
+    switches = RESULT_BYTES_PER_SWITCH * sw + max(cost.switch_bytes, per_switch * sw)
+    fixed = cost.memory_bytes - cost.point_bytes - cost.switch_bytes   # the run's own
+    _, rerun = frequency_memory(cost, t_end)
+    return cost._replace(memory_bytes=int(fixed + rerun + points + switches),
+                         point_bytes=int(points), switch_bytes=int(switches))
 
 
 def _cmd_simulate(args) -> int:
@@ -154,8 +159,8 @@ def _cmd_simulate(args) -> int:
     system, state = build(params)
     # bounded before it starts: the estimate, against --max-seconds and --max-memory-mb
     cost = estimate_cost(system, params["t_end"], args.points, state)
-    _check(args, simulate_cost(cost, json_out=args.json, csv_out=bool(args.out)),
-           params["t_end"])
+    _check(args, simulate_cost(cost, params["t_end"], json_out=args.json,
+                               csv_out=bool(args.out)), params["t_end"])
     warmup()  # so that solve_seconds is the solve alone
     result = simulate(system, state, t_end=params["t_end"], n_points=args.points)
     if args.out:
@@ -262,7 +267,8 @@ def _cmd_sweep(args) -> int:
                                                              (os.cpu_count() or 1))),
                  params["t_end"], seconds=_budget(args), knob="--max-seconds", memory=None)
     # and the runs in memory at once (one a worker) with the table, against --max-memory-mb
-    need, limit = sweep_memory(cost, runs, args.workers, args.scheduler), _memory(args)
+    need = sweep_memory(cost, runs, args.workers, args.scheduler, t_end=params["t_end"])
+    limit = _memory(args)
     if need > limit:
         raise ValueError(f"this sweep needs about {need / 1e6:.3g} MB of memory ({runs} runs "
                          f"of {args.points} output points and {cost.switches:.2g} zone "
@@ -356,6 +362,7 @@ def _total(*costs):
                           frequency_hz=max(c.frequency_hz for c in costs),
                           # an upper bound: as if every run's data were held at once
                           memory_bytes=sum(c.memory_bytes for c in costs),
+                          point_bytes=sum(c.point_bytes for c in costs),
                           switch_bytes=sum(c.switch_bytes for c in costs),
                           result_bytes=sum(c.result_bytes for c in costs))
 

@@ -7,6 +7,8 @@ message naming the keyword, never run for ever.
 
 from __future__ import annotations
 
+import math
+
 #: output instants of one run (`simulate(n_points=...)`)
 MAX_POINTS = 10_000_000
 #: DOP853 steps of one run (`simulate(max_steps=...)`); no article case needs 1e6
@@ -100,6 +102,14 @@ def check_parameters(params) -> None:
             _check("delta_dot0", abs(float(v)), "speed", "|δ̇0|")
 
 
+def _down(x: float) -> float:
+    """``x`` rounded down to 3 significant digits (advice that still fits)."""
+    if not (x > 0 and math.isfinite(x)):
+        return x
+    scale = 10.0 ** (math.floor(math.log10(x)) - 2)
+    return math.floor(x / scale * (1 + 1e-12)) * scale
+
+
 def _size(n_bytes: float) -> str:
     return f"{n_bytes / 1e9:.3g} GB" if n_bytes >= 1e9 else f"{n_bytes / 1e6:.3g} MB"
 
@@ -111,7 +121,9 @@ def check_budget(cost, t_end: float, *, seconds: float, points: int | None = Non
     (ValueError). ``knob`` names how the caller raises the time budget, if it can;
     ``duration``, what the caller calls the run's duration. ``memory`` [bytes] is the
     budget of the run's ``memory_bytes`` (None: unchecked), ``memory_knob`` how the
-    caller raises it; ``points_name``, what the caller calls the output instants."""
+    caller raises it; ``points_name``, what the caller calls the output instants.
+    The advice scales ``point_bytes`` with the points and ``switch_bytes`` with the
+    duration, the rest being fixed."""
     raise_it = f", or raise {knob}" if knob else ""
     if points is not None and cost.points > points:
         raise ValueError(f"{cost.points} output points is over this limit of {points}: "
@@ -129,15 +141,18 @@ def check_budget(cost, t_end: float, *, seconds: float, points: int | None = Non
             f"impact{raise_it}")
     need = getattr(cost, "memory_bytes", 0)
     if memory is not None and need > memory:
-        by_switches = min(getattr(cost, "switch_bytes", 0), need)
-        by_points = need - by_switches
+        by_points = getattr(cost, "point_bytes", 0)
+        by_switches = getattr(cost, "switch_bytes", 0)
+        fixed = need - by_points - by_switches
+        room = memory * (1 - 1e-3)   # what the counts' rounding may add
         lower = []
-        if by_switches > 0 and memory > by_points:
-            lower.append(f"{duration} to about {t_end * (memory - by_points) / by_switches:.3g} s")
-        if points_name and by_points > 0 and memory > by_switches:
-            n_ok = int(cost.points * (memory - by_switches) / by_points)
+        if by_switches > 0 and room > fixed + by_points:
+            t_ok = _down(t_end * (room - fixed - by_points) / by_switches)
+            lower.append(f"{duration} to about {t_ok:.3g} s")
+        if points_name and by_points > 0 and room > fixed + by_switches:
+            n_ok = int(_down(int(cost.points * (room - fixed - by_switches) / by_points)))
             if n_ok >= 2:
-                lower.append(f"{points_name} to about {n_ok:.3g}")
+                lower.append(f"{points_name} to about {n_ok}")
         advice = " or ".join(lower) if lower else " and ".join(filter(None, (duration,
                                                                             points_name)))
         raise_mem = f", or raise {memory_knob}" if memory_knob else ""

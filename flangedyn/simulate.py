@@ -159,8 +159,9 @@ class Cost(NamedTuple):
     #: peak bytes of the run's arrays (an upper estimate, within ~2× for the
     #: article's cases; the interpreter and its libraries are not counted)
     memory_bytes: int = 0
-    #: the part of ``memory_bytes`` that grows with the duration: the switch records
-    #: (the rest grows with ``points``)
+    #: the parts of ``memory_bytes`` that grow with the output instants and with the
+    #: duration (the switch records); the rest is fixed
+    point_bytes: int = 0
     switch_bytes: int = 0
     #: what the returned Result's arrays hold (its output arrays and switches)
     result_bytes: int = 0
@@ -195,16 +196,17 @@ _FIXED_BYTES = 64_000
 SPECTRUM_BYTES_PER_POINT = 16 * 24
 
 
-def _switch_memory(n_switches: int, f_max: float, t_end: float) -> int:
-    """Peak bytes of the switch records of a run with ``n_switches``: the solver's
-    arrays (`solvers.common.grow_until_fits`: a first guess, four times longer each
-    time they fill, up to ``MAX_SWITCHES + 1``) beside the Result's copy. No solver
-    keeps per-segment or per-step records (only their counts)."""
+def switch_memory(n_switches: int, f_max: float, t_end: float) -> tuple[int, int]:
+    """Peak bytes of the switch records of a run with ``n_switches``, as ``(fixed,
+    per switch)``: the solver's arrays (`solvers.common.grow_until_fits`: a first
+    guess ``cap0``, four times longer each time they fill, so at most
+    ``max(cap0, 4 n)``) beside the Result's copy (n), `RESULT_BYTES_PER_SWITCH`
+    each: at most ``cap0`` fixed plus five records a switch, linear in the duration
+    so that a shorter run never needs more. No solver keeps per-segment or per-step
+    records (only their counts)."""
     n_switches = max(int(n_switches), 0)   # (a t_end <= 0 is refused by simulate)
-    cap = max(int(min(8 * max(t_end, 0.0) * f_max + 64, 65_536, MAX_SWITCHES + 1)), 1)
-    while cap <= min(n_switches, MAX_SWITCHES):
-        cap = min(cap * 4, MAX_SWITCHES + 1)
-    return RESULT_BYTES_PER_SWITCH * (cap + n_switches)
+    cap0 = max(int(min(8 * max(t_end, 0.0) * f_max + 64, 65_536, MAX_SWITCHES + 1)), 1)
+    return RESULT_BYTES_PER_SWITCH * cap0, RESULT_BYTES_PER_SWITCH * 5 * n_switches
 
 
 def _reach(system, e0: float) -> tuple[float, float]:
@@ -262,9 +264,9 @@ def estimate_cost(system: System, t_end: float, n_points: int,
                + int(n_points) * _SECONDS_PER_POINT)
     n = int(n_points)
     per_point = _PEAK_BYTES_PER_POINT.get(solver.name, max(_PEAK_BYTES_PER_POINT.values()))
-    switch_bytes = _switch_memory(switches, f_max, float(t_end))
+    cap_bytes, switch_bytes = switch_memory(switches, f_max, float(t_end))
     return Cost(solver.name, switches, steps, n, seconds, f_max,
-                memory_bytes=_FIXED_BYTES + per_point * n + switch_bytes,
-                switch_bytes=switch_bytes,
+                memory_bytes=_FIXED_BYTES + cap_bytes + per_point * n + switch_bytes,
+                point_bytes=per_point * n, switch_bytes=switch_bytes,
                 result_bytes=RESULT_BYTES_PER_POINT * n
                 + RESULT_BYTES_PER_SWITCH * max(switches, 0))

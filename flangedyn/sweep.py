@@ -23,7 +23,12 @@ import numpy as np
 from .analysis import dominant_frequency
 from .limits import MAX_SWEEP_RUNS
 from .params import build
-from .simulate import SPECTRUM_BYTES_PER_POINT, simulate
+from .simulate import (
+    RESULT_BYTES_PER_POINT,
+    SPECTRUM_BYTES_PER_POINT,
+    simulate,
+    switch_memory,
+)
 from .springs import FORMULATIONS, SPRING_MODELS
 from .system import ZONE_NAMES
 
@@ -184,13 +189,40 @@ def check_grid(vary: Sequence[Vary], what: str = "the number of values varied") 
     return runs
 
 
-def sweep_memory(cost, runs: int, workers: int | None = None, client=None) -> int:
+def frequency_memory(cost, t_end: float) -> tuple[int, int]:
+    """Bytes that reading a run's dominant frequencies (`analysis.dominant_frequency`
+    of its own arrays, as `run_case` and the CLI's summary do) adds to its Result,
+    as ``(by the points, fixed)``: the FFT of the output, and the re-run at
+    `analysis.SAMPLES_PER_PERIOD` instants a period of the fastest motion (kept
+    while the Result lives) that replaces it when the output would alias the
+    motion, unless that needs more than `analysis.MAX_FREQUENCY_POINTS`. Both are
+    counted (lowering the points can bring the re-run in), the re-run as the most
+    any duration up to ``t_end`` needs (a shorter run can need it when this one is
+    too long to), so that a lower duration or fewer points never need more."""
+    from .analysis import MAX_FREQUENCY_POINTS, SAMPLES_PER_PERIOD
+    n, f = cost.points, cost.frequency_hz
+    spectra = SPECTRUM_BYTES_PER_POINT * n
+    rerun = 0
+    if t_end > 0 and 0 < f < math.inf:
+        need = min(math.ceil(SAMPLES_PER_PERIOD * f * t_end) + 1, MAX_FREQUENCY_POINTS)
+        t_rerun = min(t_end, (need - 1) / (SAMPLES_PER_PERIOD * f))
+        peak_per_point = cost.point_bytes / max(n, 1)
+        nfft = 8 * (1 << math.ceil(math.log2(need)))   # dominant_frequency's FFT
+        cap, per_switch = switch_memory(int(4 * f * t_rerun) + 4, f, t_rerun)
+        rerun = int(max(peak_per_point * need, RESULT_BYTES_PER_POINT * need
+                        + SPECTRUM_BYTES_PER_POINT / 16 * nfft) + cap + per_switch)
+    return int(spectra), rerun
+
+
+def sweep_memory(cost, runs: int, workers: int | None = None, client=None,
+                 t_end: float = 0.0) -> int:
     """Estimated peak memory [bytes] of a sweep's data on this machine, from one
     run's `flangedyn.estimate_cost`: each local worker holds one run at a time (its
     solve, or its Result and the spectra of the metrics), and this process the grid
-    and the table (`ROW_BYTES` a run). On a Dask cluster the runs are the cluster's."""
-    per_run = max(cost.memory_bytes,
-                  cost.result_bytes + SPECTRUM_BYTES_PER_POINT * cost.points)
+    and the table (`ROW_BYTES` a run). On a Dask cluster the runs are the cluster's.
+    ``t_end`` [s], the runs' duration, for the frequencies' re-run
+    (`frequency_memory`)."""
+    per_run = max(cost.memory_bytes, cost.result_bytes + sum(frequency_memory(cost, t_end)))
     workers = (os.cpu_count() or 1) if workers is None else workers
     local = 0 if client is not None else min(max(1, workers), runs)
     return local * per_run + runs * ROW_BYTES

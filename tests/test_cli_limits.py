@@ -130,13 +130,14 @@ def _advised(err, knob):
 
 def test_the_memory_refusal_names_a_knob_that_works(capsys):
     # switches: lower --t-end as advised, or raise --max-memory-mb
-    args = ["simulate", "--t-end", "500", "--json"]
-    err = _one_line_error(capsys, *args, "--max-memory-mb", "20")
-    assert "of memory" in err and "over this limit of 20 MB" in err
+    args = ["simulate", "--t-end", "2000", "--json"]
+    err = _one_line_error(capsys, *args, "--max-memory-mb", "150")
+    assert "of memory" in err and "over this limit of 150 MB" in err
     assert "raise --max-memory-mb" in err
     t_ok = _advised(err, "t_end")
-    assert main(["simulate", "--t-end", t_ok, "--json", "--max-memory-mb", "20"]) == 0
-    assert main([*args, "--max-memory-mb", "200"]) == 0
+    assert 100 < float(t_ok) < 2000
+    assert main(["simulate", "--t-end", t_ok, "--json", "--max-memory-mb", "150"]) == 0
+    assert main([*args, "--max-memory-mb", "400"]) == 0
     capsys.readouterr()
     # points: lower --points as advised
     err = _one_line_error(capsys, "simulate", "--points", "200001", "--max-memory-mb", "50")
