@@ -20,7 +20,7 @@ from bokeh.models import ColumnDataSource
 
 from flangedyn import FORMULATIONS, SPRING_MODELS, System, estimate_cost, make_spring
 from flangedyn.compare import compare_laws, difference_from_linear
-from flangedyn.limits import PAGE_SECONDS, check_budget
+from flangedyn.limits import PAGE_MEMORY, PAGE_SECONDS, check_budget
 
 from .plotting import MM, MODEL_COLORS, FollowRange, following, legend, make_figure, set_ticks
 from .state import FlangeState
@@ -125,7 +125,7 @@ class CompareView(pn.viewable.Viewer):
             n_points = min(int(st.n_points), MAX_POINTS)
             coefficients = {st.model: st.coefficients()}
             check_budget(compare_cost(system, initial, st.t_end, n_points, coefficients),
-                         st.t_end, seconds=PAGE_SECONDS)
+                         st.t_end, seconds=PAGE_SECONDS, memory=PAGE_MEMORY)
         except ValueError as e:
             self._cannot(str(e))
             return

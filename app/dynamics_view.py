@@ -38,7 +38,7 @@ import param
 from flangedyn.analysis import spectrum
 from flangedyn.dynamics import (backbone, backbone_cost, classify, lyapunov, lyapunov_cost,
                                 poincare, poincare_cost, predictability_horizon, regular_bound)
-from flangedyn.limits import check_budget
+from flangedyn.limits import PAGE_MEMORY, check_budget
 from flangedyn.simulate import estimate_cost
 from flangedyn.system import State
 
@@ -521,7 +521,7 @@ class DynamicsView(pn.viewable.Viewer):
                                 f"{c.frequency_hz:.3g} Hz), over this limit of "
                                 f"{PAGE_SECONDS:g} s: a smaller impact or a softer law")
                         # the duration this tab looks over is the field above
-                        check_budget(c, t_end, seconds=PAGE_SECONDS,
+                        check_budget(c, t_end, seconds=PAGE_SECONDS, memory=PAGE_MEMORY,
                                      duration="the duration above")
                 except ValueError as e:
                     self._later(lambda k=kind, m=str(e): self._refused(token, k, m))

@@ -28,7 +28,8 @@ import param
 
 import flangedyn as fd
 from flangedyn.analysis import json_safe, summary
-from flangedyn.limits import PAGE_POINTS, PAGE_SECONDS, check_budget, check_parameters
+from flangedyn.limits import (PAGE_MEMORY, PAGE_POINTS, PAGE_SECONDS, check_budget,
+                              check_parameters)
 from flangedyn.params import build as build_run
 from flangedyn.presets import PRESETS
 from flangedyn.springs import FORMULATION_HELP
@@ -262,7 +263,8 @@ class FlangeState(param.Parameterized):
                              "stiffness or the impact") from None
         if not math.isfinite(cost.seconds):
             cost = cost._replace(seconds=float("inf"))
-        check_budget(cost, self.t_end, seconds=self.MAX_SECONDS, points=self.MAX_POINTS)
+        check_budget(cost, self.t_end, seconds=self.MAX_SECONDS, points=self.MAX_POINTS,
+                     memory=PAGE_MEMORY)
         return Job(system, initial, float(self.t_end), n, self.parameters())
 
     # ---- actions --------------------------------------------------------

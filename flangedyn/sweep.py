@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import math
+import multiprocessing
 import os
 import threading
 from collections.abc import Callable, Sequence
@@ -305,8 +306,11 @@ def sweep(base: dict, vary: Sequence[Vary], *, t_end: float | None = None,
                 break
             record(idx, _run_chunk([cases[i] for i in idx], t_end, n_points))
     else:
-        with ProcessPoolExecutor(max_workers=workers, initializer=_warm,
-                                 initargs=(nice,)) as ex:
+        # workers from a fork server, never forked from the caller: a process forked
+        # from a server would keep its listening socket, and forking a process with
+        # threads (a server, a dashboard) is unsafe (Python deprecates it)
+        with ProcessPoolExecutor(max_workers=workers, initializer=_warm, initargs=(nice,),
+                                 mp_context=multiprocessing.get_context("forkserver")) as ex:
             pending = {ex.submit(_run_chunk, [cases[i] for i in idx], t_end, n_points): idx
                        for idx in chunks}
             try:
