@@ -8,13 +8,12 @@ energy error and the predictability horizon (`flangedyn.dynamics`).
 from __future__ import annotations
 
 import math
-import weakref
 from dataclasses import dataclass
 
 import numpy as np
 
 from .dynamics import DEFAULT_REL_PERTURBATION, DEFAULT_THRESHOLD, separation
-from .result import Result, source_of
+from .result import Result
 from .springs import Bilinear
 from .system import ZONE_NAMES, ZONE_SPRINGS, State, System
 
@@ -100,24 +99,12 @@ def dominant_frequency(t: np.ndarray, x: np.ndarray, *, min_cycles: float = 2.0,
 
     Honest on coarse records too. A sampling coarser than the motion aliases it
     (a 34 Hz motion sampled 20 times a second reads as 6 Hz), and the samples
-    alone cannot tell. So:
-
-    * when ``t`` and ``x`` are a `Result`'s own output arrays (``r.t`` and
-      ``r.u``, ``r.theta``, ``r.delta1``, … themselves, as `flangedyn.sweep` and
-      `flangedyn.reproduce` pass them), the run is known and the frequency is
-      `resolved_frequency`'s: read from a sampling that resolves the motion
-      (the output if it does, else a re-run at `SAMPLES_PER_PERIOD` instants per
-      period of its fastest motion, at most `MAX_FREQUENCY_POINTS`; None with a
-      note beyond), and from the motion up to an escape only;
-    * for other arrays, pass ``max_frequency_hz``, the highest frequency the
-      signal can hold: a record with fewer than `SAMPLES_PER_PERIOD` samples per
-      period of it gives None with the reason.
+    alone cannot tell: pass ``max_frequency_hz``, the highest frequency the signal
+    can hold, and a record with fewer than `SAMPLES_PER_PERIOD` samples per period
+    of it gives None with the reason. For a run, `dominant_frequencies` (or
+    `resolved_frequency`) reads the frequencies from a sampling that resolves the
+    motion (the output if it does, else a re-run), up to an escape only.
     """
-    src_t, src_x = source_of(t), source_of(x)
-    if (src_t is not None and src_x is not None and src_t[0] is src_x[0]
-            and src_t[1] == "t" and src_x[1] != "t"):
-        return resolved_frequency(src_x[0], src_x[1], min_cycles=min_cycles,
-                                  rel_floor=rel_floor, scale=scale)
     t = np.asarray(t, dtype=float)
     if max_frequency_hz is not None and t.size >= 2:
         dt = (t[-1] - t[0]) / (t.size - 1)
@@ -194,11 +181,6 @@ class FrequencySampling:
     note: str
 
 
-# at most one (weak ref to the Result, key, FrequencySampling); single list
-# operations only (atomic), no lock: see `flangedyn.result`'s registry
-_CACHE: list = []
-
-
 def frequency_sampling(result: Result, *, samples_per_period: int = SAMPLES_PER_PERIOD,
                        max_points: int = MAX_FREQUENCY_POINTS) -> FrequencySampling:
     """The motion of ``result`` sampled finely enough to read its frequencies.
@@ -208,21 +190,9 @@ def frequency_sampling(result: Result, *, samples_per_period: int = SAMPLES_PER_
     computed again (same solver and tolerance) at that many, if that is at most
     ``max_points`` (`MAX_FREQUENCY_POINTS`: bounded cost and memory); otherwise
     nothing, with a note. For an escaped run only the motion up to `Result.t_escape`
-    counts. The last sampling is cached (one entry): reading u and then θ of the
-    same run re-runs it once.
+    counts.
     """
-    key = (samples_per_period, max_points)
-    cached = _CACHE[:]   # one atomic copy: `drop` may empty the list at any time
-    if cached and cached[0][0]() is result and cached[0][1] == key:
-        return cached[0][2]
-    out = _frequency_sampling(result, samples_per_period, max_points)
-
-    def drop(ref):   # the run is gone: so is its sampling (up to ~15 MB)
-        if _CACHE and _CACHE[0][0] is ref:
-            _CACHE.clear()
-
-    _CACHE[:] = [(weakref.ref(result, drop), key, out)]
-    return out
+    return _frequency_sampling(result, samples_per_period, max_points)
 
 
 def _frequency_sampling(result, samples, max_points) -> FrequencySampling:
@@ -281,14 +251,16 @@ def _frequency_sampling(result, samples, max_points) -> FrequencySampling:
 def resolved_frequency(result: Result, name: str = "u", *, min_cycles: float = 2.0,
                        rel_floor: float = 1e-9, scale: float | None = None,
                        samples_per_period: int = SAMPLES_PER_PERIOD,
-                       max_points: int = MAX_FREQUENCY_POINTS) -> Peak:
+                       max_points: int = MAX_FREQUENCY_POINTS,
+                       sampling: FrequencySampling | None = None) -> Peak:
     """Dominant frequency [Hz] of the coordinate ``name`` ("u", "theta", "u_dot",
     "theta_dot", "delta1", "delta2") of a run, read (`dominant_frequency`'s FFT)
     from `frequency_sampling`: never from an output too coarse for the motion,
     never past an escape. None with the reason when the resolving sampling is over
-    ``max_points``; a found frequency read from a re-run says so in ``reason``."""
-    fs = frequency_sampling(result, samples_per_period=samples_per_period,
-                            max_points=max_points)
+    ``max_points``; a found frequency read from a re-run says so in ``reason``.
+    ``sampling``: a `frequency_sampling` of ``result`` already made."""
+    fs = sampling if sampling is not None else frequency_sampling(
+        result, samples_per_period=samples_per_period, max_points=max_points)
     if fs.t is None:
         return Peak(None, fs.note)
     if name not in fs.arrays:
@@ -301,15 +273,19 @@ def resolved_frequency(result: Result, name: str = "u", *, min_cycles: float = 2
 
 def dominant_frequencies(result: Result, *, scale: float | None = None,
                          **kw) -> dict[str, Peak]:
-    """``{"u": Peak, "theta": Peak}`` of a run (`resolved_frequency`), with the
+    """``{"u": Peak, "theta": Peak}`` of a run (`resolved_frequency`, from one
+    `frequency_sampling`: a re-run, when needed, is made once), with the
     summary's "no motion" scale: the larger spring amplitude (divided by L for θ)
     up to the escape, unless ``scale`` is given."""
     if scale is None:
         i = result.escape_index
         d1, d2 = result.delta1[:i], result.delta2[:i]
         scale = max(np.max(np.abs(d1), initial=0.0), np.max(np.abs(d2), initial=0.0), 1e-300)
-    return {"u": resolved_frequency(result, "u", scale=scale, **kw),
-            "theta": resolved_frequency(result, "theta", scale=scale / result.system.L, **kw)}
+    fs = frequency_sampling(result, **{k: kw.pop(k) for k in ("samples_per_period",
+                                                               "max_points") if k in kw})
+    return {"u": resolved_frequency(result, "u", scale=scale, sampling=fs, **kw),
+            "theta": resolved_frequency(result, "theta", scale=scale / result.system.L,
+                                        sampling=fs, **kw)}
 
 
 @dataclass(frozen=True)

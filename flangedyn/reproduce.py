@@ -41,7 +41,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import presets as _presets
-from .analysis import dominant_frequency, json_safe, zone_modes
+from .analysis import dominant_frequencies, json_safe, zone_modes
 from .dynamics import separation
 from .presets import Preset
 from .result import Result
@@ -200,9 +200,8 @@ def _frequencies(r: Result) -> tuple[float | None, float | None]:
     """Dominant (axial, transverse) frequencies [Hz] of a response."""
     scale = max(float(np.max(np.abs(r.delta1), initial=0.0)),
                 float(np.max(np.abs(r.delta2), initial=0.0)), 1e-300)
-    fu = dominant_frequency(r.t, r.u, scale=scale).frequency_hz
-    ft = dominant_frequency(r.t, r.theta, scale=scale / r.system.L).frequency_hz
-    return fu, ft
+    peaks = dominant_frequencies(r, scale=scale)
+    return peaks["u"].frequency_hz, peaks["theta"].frequency_hz
 
 
 def bisect(pred: Callable[[float], bool], lo: float, hi: float, steps: int, *,

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -80,46 +79,6 @@ class Switches(Sequence):
         return f"Switches({len(self)} switches)"
 
 
-#: the output arrays a `Result` registers as its own (`source_of`)
-OUTPUT_ARRAYS = ("t", "u", "theta", "u_dot", "theta_dot", "delta1", "delta2")
-
-# id(array) -> (weak ref to the array, weak ref to its Result, the array's name).
-# No lock: each access is one dict operation (atomic), and a weak reference's
-# callback may run inside any allocation, where a lock could deadlock. An id is
-# not reused before its array's callback has run.
-_OWNERS: dict = {}
-
-
-def _register(arr, result, name: str) -> None:
-    if not isinstance(arr, np.ndarray):
-        return
-    key = id(arr)
-
-    def forget(ref, key=key):
-        entry = _OWNERS.get(key)
-        if entry is not None and entry[0] is ref:
-            _OWNERS.pop(key, None)
-
-    try:
-        ref = weakref.ref(arr, forget)
-    except TypeError:   # pragma: no cover - every ndarray takes weak references
-        return
-    _OWNERS[key] = (ref, weakref.ref(result), name)
-
-
-def source_of(arr) -> tuple[Result, str] | None:
-    """``(result, name)`` when ``arr`` is one of a live `Result`'s own output arrays
-    (the very object: ``r.t``, ``r.u``, ``r.theta``, ``r.u_dot``, ``r.theta_dot``,
-    ``r.delta1``, ``r.delta2``; not a copy, a slice or an expression of one), else
-    None. Lets `flangedyn.analysis.dominant_frequency` know the run behind the
-    arrays it is given, and so re-sample it when the output is too coarse."""
-    entry = _OWNERS.get(id(arr))
-    if entry is None or entry[0]() is not arr:
-        return None
-    result = entry[1]()
-    return None if result is None else (result, entry[2])
-
-
 @dataclass
 class Result:
     """A computed motion.
@@ -178,8 +137,6 @@ class Result:
         d1, d2 = s.to_delta(self.initial.u, self.initial.theta)
         v1, v2 = s.to_delta(self.initial.u_dot, self.initial.theta_dot)
         self.energy0 = float(s.energy(d1, d2, v1, v2))
-        for name in OUTPUT_ARRAYS:
-            _register(getattr(self, name), self, name)
 
     @property
     def ok(self) -> bool:

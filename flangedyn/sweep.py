@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .analysis import dominant_frequency
+from .analysis import dominant_frequencies
 from .limits import MAX_SWEEP_RUNS
 from .params import build
 from .simulate import (
@@ -154,8 +154,10 @@ def run_case(params: dict, t_end: float, n_points: int) -> dict:
         return row
     scale = max(np.max(np.abs(res.delta1), initial=0.0), np.max(np.abs(res.delta2), initial=0.0),
                 1e-300)
-    fu = dominant_frequency(res.t, res.u, scale=scale).frequency_hz
-    ft = dominant_frequency(res.t, res.theta, scale=scale / system.L).frequency_hz
+    # read from a sampling that resolves the motion (a re-run when the output is
+    # too coarse: it would alias), up to an escape
+    peaks = dominant_frequencies(res, scale=scale)
+    fu, ft = peaks["u"].frequency_hz, peaks["theta"].frequency_hz
     lt = system.L * np.max(np.abs(res.theta), initial=0.0)
     mu = np.max(np.abs(res.u), initial=0.0)
     row.update(

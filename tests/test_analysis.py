@@ -108,17 +108,17 @@ def test_a_long_coarse_run_reports_the_frequencies_of_the_motion_not_its_alias()
     assert f["u"] == pytest.approx(FIG22_F_U, abs=resolution)
     assert f["theta"] == pytest.approx(FIG22_F_THETA, abs=resolution)
     assert "re-run" in info["dominant_frequency_note"]["u"]
-    # the output itself is what aliases: its own samples read elsewhere (copies,
-    # which no run stands behind) give the alias ...
-    alias = dominant_frequency(r.t.copy(), r.u.copy()).frequency_hz
+    # the output itself is what aliases: its samples read as they are give the alias ...
+    alias = dominant_frequency(r.t, r.u).frequency_hz
     assert abs(alias - FIG22_F_U) > 10
     # ... unless the caller says how fast the signal can be: then no number
     fmax = analysis.highest_frequency_hz(r.system, r.initial)
-    honest = dominant_frequency(r.t.copy(), r.u.copy(), max_frequency_hz=fmax)
+    honest = dominant_frequency(r.t, r.u, max_frequency_hz=fmax)
     assert honest.frequency_hz is None and "aliasing" in honest.reason
-    # the run's own arrays: the function knows the run and resolves it
-    assert dominant_frequency(r.t, r.theta).frequency_hz == pytest.approx(
-        FIG22_F_THETA, abs=resolution)
+    # the run itself: its frequencies from a sampling that resolves it
+    peaks = analysis.dominant_frequencies(r)
+    assert peaks["theta"].frequency_hz == pytest.approx(FIG22_F_THETA, abs=resolution)
+    assert peaks["u"].frequency_hz == pytest.approx(FIG22_F_U, abs=resolution)
 
 
 def test_an_output_that_resolves_the_motion_is_read_as_it_is():
