@@ -29,6 +29,20 @@ def test_every_module_the_library_and_the_dashboard_import_is_installed():
     assert out.stdout.strip() == "", out.stdout
 
 
+def test_every_package_of_the_checkout_is_installed():
+    """pyproject.toml lists the packages (app/ is installed under another name): a
+    new sub-package that is not listed is missing from every install but -e."""
+    import tomllib
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+                 ["packages"])
+    found = set()
+    for name, folder in PACKAGES.items():
+        for init in folder.rglob("__init__.py"):
+            rel = init.parent.relative_to(folder).parts
+            found.add(".".join((name, *rel)))
+    assert found == listed
+
+
 def test_the_installed_package_is_this_checkout():
     """The tests run the installed package (scripts/test.sh installs the checkout
     without -e and runs pytest with -P): it must be this checkout's code and files."""
