@@ -78,14 +78,11 @@ if __name__ in ("__main__", "panel_setup_module"):
     build_sessions_beside_the_loop(ahead=DASHBOARD)  # the page this server serves
     from flangedyn_app.mends import install_all
     print("mends installed:", ", ".join(install_all()), file=sys.stderr, flush=True)
-    # the study workers' fork server, started beside the warm-up (app/worker.py)
+    # the study workers' fork server (started by the first study) preloads the
+    # workers' code and compiled kernels (app/worker.py)
     import multiprocessing
-    import multiprocessing.forkserver
-    import threading
 
     multiprocessing.set_forkserver_preload(["flangedyn_app.worker"])
-    threading.Thread(target=multiprocessing.forkserver.ensure_running, daemon=True,
-                     name="flangedyn-forkserver").start()
     # SIGTERM cancels the studies and ends their workers first (app/shutdown.py)
     from tornado.ioloop import IOLoop
 

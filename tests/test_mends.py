@@ -182,6 +182,15 @@ def test_bokehs_own_lines_keep_what_a_visitor_sent_short(mended, caplog):
             "Unhandled exception receiving a message: %r: %r", ValueError("v"), "f" * 10**6)
     [record] = caplog.records
     assert len(record.getMessage()) < 300
+    caplog.clear()
+    with caplog.at_level(logging.ERROR, logger="bokeh.server.views.ws"):
+        logging.getLogger("bokeh.server.views.ws").error(
+            "Refusing websocket connection from Origin '%s'; currently we allow origins %r",
+            "http://127.0.0.2:5006", {"127.0.0.1:5006"})
+    # a short argument is logged as it is
+    assert caplog.records[0].getMessage() == (
+        "Refusing websocket connection from Origin 'http://127.0.0.2:5006'; "
+        "currently we allow origins {'127.0.0.1:5006'}")
 
 
 def test_install_all_installs_every_mend_and_names_it():

@@ -67,14 +67,17 @@ class ShortArguments(logging.Filter):
 
 
 def _short(arg):
-    if isinstance(arg, (str, bytes, bytearray)) and len(arg) > MAX_ARG:
-        return f"<{type(arg).__name__} of {len(arg)}>"
+    """``arg`` itself when it is short; else what stands for it (its length, type)."""
+    if isinstance(arg, (str, bytes, bytearray)):
+        return arg if len(arg) <= MAX_ARG else f"<{type(arg).__name__} of {len(arg)}>"
     if isinstance(arg, (int, float, type(None))):
         return arg
     if isinstance(arg, BaseException):
-        return f"{type(arg).__name__}: {str(arg)[:MAX_ARG]}"
-    text = repr(arg) if not _is_message(arg) else f"<{arg.msgtype} message>"
-    return text if len(text) <= MAX_ARG else f"<{type(arg).__name__}>"
+        return arg if len(str(arg)) <= MAX_ARG else (
+            f"{type(arg).__name__}: {str(arg)[:MAX_ARG]}…")
+    if _is_message(arg):
+        return f"<{arg.msgtype} message>"
+    return arg if len(repr(arg)) <= MAX_ARG else f"<{type(arg).__name__}>"
 
 
 def _is_message(obj) -> bool:

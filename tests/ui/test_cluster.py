@@ -216,24 +216,28 @@ def test_two_sessions_through_the_proxy_each_on_its_own_server(browser, cluster)
     logs = [cluster["run"] / "logs" / f"server-{i}.log" for i in range(1, K + 1)]
     opened = [log.read_text().count("WebSocket connection opened") for log in logs]
     pages, errors, left = [], [], []
-    for _ in range(2):  # two users: separate contexts, separate cookies
+    # new browsers go to the servers in turn (the prober's /liveness requests share
+    # the turn, so two browsers in a row may land on one server: up to 4 are opened
+    # until both servers have one), then stay there (cookie fdb)
+    while len(pages) < 4 and len({_route(p) for p in pages}) < K:
         page, lft = _new_page(browser, errors)
         left.append(lft)
         open_app(page, cluster["url"], QUERY)
         pages.append(page)
     routes = [_route(p) for p in pages]
-    # a new browser goes to the next server in turn, then stays there (cookie fdb)
-    assert sorted(routes) == ["b1", "b2"], routes
+    assert sorted(set(routes)) == ["b1", "b2"], routes
     for page in pages:
         _step(page)
         assert page.locator(".fd-summary .fd-status").inner_text() == "ok"
-    # each server's log shows the websocket of one session (not the other's)
-    for log, n in zip(logs, opened):
+    # each server's log shows the websockets of its own sessions (not the other's)
+    for i, (log, n) in enumerate(zip(logs, opened), 1):
         text = log.read_text()
-        assert text.count("WebSocket connection opened") == n + 1, f"{log.name}:\n{text[-2000:]}"
+        mine = routes.count(f"b{i}")
+        assert text.count("WebSocket connection opened") == n + mine, \
+            f"{log.name}:\n{text[-2000:]}"
     for page in pages:
         page.context.close()
-    assert errors == [] and left == [[], []], (errors, left)
+    assert errors == [] and all(lft == [] for lft in left), (errors, left)
 
 
 def test_a_hung_server_is_out_of_rotation_within_seconds(browser, cluster):

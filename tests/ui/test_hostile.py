@@ -83,7 +83,11 @@ def log_since(t, offset: int) -> str:
 
 
 def run(coro):
-    return asyncio.run(coro)
+    """``coro`` to its end on a loop of its own, in a thread: a browser test before
+    it on this worker leaves Playwright's event loop running in the main thread."""
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(1) as ex:
+        return ex.submit(asyncio.run, coro).result()
 
 
 def test_a_compressed_bomb_closes_its_connection_and_nothing_else(target):

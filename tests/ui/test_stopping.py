@@ -58,13 +58,17 @@ def test_sigterm_with_a_study_running_exits_within_5_s_and_frees_the_port(page, 
             """The pool's workers (not multiprocessing's resource tracker nor the
             fork server the workers are started from)."""
             out = []
-            for c in server.children(recursive=True):
+            for c in server.children():
                 try:
                     cmd = " ".join(c.cmdline())
+                    if "resource_tracker" in cmd:
+                        continue
+                    if "forkserver import main" in cmd:  # its children are the workers
+                        out.extend(c.children())
+                    else:
+                        out.append(c)
                 except psutil.Error:
                     continue
-                if "resource_tracker" not in cmd and "forkserver import main" not in cmd:
-                    out.append(c)
             return out
         end = time.monotonic() + 60
         while len(workers()) < 2 and time.monotonic() < end:  # the pool is at work
