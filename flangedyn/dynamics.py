@@ -446,21 +446,12 @@ def _exact_section(system, r: Result, c, section):
 
 
 def _solve_at(system, initial, r: Result, times, method):
-    """The same run as ``r`` with output at ``times`` (sorted, in (0, t_end]).
-
-    The solvers take any increasing output instants (the kernels neither step to
-    nor depend on them: the trajectory, and its switch instants, are the same as
-    ``r``'s); `simulate` only builds an even grid, so the problem is built here.
-    """
-    from dataclasses import replace
-
-    from .limits import MAX_STEPS, MAX_SWITCHES
-    from .simulate import _problem
-    from .solvers import choose
+    """The same run as ``r`` with output at ``times`` (sorted, in (0, t_end]): the
+    trajectory, and its switch instants, are the same as ``r``'s."""
+    from .simulate import simulate
     from .solvers.common import DEFAULT_RTOL
-    rtol = r.stats.get("rtol", DEFAULT_RTOL)
-    p = _problem(system, initial, r.t_requested, 2, rtol, None, MAX_STEPS, MAX_SWITCHES)
-    out = choose(system, method).solve(replace(p, t=np.asarray(times, dtype=float)))
+    out = simulate(system, initial, t_end=r.t_requested, t_eval=times, method=method,
+                   rtol=r.stats.get("rtol", DEFAULT_RTOL))
     if len(out.switches) != len(r.switches) or out.status != r.status:
         raise RuntimeError("the re-run at the crossing instants took another path "
                            f"({len(out.switches)} switches, {out.status}) than the run "

@@ -34,8 +34,8 @@ def initial_state(system: System, *, u0=0.0, theta0=0.0, u_dot0=0.0, theta_dot0=
 
 
 def simulate(system: System, initial: State | None = None, *, u0=0.0, theta0=0.0,
-             u_dot0=0.0, theta_dot0=0.0, delta_dot0=None, t_end: float = 1.0,
-             n_points: int = 2001, rtol: float | None = None, method: str | None = None,
+             u_dot0=0.0, theta_dot0=0.0, delta_dot0=None, t_end: float | None = None,
+             n_points: int = 2001, t_eval=None, rtol: float | None = None, method: str | None = None,
              fixed_step: float | None = None, max_steps: int = MAX_STEPS,
              max_switches: int = MAX_SWITCHES) -> Result:
     """Compute the free motion of ``system`` from an initial state.
@@ -49,10 +49,14 @@ def simulate(system: System, initial: State | None = None, *, u0=0.0, theta0=0.0
         ``theta_dot0=θ̇0`` with everything else zero.
     delta_dot0 : (float, float), optional
         Initial spring velocities (δ̇1, δ̇2) [m/s] instead of u_dot0, theta_dot0.
-    t_end : float
-        End time [s] (> 0).
+    t_end : float, optional
+        End time [s] (> 0); default 1 s, or the last of ``t_eval``.
     n_points : int
         Number of output instants, evenly spaced from 0 to ``t_end`` inclusive.
+    t_eval : array_like, optional
+        The output instants [s] instead (increasing, in [0, ``t_end``], at most
+        `~flangedyn.limits.MAX_POINTS`): the motion and its switches are the same
+        whatever the instants (the solvers neither step to nor depend on them).
     rtol : float, optional
         Relative tolerance of the integrator (polynomial springs only); default
         1e-12. Absolute tolerances are ``rtol`` times the motion's own scales.
@@ -76,12 +80,21 @@ def simulate(system: System, initial: State | None = None, *, u0=0.0, theta0=0.0
     if initial is None:
         initial = initial_state(system, u0=u0, theta0=theta0, u_dot0=u_dot0,
                                 theta_dot0=theta_dot0, delta_dot0=delta_dot0)
+    times = None
+    if t_eval is not None:
+        times = _output_instants(t_eval)
+        if t_end is None:
+            t_end = times[-1]
+    if t_end is None:
+        t_end = 1.0
     try:
         t_end = float(t_end)
     except (TypeError, ValueError):
         raise ValueError(f"t_end must be a number in s, got {t_end!r}") from None
     if not (math.isfinite(t_end) and t_end > 0):
         raise ValueError(f"t_end must be finite and > 0 s, got {t_end!r}")
+    if times is not None and times[-1] > t_end:
+        raise ValueError(f"t_eval must end by t_end = {t_end:g} s, got {times[-1]:g} s")
     if isinstance(n_points, bool) or not isinstance(n_points, Integral) or not (
             2 <= n_points <= MAX_POINTS):
         raise ValueError(f"n_points must be an integer from 2 to {MAX_POINTS}, got {n_points!r}")
@@ -105,7 +118,22 @@ def simulate(system: System, initial: State | None = None, *, u0=0.0, theta0=0.0
     _check_precision(system, initial, t_end)
     warmup()
     return solver.solve(_problem(system, initial, t_end, int(n_points), rtol, fixed_step,
-                                 int(max_steps), int(max_switches)))
+                                 int(max_steps), int(max_switches), times))
+
+
+def _output_instants(t_eval) -> np.ndarray:
+    """``t_eval`` as a float array, checked: finite, increasing, ≥ 0, not too many."""
+    try:
+        t = np.asarray(t_eval, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError("t_eval must be a sequence of instants in s") from None
+    if t.ndim != 1 or not (1 <= t.size <= MAX_POINTS):
+        raise ValueError(f"t_eval must be 1 to {MAX_POINTS} instants, got shape {t.shape}")
+    if not np.all(np.isfinite(t)) or t[0] < 0:
+        raise ValueError("t_eval must be finite instants ≥ 0 s")
+    if t.size > 1 and not np.all(np.diff(t) > 0):
+        raise ValueError("t_eval must be strictly increasing")
+    return t
 
 
 #: ω·t_end beyond which the phase at t_end is known to less than ~1e-3 rad
@@ -136,14 +164,16 @@ def _check_precision(s: System, initial: State, t_end: float) -> None:
                          "be lost to round-off; lower t_end or the stiffness/mass ratio")
 
 
-def _problem(s, initial, t_end, n_points, rtol, fixed_step, max_steps, max_switches):
+def _problem(s, initial, t_end, n_points, rtol, fixed_step, max_steps, max_switches,
+             times=None):
     d0 = np.array(s.to_delta(initial.u, initial.theta), dtype=float)
     v0 = np.array(s.to_delta(initial.u_dot, initial.theta_dot), dtype=float)
     zone0 = int(s.zone(d0[0], d0[1], v0[0], v0[1]))
     e0 = float(s.energy(d0[0], d0[1], v0[0], v0[1]))
     k0 = float(s.spring.tangent(0.0, s.formulation))
     delta_scale = max(np.abs(d0).max(), math.sqrt(2 * abs(e0) / k0), 1e-300)
-    return Problem(s, initial, d0, v0, zone0, np.linspace(0.0, t_end, n_points), float(t_end),
+    t = np.linspace(0.0, t_end, n_points) if times is None else times
+    return Problem(s, initial, d0, v0, zone0, t, float(t_end),
                    rtol, delta_scale, max_steps, max_switches, fixed_step)
 
 

@@ -289,3 +289,23 @@ def test_spring_starting_at_rest_on_the_boundary_has_no_spurious_switch():
     assert r.energy_drift < 1e-13
     err, _ = relative_error_vs_reference(r)
     assert err < 1e-10
+
+
+@pytest.mark.parametrize("name", ["fig22", "fig29", "fig30"])
+def test_output_at_given_instants_is_the_same_motion(name):
+    """``t_eval``: any increasing instants give the run's own states there (the
+    solvers neither step to nor depend on the output instants)."""
+    from flangedyn.presets import get_preset
+    p = get_preset(name)
+    s, st = p.system(), p.initial()
+    even = fd.simulate(s, st, t_end=0.5, n_points=501)
+    picked = fd.simulate(s, st, t_end=0.5, t_eval=even.t[7::13])
+    assert len(picked.switches) == len(even.switches)
+    for a, b in ((even.theta[7::13], picked.theta), (even.delta1[7::13], picked.delta1)):
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-9 * np.abs(a).max())
+    shuffled = np.random.default_rng(1).uniform(0, 0.5, 50)
+    with pytest.raises(ValueError, match="increasing"):
+        fd.simulate(s, st, t_eval=shuffled)
+    with pytest.raises(ValueError, match="end by t_end"):
+        fd.simulate(s, st, t_end=0.1, t_eval=[0.05, 0.2])
+    assert fd.simulate(s, st, t_eval=[0.0, 0.25]).t_requested == 0.25
