@@ -11,7 +11,7 @@ import numpy as np
 from .limits import MAX_POINTS, MAX_STEPS, MAX_SWITCHES
 from .result import Result
 from .solvers import choose
-from .solvers.common import DEFAULT_RTOL, Problem
+from .solvers.common import DEFAULT_RTOL, make_problem
 from .solvers.warmup import warmup
 from .springs import PolynomialSpring
 from .system import State, System
@@ -117,8 +117,8 @@ def simulate(system: System, initial: State | None = None, *, u0=0.0, theta0=0.0
     solver = choose(system, method)
     _check_precision(system, initial, t_end)
     warmup()
-    return solver.solve(_problem(system, initial, t_end, int(n_points), rtol, fixed_step,
-                                 int(max_steps), int(max_switches), times))
+    return solver.solve(make_problem(system, initial, t_end, int(n_points), rtol,
+                                     fixed_step, int(max_steps), int(max_switches), times))
 
 
 def _output_instants(t_eval) -> np.ndarray:
@@ -162,19 +162,6 @@ def _check_precision(s: System, initial: State, t_end: float) -> None:
         raise ValueError(f"t_end × the highest natural frequency is {w * t_end:.3g} rad, "
                          f"beyond {_MAX_PHASE:g}: the phase of the motion at t_end would "
                          "be lost to round-off; lower t_end or the stiffness/mass ratio")
-
-
-def _problem(s, initial, t_end, n_points, rtol, fixed_step, max_steps, max_switches,
-             times=None):
-    d0 = np.array(s.to_delta(initial.u, initial.theta), dtype=float)
-    v0 = np.array(s.to_delta(initial.u_dot, initial.theta_dot), dtype=float)
-    zone0 = int(s.zone(d0[0], d0[1], v0[0], v0[1]))
-    e0 = float(s.energy(d0[0], d0[1], v0[0], v0[1]))
-    k0 = float(s.spring.tangent(0.0, s.formulation))
-    delta_scale = max(np.abs(d0).max(), math.sqrt(2 * abs(e0) / k0), 1e-300)
-    t = np.linspace(0.0, t_end, n_points) if times is None else times
-    return Problem(s, initial, d0, v0, zone0, t, float(t_end),
-                   rtol, delta_scale, max_steps, max_switches, fixed_step)
 
 
 class Cost(NamedTuple):

@@ -8,7 +8,8 @@ import time
 import numpy as np
 
 from ..springs import Linear
-from . import Solver, modal, piecewise
+from . import modal, piecewise
+from .base import Solver
 from .common import limit_message, make_result
 
 

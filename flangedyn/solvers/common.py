@@ -1,5 +1,6 @@
-"""What every solver shares: the problem it is given, the result it builds, the rule
-for simultaneous crossings, and growing the switch arrays until they fit."""
+"""What every solver shares: the problem it is given (and how it is made), the
+result it builds, the rule for simultaneous crossings, and growing the switch
+arrays until they fit."""
 
 from __future__ import annotations
 
@@ -34,6 +35,23 @@ class Problem:
     max_steps: int
     max_switches: int
     fixed_step: float | None = None
+
+
+def make_problem(s: System, initial: State, t_end: float, n_points: int, rtol: float,
+                 fixed_step: float | None, max_steps: int, max_switches: int,
+                 times: np.ndarray | None = None) -> Problem:
+    """The `Problem` of a run whose arguments `simulate` has validated: the initial
+    state in spring coordinates, its zone, the amplitude scale, the output instants
+    (``times``, or ``n_points`` evenly spaced from 0 to ``t_end``)."""
+    d0 = np.array(s.to_delta(initial.u, initial.theta), dtype=float)
+    v0 = np.array(s.to_delta(initial.u_dot, initial.theta_dot), dtype=float)
+    zone0 = int(s.zone(d0[0], d0[1], v0[0], v0[1]))
+    e0 = float(s.energy(d0[0], d0[1], v0[0], v0[1]))
+    k0 = float(s.spring.tangent(0.0, s.formulation))
+    delta_scale = max(np.abs(d0).max(), math.sqrt(2 * abs(e0) / k0), 1e-300)
+    t = np.linspace(0.0, t_end, n_points) if times is None else times
+    return Problem(s, initial, d0, v0, zone0, t, float(t_end),
+                   rtol, delta_scale, max_steps, max_switches, fixed_step)
 
 
 def simultaneous_tolerance(period_min: float, rtol: float = 0.0) -> float:

@@ -32,7 +32,7 @@ from numba import njit
 from scipy.integrate._ivp import dop853_coefficients as _dc
 
 from ..springs import PolynomialSpring
-from . import Solver
+from .base import Solver
 from .common import (grow_until_fits, limit_message, make_result, simultaneous_tolerance,
                      switch_capacity, switches)
 

@@ -9,7 +9,8 @@ import time
 import numpy as np
 
 from ..springs import Bilinear, Linear
-from . import Solver, damped, modal
+from . import damped, modal
+from .base import Solver
 from .common import (grow_until_fits, limit_message, make_result, simultaneous_tolerance,
                      switch_capacity, switches)
 
