@@ -67,8 +67,8 @@ def test_backbone_runs_sampled_too_coarsely_read_the_motion_not_its_alias(monkey
     # a backbone run's output is capped (MAX_SECTION_POINTS); at a cap of 2001 a
     # 100 s fig22 run has 20 instants a second for a 34 Hz motion. fig22's dominant
     # frequencies, from the independent check: 33.96 Hz (u), 21.83 Hz (θ)
-    from flangedyn import dynamics
-    monkeypatch.setattr(dynamics, "MAX_SECTION_POINTS", 2001)
+    from flangedyn.dynamics import backbones   # where the backbone reads the cap
+    monkeypatch.setattr(backbones, "MAX_SECTION_POINTS", 2001)
     s, st = preset("fig22")
     bb = backbone(s, st, [1.0], t_end=100.0)
     assert bb.f_u_hz[0] == pytest.approx(33.96, abs=0.01)       # 1/T = 0.01 Hz
@@ -79,7 +79,7 @@ def test_backbone_runs_sampled_too_coarsely_read_the_motion_not_its_alias(monkey
 def test_backbone_runs_resolve_the_motion_themselves():
     # sampled at >= 20 instants per period of the fastest motion: read as they are
     from flangedyn.analysis import SAMPLES_PER_PERIOD, highest_frequency_hz
-    from flangedyn.dynamics import _backbone_points
+    from flangedyn.dynamics.backbones import _backbone_points
     s, st = preset("fig22")
     n = _backbone_points(s, st, 10.0, None)
     assert (n - 1) / (10.0 * highest_frequency_hz(s, st)) >= SAMPLES_PER_PERIOD

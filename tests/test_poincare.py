@@ -9,8 +9,9 @@ from scipy.integrate import solve_ivp
 
 import flangedyn as fd
 from helpers import run_cli
-from flangedyn.dynamics import (DISTINCT_RTOL, SECTIONS, _count_distinct, classify, lyapunov,
-                                needs_lyapunov, poincare, poincare_cost)
+from flangedyn.dynamics import (DISTINCT_RTOL, SECTIONS, classify, lyapunov, needs_lyapunov,
+                                poincare, poincare_cost)
+from flangedyn.dynamics.sections import _count_distinct
 from flangedyn.presets import PRESETS
 from flangedyn.system import ZONE_SPRINGS
 
