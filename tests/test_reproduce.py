@@ -13,6 +13,7 @@ import pytest
 import flangedyn as fd
 from flangedyn import reproduce as R
 from flangedyn.presets import BILINEAR, LINEAR, PRESETS
+from flangedyn.report.page import _public
 
 REQUIRED_IDS = (
     "fig12-pure-rotation", "fig13-axial-and-transverse", "fig13-zones", "fig15-zone-threshold",
@@ -97,7 +98,7 @@ def test_claims_json_schema(report):
         assert c["why"].endswith(".") and not re.search(r"\.\s+[A-Z]", c["why"]), c["why"]
         assert c["preset"] in PRESETS and set(c["presets"]) <= set(PRESETS)
     # the file is the same computation the dashboard reads
-    assert data == R._public(R.claims(quick=True))
+    assert data == _public(R.claims(quick=True))
 
 
 def test_verdict_of_each_kind():
