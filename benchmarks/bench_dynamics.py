@@ -189,7 +189,7 @@ def main():
     s = PRESETS["fig17"].system()
     impacts = np.linspace(0.5, 5.0, 10)
     t_ours, bb = timed(lambda: backbone(s, fd.State(), impacts), R)
-    from flangedyn.dynamics import _backbone_points
+    from flangedyn.dynamics.backbones import _backbone_points
     pts = _backbone_points(s, fd.State(theta_dot=5.0), 2.0, None)
     t_base, fb = timed(lambda: scipy_backbone(s, impacts, 2.0, pts), 1)
     dev = np.max(np.abs(np.array(fb) - bb.f_theta_hz) / bb.f_theta_hz)

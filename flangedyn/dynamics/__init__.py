@@ -1,25 +1,23 @@
 """How long a computed motion stays predictable, and what kind of motion it is
-(docs/model.md §9-10).
+(docs/model.md §9-10). One module a topic; this ``__init__`` only re-exports.
 
-The solvers are exact to round-off (closed form, exact modal propagation) or to a
-stated tolerance (DOP853) *for each finite time*. That does not make the motion
-predictable for all time: a bilinear system with a large stiffness ratio is
-chaotic, and two initial states a round-off apart part company exponentially.
-This package measures that by running the motion twice, a tiny distance apart.
+- `predictability`: `separation` runs the motion twice, a tiny distance apart, and
+  returns the separation curve; `predictability_horizon` reads the first time it
+  reaches a stated fraction of the motion's amplitude (a bilinear system with a
+  large stiffness ratio is chaotic: exact solvers do not make it predictable).
+- `exponents`: `lyapunov` renormalises the separation every few periods
+  (Benettin) to get the largest Lyapunov exponent.
+- `sections`: `poincare` returns the state at every upward crossing of a section
+  (δ2 = 0 by default).
+- `classification`: `classify` reads periodic, quasi-periodic or chaotic off the
+  section and the exponent.
+- `backbones`: `backbone` follows the dominant frequencies of u and θ as the
+  impact θ̇0 (the energy) grows.
 
-`separation` returns the whole separation curve; `predictability_horizon` reads
-the first time it reaches a stated fraction of the motion's amplitude.
-`lyapunov` renormalises the separation every few periods (Benettin) to get the
-largest Lyapunov exponent. `poincare` returns the state at every upward crossing
-of a section (δ2 = 0 by default), and `classify` reads periodic, quasi-periodic
-or chaotic off the section and the exponent. `backbone` follows the dominant
-frequencies of u and θ as the impact θ̇0 (the energy) grows.
-
-One module a topic: `predictability` (separation, horizon), `sections` (Poincaré),
-`exponents` (Lyapunov), `classification`, `backbones`; and what is read off one
-run, which `flangedyn.analysis` re-exports: `modes` (zone modes), `spectral`
-(dominant frequency and spectrum of samples: a leaf), `frequencies` (of a run,
-re-sampled when its output is too coarse). This ``__init__`` only re-exports.
+What is read off one run lives here too, and `flangedyn.analysis` re-exports it:
+`modes` (zone modes), `spectral` (dominant frequency and spectrum of samples: a
+leaf over the model) and `frequencies` (of a run, re-sampled when its output is
+too coarse for its motion).
 """
 
 from __future__ import annotations
