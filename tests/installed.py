@@ -23,6 +23,16 @@ def _module_of(path: pathlib.Path) -> str:
     raise ValueError(path)
 
 
+def from_module(node: ast.ImportFrom, package: str) -> str:
+    """The absolute name of the module a ``from … import`` statement of a module of
+    ``package`` imports from (relative imports resolved)."""
+    if not node.level:
+        return node.module
+    base = package.split(".")
+    base = base[:len(base) - node.level + 1]
+    return ".".join(base + ([node.module] if node.module else []))
+
+
 def imported_modules() -> list[str]:
     """Every module named by an import statement of the library or the dashboard,
     wherever it stands (relative imports resolved), but those of `OPTIONAL`."""
@@ -35,12 +45,7 @@ def imported_modules() -> list[str]:
                 if isinstance(node, ast.Import):
                     found.update(a.name for a in node.names)
                 elif isinstance(node, ast.ImportFrom):
-                    if node.level:
-                        base = package.split(".")
-                        base = base[:len(base) - node.level + 1]
-                        name = ".".join(base + ([node.module] if node.module else []))
-                    else:
-                        name = node.module
+                    name = from_module(node, package)
                     found.add(name)
                     # `from package import module`: the submodules too
                     for a in node.names:
