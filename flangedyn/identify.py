@@ -43,7 +43,7 @@ from .identify_start import bilinear_pair, read_start
 from .limits import CLI_SECONDS, RANGES
 from .record import Record, channel_position, model_channel
 from .simulate import estimate_cost, simulate
-from .springs import SPRING_MODELS, Bilinear, make_spring
+from .springs import SPRING_MODELS, Bilinear, Linear, make_spring
 from .system import System
 
 #: the initial state and timing parameters that may be fitted besides the law's
@@ -329,8 +329,8 @@ def _run(record, system, plan, max_nfev, restarts, progress, cancel) -> Identifi
     problem = _Problem(record, plan["base"], plan["params"], system.formulation,
                        max_simulations=plan["cost"]["simulations"], cancel=cancel,
                        progress=progress)
-    best, n_runs = _solve(problem, plan["starts"], max_nfev, restarts,
-                          "theta_dot0" in plan["names"])
+    impact = next((n for n in ("theta_dot0", "u_dot0") if n in plan["names"]), None)
+    best, n_runs = _solve(problem, plan["starts"], max_nfev, restarts, impact)
     if best is None:
         raise ValueError(f"{plan['model']}: no starting point gave a motion to fit (every "
                          "trial run escaped or was refused): fix or bound the parameters")
@@ -370,7 +370,10 @@ def _base(record, system, model, names, fix):
     base.pop("zeta", None)
     if "theta_dot0" not in names and "theta_dot0" not in fix:
         raise ValueError("theta_dot0 (the impact) must be fitted or fixed")
-    start = read_start(record, base["m"], base["J"], base["L"])
+    given = make_spring(model, **{k: base[k] for k in cls.coefficient_info})
+    start = read_start(record, base["m"], base["J"], base["L"],
+                       float(given.tangent(0.0, system.formulation)),
+                       decay="damping" in names)
     notes = list(start.notes)
     k = start.stiffness
     lin = "c" if model == "cubic" else "b" if model == "quadratic" else "a"
@@ -394,6 +397,8 @@ def _base(record, system, model, names, fix):
         base["t0"] = start.t0
     if "theta_dot0" in names:
         base["theta_dot0"] = float(fix.get("theta_dot0", 1.0))
+    elif "u_dot0" in names:   # an axial impact: any non-zero start, scaled by projection
+        base["u_dot0"] = float(fix.get("u_dot0", 0.1))
     base["t_first"], base["duration"] = float(record.t[0]), record.duration
     return base, start, notes
 
@@ -423,7 +428,7 @@ def _starts(model, names, base, start) -> list[dict]:
     return [{}]
 
 
-def _solve(problem, starts, max_nfev, restarts, scale_impact):
+def _solve(problem, starts, max_nfev, restarts, impact):
     """Score every start (one simulation each, the impact scaled to the record by
     projection), then least squares from the best ``restarts``; the best run."""
     scored = []
@@ -431,8 +436,8 @@ def _solve(problem, starts, max_nfev, restarts, scale_impact):
         x = np.array([p.internal(min(max(over.get(p.name, problem.base[p.name]), p.lo), p.hi))
                       for p in problem.params])
         try:
-            if scale_impact:
-                x = _project_impact(problem, x)
+            if impact is not None:
+                x = _project_impact(problem, x, impact)
             r = problem.residual(x)
         except _Budget:
             break
@@ -453,11 +458,11 @@ def _solve(problem, starts, max_nfev, restarts, scale_impact):
     return best, runs
 
 
-def _project_impact(problem, x) -> np.ndarray:
-    """``x`` with θ̇0 scaled to the record by least squares (exact for the piecewise
-    linear laws, whose motion is proportional to the impact; a first step for the
-    others)."""
-    i = next(j for j, p in enumerate(problem.params) if p.name == "theta_dot0")
+def _project_impact(problem, x, impact: str) -> np.ndarray:
+    """``x`` with the free ``impact`` (θ̇0, or u̇0 when θ̇0 is fixed) scaled to the
+    record by least squares (exact for the piecewise linear laws, whose motion is
+    proportional to the impact alone; a first step for the others)."""
+    i = next(j for j, p in enumerate(problem.params) if p.name == impact)
     p = problem.params[i]
     for _ in range(2):
         v = problem.values(x)
@@ -472,8 +477,10 @@ def _project_impact(problem, x) -> np.ndarray:
         if den <= 0:
             return x
         x = x.copy()
-        x[i] = p.internal(min(max(v["theta_dot0"] * num / den, p.lo), p.hi))
-        if isinstance(_guess_system(v, problem.formulation).spring, Bilinear):
+        x[i] = p.internal(min(max(v[impact] * num / den, p.lo), p.hi))
+        others = v["u_dot0" if impact == "theta_dot0" else "theta_dot0"]
+        if others == 0 and isinstance(_guess_system(v, problem.formulation).spring,
+                                      (Bilinear, Linear)):
             break   # exact in one step: the response is proportional to θ̇0
     return x
 

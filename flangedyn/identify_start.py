@@ -54,19 +54,27 @@ def _main_channel(record: Record) -> str:
     return record.names[0]
 
 
-def read_start(record: Record, m: float, J: float, L: float) -> Start:
-    """Starting values from the record (no simulation); ValueError when the record
-    holds no oscillation to read (fewer than two periods of motion)."""
+def read_start(record: Record, m: float, J: float, L: float, k_given: float, *,
+               decay: bool = True) -> Start:
+    """Starting values from the record (no simulation). A record too short for its
+    spectrum (fewer than two periods) starts from the given stiffness ``k_given``
+    [N/m] instead, with a note saying so; ``decay``: whether the damping is wanted
+    (else no note about it)."""
     name = _main_channel(record)
     t, y = record.t, record.channels[name]
     peak = dominant_frequency(t, y)
-    if peak.frequency_hz is None:
-        raise ValueError(f"channel {name}: no oscillation to identify ({peak.reason})")
-    f = float(peak.frequency_hz)
-    w = 2 * math.pi * f
     transverse = name != "u" and channel_position(name) != 0.0
-    k = w * w * J / (2 * L * L) if transverse else w * w * m / 2
     notes = []
+    if peak.frequency_hz is None:
+        k = k_given
+        w = math.sqrt(2 * k * L * L / J) if transverse else math.sqrt(2 * k / m)
+        f = w / (2 * math.pi)
+        notes.append(f"no frequency read from {name} ({peak.reason}): the stiffness "
+                     f"starts from the given {k:.4g} N/m")
+    else:
+        f = float(peak.frequency_hz)
+        w = 2 * math.pi * f
+        k = w * w * J / (2 * L * L) if transverse else w * w * m / 2
     # onset: the motion after an impact at t0 grows like sin(ω(t − t0))
     level = ONSET_LEVEL * np.max(np.abs(y - np.median(y[: max(len(y) // 50, 2)])))
     first = int(np.argmax(np.abs(y) >= level))
@@ -75,8 +83,9 @@ def read_start(record: Record, m: float, J: float, L: float) -> Start:
     dec = estimate_damping_ratio(t[after], y[after])
     zeta = dec["zeta"]
     if zeta is None or not (0 <= zeta < 0.5):
-        notes.append(f"no decay read from {name} ({dec['reason'] or 'out of range'}): "
-                     "the damping starts at ζ = 1 %")
+        if decay:
+            notes.append(f"no decay read from {name} ({dec['reason'] or 'out of range'}):"
+                         " the damping starts at ζ = 1 %")
         zeta = 0.01
     amp = float(np.max(np.abs(y)))
     x = channel_position(name)
