@@ -16,7 +16,9 @@ from bokeh.core.properties import value
 from bokeh.models import ColumnDataSource, LegendItem, Range1d
 
 from flangedyn.measured import estimate_damping_ratio, model_acceleration, parse_measured_csv
+from flangedyn.record import from_measured
 
+from .identify_view import IdentifyPanel
 from .plotting import FIRST, MEASURED, legend, make_figure, stand_in
 from .upload import Upload
 from .work import beside_the_loop
@@ -35,6 +37,8 @@ class MeasuredOverlay(pn.viewable.Viewer):
 
     figure = param.Parameter(doc="the displacement figure the u / L·θ record is drawn on")
     x_range = param.ClassSelector(class_=Range1d, doc="the time axis shared with it")
+    state = param.Parameter(default=None, doc="the FlangeState the Identify action's "
+                            "result is loaded into (its button is hidden without one)")
 
     def __init__(self, **params):
         super().__init__(**params)
@@ -52,9 +56,10 @@ class MeasuredOverlay(pn.viewable.Viewer):
         self.info = pn.pane.HTML(HELP, css_classes=["fd-measured-info"],
                                  sizing_mode="stretch_width")
         self._acc_holder = pn.Column(sizing_mode="stretch_width")
+        self.identify = IdentifyPanel(state=self.state)
         self._layout = pn.Column(self._acc_holder,
                                  pn.Row(self.upload, self.info, sizing_mode="stretch_width"),
-                                 sizing_mode="stretch_width")
+                                 self.identify, sizing_mode="stretch_width")
         self._last = None
 
     def _uploaded(self, name, data):
@@ -64,7 +69,7 @@ class MeasuredOverlay(pn.viewable.Viewer):
 
     def _read(self, future):
         try:
-            self.measured, self.estimate = future.result()
+            self.measured, self.estimate, record = future.result()
         except ValueError as e:
             self._error(str(e))
             return
@@ -72,6 +77,12 @@ class MeasuredOverlay(pn.viewable.Viewer):
             log.error("measured upload: %s", type(e).__name__)
             self._error(f"the file could not be read ({type(e).__name__})")
             return
+        system = self._last.system if self._last is not None else None
+        if isinstance(record, str):   # readable, but not a record to identify from
+            self.identify.set_record(None, system)
+            self.identify.info.object = f"<i>identify: {html.escape(record)}</i>"
+        else:
+            self.identify.set_record(record, system)
         if self._last is not None:
             self.update(self._last)
 
@@ -81,6 +92,7 @@ class MeasuredOverlay(pn.viewable.Viewer):
 
     def update(self, res) -> None:
         self._last = res
+        self.identify.set_system(res.system)
         if self.measured is None:
             return
         q, t, x = self.measured
@@ -149,6 +161,12 @@ class MeasuredOverlay(pn.viewable.Viewer):
 
 
 def read_measured(data):
-    """(record, damping estimate) of an uploaded file; ValueError if it is not one."""
+    """(record, damping estimate, identification record) of an uploaded file;
+    ValueError if it is not one. The last is a `flangedyn.record.Record`, or the
+    reason (str) the record cannot be identified from."""
     record = parse_measured_csv(data)
-    return record, estimate_damping_ratio(*record[1:])
+    try:
+        channels = from_measured(*record)
+    except ValueError as e:
+        channels = str(e)
+    return record, estimate_damping_ratio(*record[1:]), channels

@@ -93,6 +93,8 @@ def read_start(record: Record, m: float, J: float, L: float, k_given: float, *,
         scale = amp
     elif name == "theta":
         scale = L * amp
+    elif name == "theta_ddot":
+        scale = L * amp / (w * w)
     else:   # accelerometer: |x θ̈| ≈ |x| ω² θ, the springs move by L θ
         scale = L * amp / (w * w * max(abs(x), 1e-9 * L)) if x else amp / (w * w)
     return Start(f, transverse, k, float(zeta), t0, max(scale, 1e-300), tuple(notes))

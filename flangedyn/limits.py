@@ -37,6 +37,9 @@ RANGES = {
 #: the page's budget: estimated solver seconds and plotted points of one run
 PAGE_SECONDS = 1.0
 PAGE_POINTS = 100_000
+#: the page's budget of one identification (`flangedyn.identify`'s estimate, a few
+#: hundred runs: an explicit action, so more than one run's, still bounded)
+PAGE_IDENTIFY_SECONDS = 20.0
 #: the command line's default budget (``--max-seconds`` raises it)
 CLI_SECONDS = 60.0
 #: estimated peak memory [bytes] of a run's data (`estimate_cost`'s ``memory_bytes``;

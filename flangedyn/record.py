@@ -3,14 +3,15 @@
 A `Record` holds instants ``t`` [s] and one or more channels, each named by what it
 measures (SI units):
 
-============  =================================================================
-``u``         axial displacement of the centre O [m]
-``theta``     rotation [rad]
-``delta1``    deformation of spring 1, ``u + Lθ`` [m] (positive = tension)
-``delta2``    deformation of spring 2, ``u − Lθ`` [m]
-``accel@x``   acceleration along the axis at distance ``x`` [m] from the centre,
-              ``ü + x·θ̈`` [m/s²] (an accelerometer; several allowed)
-============  =================================================================
+==============  ===============================================================
+``u``           axial displacement of the centre O [m]
+``theta``       rotation [rad]
+``delta1``      deformation of spring 1, ``u + Lθ`` [m] (positive = tension)
+``delta2``      deformation of spring 2, ``u − Lθ`` [m]
+``accel@x``     acceleration along the axis at distance ``x`` [m] from the centre,
+                ``ü + x·θ̈`` [m/s²] (an accelerometer; several allowed)
+``theta_ddot``  angular acceleration θ̈ [rad/s²] (`flangedyn.measured`'s records)
+==============  ===============================================================
 
 The CSV form has the header ``t`` and channel names, e.g. ``t,theta,accel@1.2``
 (`parse_record_csv`); refusals are one line naming the problem, as for
@@ -30,7 +31,8 @@ from .limits import MAX_BYTES, MAX_ROWS
 from .measured import _quote, csv_text
 
 #: channel name -> unit (``accel@x`` is the pattern for the accelerometers)
-CHANNELS = {"u": "m", "theta": "rad", "delta1": "m", "delta2": "m", "accel@x": "m/s²"}
+CHANNELS = {"u": "m", "theta": "rad", "delta1": "m", "delta2": "m", "accel@x": "m/s²",
+            "theta_ddot": "rad/s²"}
 #: fewest samples a record needs (a spectrum and a decay to read)
 MIN_SAMPLES = 16
 
@@ -48,12 +50,19 @@ def channel_position(name: str) -> float | None:
         if math.isfinite(x):
             return x
         raise ValueError(f"channel {name!r}: accel@x needs a distance x in m, e.g. accel@1.2")
-    raise ValueError(f"column {name!r} is not a channel: expected u, theta, delta1, delta2 "
-                     "or accel@x (x the distance from the centre in m)")
+    raise ValueError(f"column {name!r} is not a channel: expected u, theta, delta1, delta2, "
+                     "theta_ddot or accel@x (x the distance from the centre in m)")
 
 
 def channel_unit(name: str) -> str:
     return "m/s²" if channel_position(name) is not None else CHANNELS[name]
+
+
+def from_measured(quantity: str, t, values) -> Record:
+    """A `Record` of one `flangedyn.measured` record (``u``, ``theta``, ``u_ddot`` =
+    the acceleration at the centre, ``accel@0``, or ``theta_ddot``)."""
+    name = {"u_ddot": "accel@0"}.get(quantity, quantity)
+    return Record(t, {name: values})
 
 
 @dataclass(frozen=True)
@@ -121,11 +130,13 @@ def model_channel(result, name: str) -> np.ndarray:
     ``fi = f(δi) + c δ̇i``; ``accel@x = ü + x θ̈``.
     """
     x = channel_position(name)
-    if x is None:
+    if x is None and name != "theta_ddot":
         return np.asarray(getattr(result, name), dtype=float)
     s = result.system
     f1 = s.force(result.delta1) + s.damping * result.delta_dot1
     f2 = s.force(result.delta2) + s.damping * result.delta_dot2
+    if x is None:
+        return -s.L * (f1 - f2) / s.J
     return -(f1 + f2) / s.m - x * s.L * (f1 - f2) / s.J
 
 
@@ -143,7 +154,7 @@ def parse_record_csv(text: str | bytes) -> Record:
     head = [c.strip() for c in rows[0]]
     if head[0] != "t" or len(head) < 2:
         raise ValueError(f"header must be t and one or more channels (u, theta, delta1, "
-                         f"delta2, accel@x), got {_quote(head)}")
+                         f"delta2, accel@x, theta_ddot), got {_quote(head)}")
     for i, name in enumerate(head[1:], start=2):
         if not name:
             raise ValueError(f"column {i} has no name: expected u, theta, delta1, delta2 "
