@@ -31,7 +31,7 @@ log = logging.getLogger("flangedyn.app")
 PROGRESS_EVERY = 10
 
 
-def free_parameters(model: str, coefficients) -> tuple:
+def free_parameters(coefficients) -> tuple:
     """What the page fits: the law's coefficients, the damping, the impact and its
     instant on the record's clock; the body (m, J, L) is the sidebar's."""
     return (*coefficients, "damping", "theta_dot0", "t0")
@@ -106,7 +106,7 @@ class IdentifyPanel(pn.viewable.Viewer):
         if self.record is None or self.system is None or self._cancel is not None:
             return
         model = None if self.model.value == "as simulated" else "auto"
-        fit = free_parameters(self.system.spring.name, self.system.spring.coefficient_info)
+        fit = free_parameters(self.system.spring.coefficient_info)
         stop = threading.Event()
         doc = self._doc
         shown = [0]
@@ -118,7 +118,7 @@ class IdentifyPanel(pn.viewable.Viewer):
 
         def run():
             return identify(self.record, self.system, fit=fit, model=model,
-                            max_seconds=PAGE_IDENTIFY_SECONDS, progress=progress,
+                            max_seconds=PAGE_IDENTIFY_SECONDS, knob="", progress=progress,
                             cancel=stop.is_set)
         self._cancel = stop
         self.go.disabled = True
@@ -177,7 +177,9 @@ class IdentifyPanel(pn.viewable.Viewer):
                       f"R² = {res.r2[c]:.5f}</li>" for c in res.rms)
         warns = "".join(f"<li class='fd-identify-warning'>{html.escape(w)}</li>"
                         for w in res.warnings)
-        ranks = "".join(f"<li>{c['model']}: BIC {c['bic']:.6g}</li>" for c in res.candidates)
+        ranks = "".join(f"<li>{c['model']}: BIC {c['bic']:.6g}</li>" if "bic" in c else
+                        f"<li>{c['model']}: not fitted ({html.escape(c['error'])})</li>"
+                        for c in res.candidates)
         self.info.object = (
             f"<p>identified <b>{res.model}</b> joint ({res.n_simulations} simulations, "
             f"{res.seconds:.2f} s)</p><table class='fd-identify-table' border=1 "

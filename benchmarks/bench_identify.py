@@ -1,7 +1,7 @@
 """Identification of a damped bilinear joint from a noisy impact record, against the
 same least-squares driver on scipy.integrate.solve_ivp(method="DOP853").
 
-Run: ``python benchmarks/bench_identify.py [--seed 0] [--baseline-rtol 1e-11]``
+Run: ``python benchmarks/bench_identify.py [--seed 0] [--baseline-rtol 1e-11] [--no-baseline]``
 
 The record (issue 26): 1 s, 2000 samples of an accelerometer 1.2 m from the centre
 (``accel@1.2``), the article's bilinear joint (Fig. 22: k+ = 19.045e6, k− = 29.13e6
@@ -87,6 +87,8 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--baseline-rtol", dest="rtol", type=float, default=1e-11)
+    ap.add_argument("--no-baseline", dest="baseline", action="store_false",
+                    help="ours only (the baseline takes minutes)")
     args = ap.parse_args()
     fd.warmup()
     record, truth = make_record(args.seed)
@@ -101,6 +103,8 @@ def main():
     line("ours", ours, t_ours)
     for w in ours.warnings:
         print(f"          warning: {w}")
+    if not args.baseline:
+        return
     real = idmod.simulate
     idmod.simulate = solve_ivp_simulate(args.rtol)
     try:

@@ -41,7 +41,7 @@ from scipy.optimize import least_squares
 from .identify_report import Identification, report
 from .identify_start import bilinear_pair, read_start
 from .limits import CLI_SECONDS, RANGES
-from .record import Record, channel_position, model_channel
+from .record import Record, model_channel
 from .simulate import estimate_cost, simulate
 from .springs import SPRING_MODELS, Bilinear, Linear, make_spring
 from .system import System
@@ -49,9 +49,10 @@ from .system import System
 #: the initial state and timing parameters that may be fitted besides the law's
 STATE_PARAMETERS = ("damping", "theta_dot0", "u_dot0", "t0")
 BODY_PARAMETERS = ("m", "J", "L")
-#: wall time of one `simulate` call besides the solve itself (validation, the zone
-#: exponentials, the Result), measured on this project's CI machine: ~1-3 ms
-SECONDS_PER_SIMULATION = 2.5e-3
+#: wall time of one simulation besides the solve itself (`simulate`'s validation,
+#: the zone exponentials, the Result; the channels and residuals): 4-10 ms in all per
+#: simulation of a 2000-sample record on the 2-core CI machine, the solve 1-3 ms of it
+SECONDS_PER_SIMULATION = 5e-3
 #: starting points tried (one simulation each) before the least-squares runs
 BILINEAR_RATIOS = (1.0, 1.6, 1 / 1.6, 2.5, 1 / 2.5)
 
@@ -215,7 +216,7 @@ def _bounds_for(name: str, model: str, base: dict, start, user: Mapping) -> tupl
 def identify(record: Record, system: System, fit=("a", "b", "damping", "theta_dot0"),
              fix: Mapping | None = None, *, model: str | None = None,
              bounds: Mapping | None = None, max_nfev: int = 60, restarts: int = 2,
-             max_seconds: float | None = CLI_SECONDS,
+             max_seconds: float | None = CLI_SECONDS, knob: str = "max_seconds",
              progress: Callable | None = None,
              cancel: Callable | None = None) -> Identification:
     """Identify the joint's parameters from a measured impact response.
@@ -249,6 +250,9 @@ def identify(record: Record, system: System, fit=("a", "b", "damping", "theta_do
     max_seconds : float or None
         Refuse (ValueError, before any simulation) when the estimated work is over
         this (`estimate_identification`); None: unchecked.
+    knob : str
+        What the refusal tells the caller to raise (the command line's
+        ``--max-seconds``); empty: the caller cannot raise it.
     progress : callable, optional
         ``progress(simulations_done, simulations_at_most)`` after each simulation.
     cancel : callable, optional
@@ -278,8 +282,8 @@ def identify(record: Record, system: System, fit=("a", "b", "damping", "theta_do
         raise ValueError(
             f"this identification needs about {total:.2g} s (up to {sims} simulations of "
             f"{plans[0]['cost']['seconds_per_simulation']:.2g} s each), over this limit of "
-            f"{max_seconds:g} s: shorten the record, free fewer parameters, lower "
-            f"max_nfev or restarts, or raise the time budget")
+            f"{max_seconds:g} s: shorten the record, free fewer parameters, or lower "
+            f"max_nfev or restarts" + (f", or raise {knob}" if knob else ""))
     budget = sum(pl["cost"]["simulations"] for pl in plans)
     done = [0]
 
@@ -287,16 +291,24 @@ def identify(record: Record, system: System, fit=("a", "b", "damping", "theta_do
         if progress is not None:
             progress(done[0] + i, budget)
 
-    results = []
+    results, failed = [], []
     for pl in plans:
-        results.append(_run(record, system, pl, max_nfev, restarts, counted, cancel))
+        try:
+            results.append(_run(record, system, pl, max_nfev, restarts, counted, cancel))
+        except ValueError as e:
+            if model != "auto":
+                raise
+            failed.append({"model": pl["model"], "error": str(e)})
+            continue
         done[0] += results[-1].n_simulations
+    if not results:
+        raise ValueError("no law could be fitted: " + "; ".join(f["error"] for f in failed))
     results.sort(key=lambda r: r.bic)
     best = results[0]
     best.seconds = time.perf_counter() - t_start
     if model == "auto":
         best.n_simulations = sum(r.n_simulations for r in results)
-        best.candidates = [r.summary() for r in results]
+        best.candidates = [r.summary() for r in results] + failed
         if len(results) > 1:
             best.warnings.insert(0, f"model choice: {best.model} has the lowest BIC "
                                     f"({best.bic:.6g}; next {results[1].model}, "
@@ -338,7 +350,6 @@ def _run(record, system, plan, max_nfev, restarts, progress, cancel) -> Identifi
     if not best.success:
         warnings.append(f"least squares stopped before converging ({best.message}); "
                         "raise max_nfev")
-    problem.max_simulations += 1   # the identified motion itself, for the report
     out = report(problem, best, plan["names"], plan["model"], warnings)
     out.seconds = time.perf_counter() - t_start
     out.message = (f"{n_runs} least-squares run(s) from the best of {len(plan['starts'])} "

@@ -115,7 +115,7 @@ def run(args) -> int:
         _check_writable(args.out)
     result = identify(record, system, fit=fit, fix=fix, model=args.model,
                       max_nfev=args.max_nfev, restarts=args.restarts,
-                      max_seconds=args.max_seconds)
+                      max_seconds=args.max_seconds, knob="--max-seconds")
     if args.out:
         try:
             write_record_csv(args.out, result.t, result.fitted)
@@ -140,6 +140,9 @@ def _print_human(res, record) -> None:
     for c in record.names:
         print(f"  {c}: RMS residual {res.rms[c]:.4g}, R² = {res.r2[c]:.6f}")
     for c in res.candidates:
-        print(f"  model {c['model']:>9}: BIC {c['bic']:.6g}, AIC {c['aic']:.6g}")
+        if "error" in c:
+            print(f"  model {c['model']:>9}: not fitted ({c['error']})")
+        else:
+            print(f"  model {c['model']:>9}: BIC {c['bic']:.6g}, AIC {c['aic']:.6g}")
     for w in res.warnings:
         print(f"warning: {w}")
