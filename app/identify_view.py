@@ -84,7 +84,8 @@ class IdentifyPanel(pn.viewable.Viewer):
     # ---- inputs -------------------------------------------------------------
     def set_record(self, record: Record | None, system=None) -> None:
         """A new record (or none) and the known joint; a shown result is of an older
-        record, so it goes."""
+        record, so it goes (and a running identification's will be dropped)."""
+        self.cancel()
         self.record = record
         if system is not None:
             self.system = system
@@ -92,7 +93,8 @@ class IdentifyPanel(pn.viewable.Viewer):
         self.load.visible = False
         self.fig_pane.visible = False
         self.go.disabled = record is None or self.system is None or self._cancel is not None
-        self.info.object = ""
+        if self._cancel is None:
+            self.info.object = ""
 
     def set_system(self, system) -> None:
         """The known joint (the current simulation's): its body, formulation, law."""
@@ -106,7 +108,8 @@ class IdentifyPanel(pn.viewable.Viewer):
         if self.record is None or self.system is None or self._cancel is not None:
             return
         model = None if self.model.value == "as simulated" else "auto"
-        fit = free_parameters(self.system.spring.coefficient_info)
+        record, system = self.record, self.system   # as they are now: uploads go on
+        fit = free_parameters(system.spring.coefficient_info)
         stop = threading.Event()
         doc = self._doc
         shown = [0]
@@ -117,7 +120,7 @@ class IdentifyPanel(pn.viewable.Viewer):
                 later(doc, lambda: self._progressed(done, total))
 
         def run():
-            return identify(self.record, self.system, fit=fit, model=model,
+            return identify(record, system, fit=fit, model=model,
                             max_seconds=PAGE_IDENTIFY_SECONDS, knob="", progress=progress,
                             cancel=stop.is_set)
         self._cancel = stop
@@ -125,7 +128,7 @@ class IdentifyPanel(pn.viewable.Viewer):
         self.stop.visible = self.progress.visible = True
         self.progress.value, self.progress.max = 0, 1
         self.info.object = "<span class='fd-identify-running'>identifying…</span>"
-        beside_the_loop(doc, run, then=self._done)
+        beside_the_loop(doc, run, then=lambda future: self._done(future, record))
 
     def cancel(self) -> None:
         if self._cancel is not None:
@@ -137,10 +140,13 @@ class IdentifyPanel(pn.viewable.Viewer):
         self.progress.max = max(int(total), 1)
         self.progress.value = min(int(done), self.progress.max)
 
-    def _done(self, future) -> None:
+    def _done(self, future, record) -> None:
         self._cancel = None
         self.stop.visible = self.progress.visible = False
         self.go.disabled = self.record is None
+        if record is not self.record:   # another file came meanwhile: not its result
+            self.info.object = ""
+            return
         try:
             res = future.result()
         except ValueError as e:   # refused (budget, record) or no fit: the library's line

@@ -132,6 +132,9 @@ def report(problem, res, names: list, model: str, warnings: list) -> Identificat
     values = problem.values(x)
     system = problem.system(values)
     result, pred = problem.run(values)
+    if pred is None:
+        raise ValueError(f"{model}: the best parameters found give no motion to compare "
+                         "(their run escaped or was refused): fix or bound the parameters")
     warnings = list(warnings)
 
     norms = np.linalg.norm(J, axis=0)
@@ -199,7 +202,7 @@ def report(problem, res, names: list, model: str, warnings: list) -> Identificat
         _damping_coefficient(problem, x, cov, q, system, estimates, stderr, interval)
     rms, r2 = {}, {}
     for c, y in problem.record.channels.items():
-        e = (pred[c] if pred is not None else np.zeros_like(y)) - y
+        e = pred[c] - y
         rms[c] = float(np.sqrt(np.mean(e * e)))
         ss = float(np.sum((y - y.mean()) ** 2))
         r2[c] = 1.0 - float(e @ e) / ss
@@ -217,7 +220,7 @@ def report(problem, res, names: list, model: str, warnings: list) -> Identificat
         bic=n * math.log(rss / n) + p * math.log(n), n_samples=n,
         n_simulations=problem.n, seconds=0.0, warnings=warnings, system=system,
         theta_dot0=values["theta_dot0"], u_dot0=values["u_dot0"], t0=values["t0"],
-        fitted=pred if pred is not None else {}, t=problem.record.t)
+        fitted=pred, t=problem.record.t)
 
 
 def _rename(d: dict) -> dict:

@@ -147,6 +147,17 @@ def test_auto_ranks_the_laws_by_bic_and_picks_the_true_one():
     assert res.warnings[0].startswith(f"model choice: {res.model}")
 
 
+def test_a_parameter_stopped_by_its_bound_is_named_and_gets_no_interval():
+    true = joint("bilinear", damping=3000.0)
+    rec = synthetic(true, ["accel@1.2"])
+    res = identify(rec, start_from("bilinear"), fit=("a", "b", "theta_dot0"),
+                   fix={"damping": 3000.0}, bounds={"a": (1e6, 1.5e7)})
+    assert res.estimates["a"] == pytest.approx(1.5e7, rel=1e-6)
+    assert res.interval95["a"] is None
+    assert any(w.startswith("a (the tension stiffness) ended at its bound")
+               for w in res.warnings)
+
+
 def test_refused_before_any_simulation_when_over_the_budget():
     rec = synthetic(joint("bilinear"), ["theta"])
     calls = []

@@ -89,9 +89,11 @@ def test_bad_records_exit_2_with_one_line(tmp_path, text, needle):
     (["--fix", "w=1"], "cannot fix w"),
     (["--fix", "m=-5"], "m must be"),
     (["--fit", "a,b", "--fix", "a=1e7"], "a is both fitted"),
-    (["--max-seconds", "0.001"], "over this limit of 0.001 s"),
+    (["--max-seconds", "0.001"], "over this limit of 0.001 s: shorten the record"),
     (["--model", "spline"], "invalid choice"),
     (["--out", "/nonexistent/dir/x.csv"], "--out: cannot write"),
+    (["--max-nfev", "0"], "max_nfev must be a positive integer"),
+    (["--fix", "damping=10,zeta=0.1"], "give damping or zeta, not both"),
 ])
 def test_bad_requests_exit_2_with_one_line(record_csv, args, needle):
     p = run_cli("identify", str(record_csv), *args)
