@@ -21,7 +21,7 @@ from flangedyn.identify import Cancelled, identify
 from flangedyn.limits import PAGE_IDENTIFY_SECONDS
 from flangedyn.record import Record
 
-from .plotting import FIRST, MEASURED, legend, make_figure
+from .plotting import FIRST, MEASURED, following, legend, make_figure
 from .state import CUSTOM
 from .work import beside_the_loop, later
 
@@ -75,7 +75,13 @@ class IdentifyPanel(pn.viewable.Viewer):
         fit = self.fig.line("t", "fit", source=self.src, color=FIRST)
         legend(self.fig, [("record", meas), ("identified", fit)])
         self.fig.xaxis.axis_label = "t [s]"
-        self.fig_pane = pn.pane.Bokeh(self.fig, sizing_mode="stretch_width", visible=False)
+        # server-set ranges, as every plot of the page (a DataRange1d of a plot shown
+        # later stayed empty)
+        self.x_follow, self.y_follow = following(self.fig)
+        # shown and hidden on the figure, not the pane: a pane's `visible` makes Panel
+        # re-sync the figure's properties, which fails on its stylesheets (Panel 1.9)
+        self.fig.visible = False
+        self.fig_pane = pn.pane.Bokeh(self.fig, sizing_mode="stretch_width")
         self._layout = pn.Column(
             pn.Row(self.model, self.go, self.stop, self.progress, self.load),
             self.info, self.fig_pane, css_classes=["fd-identify"],
@@ -91,7 +97,7 @@ class IdentifyPanel(pn.viewable.Viewer):
             self.system = system
         self.result = None
         self.load.visible = False
-        self.fig_pane.visible = False
+        self.fig.visible = False
         self.go.disabled = record is None or self.system is None or self._cancel is not None
         if self._cancel is None:
             self.info.object = ""
@@ -164,7 +170,7 @@ class IdentifyPanel(pn.viewable.Viewer):
     def _error(self, message: str) -> None:
         self.result = None
         self.load.visible = False
-        self.fig_pane.visible = False
+        self.fig.visible = False
         self.info.object = (f"<b class='fd-identify-error'>identify: "
                             f"{html.escape(message[:300])}</b>")
 
@@ -198,8 +204,10 @@ class IdentifyPanel(pn.viewable.Viewer):
             return
         self.src.data = {"t": res.t, "meas": self.record.channels[name],
                          "fit": res.fitted[name]}
+        self.x_follow.follow(res.t)
+        self.y_follow.follow(self.src.data["meas"], self.src.data["fit"])
         self.fig.title.text = f"{name}: identified response over the record"
-        self.fig_pane.visible = True
+        self.fig.visible = True
         self.load.visible = self.state is not None
 
     def load_into_state(self) -> None:

@@ -44,7 +44,7 @@ def test_identify_shows_intervals_overlays_and_loads_the_sidebar(page):
     res = panel.result
     assert res is not None, panel.info.object
     assert "fd-identify-table" in panel.info.object and "95 %" in panel.info.object
-    assert panel.fig_pane.visible and len(panel.src.data["fit"]) == 1200
+    assert panel.fig.visible and len(panel.src.data["fit"]) == 1200
     assert panel.load.visible
     panel.load_into_state()
     assert state.preset == "custom" and state.model == "bilinear"
