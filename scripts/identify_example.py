@@ -68,6 +68,10 @@ def main(out_dir: Path) -> None:
                       f"rad/s, t0 = {est['t0'] * 1e3:.2f} ms", fontsize=9)
     fig.tight_layout()
     fig.savefig(out_dir / "identify.png", dpi=110)
+    from PIL import Image   # a palette PNG: small enough for a repository
+    img = Image.open(out_dir / "identify.png").convert("RGB")
+    img.quantize(colors=128, method=Image.Quantize.MEDIANCUT,
+                 dither=Image.Dither.NONE).save(out_dir / "identify.png", optimize=True)
 
 
 if __name__ == "__main__":
