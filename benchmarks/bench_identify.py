@@ -18,9 +18,10 @@ solvers are held to in bench_solvers.py). Printed: both wall times, their ratio
 (goal >= 50x), simulations, and the accuracy of each against the truth (goal:
 a, b, θ̇0 within 2 %, ζ within 10 %; ours in <= 2 s).
 
-The baseline is slow: about 8 minutes on the 2-core CI machine (2026-12-19: ours
-1.32 s and 113 simulations, baseline 476 s and 144 simulations: 361x overall, 284x
-per simulation).
+The baseline is slow: 3 to 8 minutes on the 2-core CI machine, with its load
+(2026-12-19: ours 0.35 s and 113 simulations, baseline 197 s and 144: 559x overall,
+439x per simulation; loaded: 1.32 s against 476 s, 361x). ``--no-baseline`` for ours
+alone.
 """
 
 from __future__ import annotations
