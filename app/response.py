@@ -83,7 +83,8 @@ class TimeView(pn.viewable.Viewer):
         for p in self.figures:
             p.xaxis.axis_label = "t [s]"
             lean(p)
-        self.measured = MeasuredOverlay(figure=self.figures[0], x_range=self.x_follow.range)
+        self.measured = MeasuredOverlay(figure=self.figures[0], x_range=self.x_follow.range,
+                                        state=self.state)
         self._layout = pn.Column(*[pn.pane.Bokeh(f, sizing_mode="stretch_width")
                                    for f in self.figures], self.measured,
                                  css_classes=["fd-time"], sizing_mode="stretch_width")

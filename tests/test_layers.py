@@ -36,11 +36,14 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
     # what is read off runs, and the studies made of many
     ("analysis", ("flangedyn.dynamics.*", "flangedyn.analysis", "flangedyn.sweep",
                   "flangedyn.studies.*", "flangedyn.fit", "flangedyn.flange",
-                  "flangedyn.measured", "flangedyn.compare", "flangedyn.identify")),
+                  "flangedyn.measured", "flangedyn.compare", "flangedyn.record",
+                  "flangedyn.identify", "flangedyn.identify_report",
+                  "flangedyn.identify_start")),
     # the article's claims judged, its figures, the report
     ("report", ("flangedyn.report.*", "flangedyn.reproduce")),
     # the public API's re-exports and the command line
-    ("interface", ("flangedyn", "flangedyn.cli", "flangedyn.__main__")),
+    ("interface", ("flangedyn", "flangedyn.cli", "flangedyn.identify_cli",
+                   "flangedyn.__main__")),
     # the dashboard
     ("app", ("flangedyn_app.*",)),
 ]
