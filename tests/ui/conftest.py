@@ -245,7 +245,7 @@ def settled(page, read, what: str, timeout: float = 15.0, still: int = 4):
             warnings.warn(f"{what} did not settle in {timeout} s")
             return value
         last = value
-        page.wait_for_timeout(120)
+        _pause(page, 0.12)
 
 
 def until(page, read, ok, timeout: float = 30.0, every: float = 0.2):
@@ -256,7 +256,28 @@ def until(page, read, ok, timeout: float = 30.0, every: float = 0.2):
         value = read()
         if ok(value) or time.monotonic() > end:
             return value
-        page.wait_for_timeout(every * 1000)
+        _pause(page, every)
+
+
+def _pause(page, seconds: float) -> None:
+    """The interval between two reads of a condition (`settled`, `until`): the page's
+    own loop runs meanwhile (Playwright's wait, not a sleep of this thread)."""
+    page.wait_for_timeout(seconds * 1000)
+
+
+#: [s] Panel processes a change from the browser ``Syncable._debounce`` (50 ms) after
+#: it arrives, to gather a burst, while a click is processed at once: a click that
+#: follows a typed value within that time would run with the value before it. A
+#: person takes longer than that between the two; a test takes this long (six
+#: times the debounce, for a loaded 2-core machine), the one fixed wait of the
+#: controls: nothing in the page changes when the server has taken a value that a
+#: test could wait for instead.
+SERVER_TAKES_S = 0.3
+
+
+def let_the_server_take_the_values(page) -> None:
+    """Before a click that runs with values just typed or chosen (`SERVER_TAKES_S`)."""
+    page.wait_for_timeout(SERVER_TAKES_S * 1000)
 
 
 def stable_box(locator, timeout: float = 15.0) -> dict:

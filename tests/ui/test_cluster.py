@@ -258,7 +258,7 @@ def test_a_hung_server_is_out_of_rotation_within_seconds(browser, cluster):
     os.kill(pid, signal.SIGSTOP)
     news = []
     try:
-        page.wait_for_timeout(5000)
+        page.wait_for_timeout(5000)  # measuring window: the 5 s of the docstring
         served = []
         for n in range(2):  # two: in turn, one of them would be the hung server's
             new, lft = _new_page(browser, errors)

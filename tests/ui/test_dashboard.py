@@ -10,8 +10,9 @@ from playwright.sync_api import expect
 
 import flangedyn as fd
 from flangedyn.presets import PRESETS
-from conftest import (DRAWN_FIGURES, figure_data, generation, open_app, open_tab,
-                      our_tracebacks, settled, source, stable_box, step_impact,
+from conftest import (DRAWN_FIGURES, figure_data, generation,
+                      let_the_server_take_the_values, open_app, open_tab, our_tracebacks,
+                      settled, source, stable_box, step_impact, until,
                       wait_generation_above, wait_settled)
 
 pytestmark = pytest.mark.ui
@@ -34,7 +35,7 @@ def test_page_loads_without_console_errors_and_every_figure_renders(page, server
         assert s is not None and len(next(iter(s["data"].values()))) > 0, name
     assert page.locator(".fd-time canvas").count() >= 4
     expect(page.locator(".fd-summary .fd-status")).to_have_text("ok")
-    page.wait_for_timeout(500)
+    page.wait_for_timeout(500)  # measuring window: an error the drawn page logs late
     assert console_errors == []
 
 
@@ -140,10 +141,11 @@ def test_a_slider_step_neither_dims_nor_moves_the_page(page, server):
     assert page.evaluate("() => window.__fdCssVisualsOff === true")
     page.evaluate(WATCH_A_STEP, [page.locator(".fd-freshness").first.element_handle(),
                                  page.locator(".fd-planes").first.element_handle()])
-    page.wait_for_timeout(300)  # the ResizeObserver's first report (on observe)
+    # the ResizeObserver's first report (it reports once on observe)
+    page.wait_for_function("() => window.__fdStep.resized > 0")
     for _ in range(3):
         step_impact(page)
-        page.wait_for_timeout(200)
+        page.wait_for_timeout(200)  # measuring window: the frames after a step's answer
     seen = page.evaluate("() => window.__fdStepStop()")
     frames, keys = seen["frames"], seen["keys"]
     assert len(keys) == 3 and len(frames) > 10, seen
@@ -165,11 +167,10 @@ def test_switching_to_bilinear_shows_the_four_zones(page, server):
     zones = set(source(page, "fd-src-zones")["data"]["zone"])
     assert len(zones) >= 3 and zones <= {"I", "II", "III", "IV"}
     # the u–θ plane shades all four zones, labelled I–IV
-    page.wait_for_timeout(300)
-    labels = page.evaluate("""() => { const d = window.Bokeh.documents[0];
+    labels = until(page, lambda: page.evaluate("""() => { const d = window.Bokeh.documents[0];
         const out = []; for (const m of d.all_models) {
           if (m.type === 'ColumnDataSource' && m.data.text) out.push(Array.from(m.data.text)); }
-        return out; }""")
+        return out; }"""), lambda labels: ["I", "II", "III", "IV"] in labels)
     assert ["I", "II", "III", "IV"] in labels
     expect(page.locator(".fd-zones")).to_contain_text("II")
 
@@ -313,7 +314,7 @@ def _studies(page, server, **fields):
             box = page.locator(f".fd-study-{k} input")
             box.fill(str(v))
             box.press("Enter")
-    page.wait_for_timeout(300)
+    let_the_server_take_the_values(page)
     page.locator(".fd-study-run button").click()
 
 
@@ -400,10 +401,10 @@ def test_flange_view_upload_fit_and_simulate(page, server, tmp_path, console_err
     page.locator(".fd-flange-upload input[type=file]").set_input_files(str(csv))
     expect(page.locator(".fd-flange-info")).to_contain_text("uploaded joint.csv", timeout=20000)
     expect(page.locator(".fd-fit-bilinear")).to_be_visible()
-    page.locator(".fd-flange-model select").select_option("bilinear")
+    # bilinear is the law chosen to simulate from the start (no change to wait for)
+    expect(page.locator(".fd-flange-model select")).to_have_value("bilinear")
     # a fit is of the load curve F(δ): it is simulated as f = F(δ), and the page says so
     expect(page.locator(".fd-flange-use-note")).to_contain_text("load-curve")
-    page.wait_for_timeout(300)
     page.locator(".fd-flange-use button").click()
     # back on the Response tab, simulating with the fitted law: the Response tab is
     # drawn again (tabs render on demand) and the fitted law is run (on a loaded
@@ -462,13 +463,12 @@ def test_views_follow_the_data_and_keep_the_users_zoom_until_reset(page, server)
     page.mouse.up()
     panned = _x_range(page)
     assert panned != r1
-    page.wait_for_timeout(300)  # the pan reaches the server
+    let_the_server_take_the_values(page)  # the pan reaches the server
     step_impact(page)
     assert _x_range(page) == panned  # kept: the new data did not move the view
     # reset: the view of the current data, and from then on it follows again
     page.locator(".fd-u-theta .bk-tool-icon-reset").first.click()
-    page.wait_for_timeout(300)
-    r2 = _x_range(page)
+    r2 = until(page, lambda: _x_range(page), lambda r: r != panned)
     assert (r2[1] - r2[0]) / (r0[1] - r0[0]) == pytest.approx(1.2, rel=1e-3)
     step_impact(page)
     r3 = _x_range(page)

@@ -16,7 +16,8 @@ from flangedyn.dynamics import backbone, lyapunov, poincare
 from flangedyn.presets import PRESETS
 from flangedyn.simulate import simulate
 from flangedyn.system import State
-from conftest import figure_data, open_app, open_tab, settled, until
+from conftest import (figure_data, let_the_server_take_the_values, open_app, open_tab,
+                      settled, until)
 
 pytestmark = pytest.mark.ui
 
@@ -135,7 +136,7 @@ def test_a_view_downloads_as_png_and_svg(page, server):
     assert open(dl.value.path(), "rb").read(8) == b"\x89PNG\r\n\x1a\n"
     page.locator(".fd-dyn-export-kind select").select_option("spectrum")
     page.locator(".fd-dyn-export-fmt select").select_option("svg")
-    page.wait_for_timeout(300)
+    let_the_server_take_the_values(page)
     with page.expect_download() as dl:
         page.locator(".fd-dyn-download button").click()
     assert dl.value.suggested_filename == "flangedyn-spectrum.svg"
@@ -171,7 +172,7 @@ def _run_study(page, server, returns=100, **fields):
         box = page.locator(f".fd-study-{k} input")
         box.fill(str(v))
         box.press("Enter")
-    page.wait_for_timeout(300)
+    let_the_server_take_the_values(page)
     page.locator(".fd-study-run button").click()
     figs = ("fd-study-curves", "fd-study-metric", "fd-study-bifurcation")
     wait_figures(page, figs)

@@ -13,7 +13,8 @@ import time
 import pytest
 
 from browser import rss_mb, stop_server
-from conftest import CHROMIUM_ARGS, free_port, open_pages, start_server, wait_ready
+from conftest import (CHROMIUM_ARGS, free_port, generation_now, open_pages, start_server,
+                      wait_generation_above, wait_ready)
 
 pytestmark = pytest.mark.ui
 
@@ -37,9 +38,11 @@ def test_server_memory_returns_after_sessions_close(playwright, tmp_path):
             def wave(n):
                 opened = open_pages(browser, url, n)
                 for k in range(3):
+                    # every page steps; the next round once the last page has its answer
+                    g = generation_now(opened[-1][1])
                     for _, page, _ in opened:
                         page.locator(".fd-theta_dot0 .noUi-handle").press("ArrowRight")
-                    opened[-1][1].wait_for_timeout(300)
+                    wait_generation_above(opened[-1][1], g, timeout=90000)
                 for ctx, _, left in opened:
                     ctx.close()
                     assert left == []

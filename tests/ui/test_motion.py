@@ -16,8 +16,8 @@ from flangedyn_app.energy import energies
 from flangedyn_app.mechanism import body_outline, spring_ends
 from flangedyn.presets import PRESETS
 from flangedyn.system import ZONE_SPRINGS
-from conftest import (generation, open_app, open_tab, settled, source, stable_box,
-                      wait_generation_above)
+from conftest import (DRAWN_FIGURES, generation, open_app, open_tab, settled, source,
+                      stable_box, wait_generation_above)
 
 pytestmark = pytest.mark.ui
 
@@ -151,7 +151,7 @@ def test_no_websocket_message_while_playing(page, server):
     settled(page, lambda: len(frames) if frames and frames[-1][0] == "received" else None,
             "the websocket", timeout=20, still=9)
     n0, drawn0 = len(frames), frame(page)["frames"]
-    page.wait_for_timeout(2500)
+    page.wait_for_timeout(2500)  # measuring window: 2.5 s of playing, frames counted
     drawn = frame(page)["frames"] - drawn0
     assert drawn > 20, drawn  # it was drawing...
     assert frames[n0:] == []  # ...and said nothing to the server, nor heard from it
@@ -270,13 +270,16 @@ def test_no_request_leaves_the_server(page, server):
     page.on("request", lambda r: requests.append(r.url))
     open_app(page, server["url"], "?preset=fig22")
     wait_player(page)
+    drawn = frame(page)["frames"]
     page.locator(".fd-play").click()
-    page.wait_for_timeout(800)
+    page.wait_for_function("(n) => window.fdPlayer.frames > n + 10", arg=drawn)  # playing
     expect(page.locator(".fd-intro mjx-container").first).to_be_attached()  # equations typeset
     open_tab(page, "Notes")
     expect(page.locator(".fd-model-notes")).to_contain_text("The model, written out cleanly")
     open_tab(page, "Compare")
-    page.wait_for_timeout(1500)
+    # the Compare figures drawn: everything they load has been asked for
+    page.wait_for_function("() => (%s)(window.Bokeh.documents[0]).some("
+                           "(n) => n.startsWith('fd-compare'))" % DRAWN_FIGURES)
     origin = server["url"].rsplit("/", 1)[0]
     foreign = [u for u in requests
                if not (u.startswith(origin) or u.startswith(("data:", "blob:")))]
@@ -315,7 +318,10 @@ def test_the_introduction_on_a_first_visit_and_remembered_when_hidden(page, serv
     expect(intro).to_be_hidden()
     page.reload()
     open_app(page, server["url"])
-    page.wait_for_timeout(500)
+    # the page has read localStorage (the button that brings the introduction back is
+    # shown) and the introduction is there, hidden: not merely not yet drawn
+    expect(page.locator(".fd-intro-show button")).to_be_visible()
+    expect(page.locator(".fd-intro")).to_be_attached()
     expect(page.locator(".fd-intro")).to_be_hidden()
     page.locator(".fd-intro-show button").click()
     expect(page.locator(".fd-intro")).to_be_visible()
@@ -333,8 +339,10 @@ def test_slider_values_and_the_url_carry_no_float_noise(page, server):
     handle = page.locator(".fd-L .noUi-handle")
     handle.focus()
     for _ in range(20):  # 1 + 20 × 0.01 in floating point is 1.2000000000000002
+        now = handle.get_attribute("aria-valuenow")
         handle.press("ArrowRight")
-        page.wait_for_timeout(40)
+        # one key, one step: the slider has moved before the next key
+        expect(handle).not_to_have_attribute("aria-valuenow", now)
     page.wait_for_function("() => /[?&]L=1\\.[12]/.test(location.search)")
     L = query(page)["L"]
     assert re.fullmatch(r"1\.[12]\d?", L), L  # 1.19 or 1.2, never 1.2000000000000002

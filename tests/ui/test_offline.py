@@ -11,7 +11,8 @@ import time
 import pytest
 from playwright.sync_api import expect
 
-from conftest import generation_now, open_app, open_tab, step_impact, wait_generation_above
+from conftest import (generation_now, open_app, open_tab, step_impact, until,
+                      wait_generation_above)
 
 pytestmark = pytest.mark.ui
 
@@ -33,15 +34,22 @@ JS_STYLESHEETS = """() => {
 }"""
 
 
+#: [s] how long a tab or a change takes, on a loaded 2-core machine, to add the
+#: models its callbacks make (each with its stylesheet links) to the page: the
+#: window in which those links are looked for. Nothing marks the moment all are in.
+CALLBACK_MODELS_S = 1.0
+
+
+def models_made_in_callbacks(page) -> None:
+    """The measuring window for the stylesheets of models a callback makes."""
+    page.wait_for_timeout(CALLBACK_MODELS_S * 1000)
+
+
 def stylesheets_loaded(page, origin: str, timeout: float = 15.0) -> dict:
     """Wait until every stylesheet link has loaded (a link just added may still be
     loading); assert they are all the server's."""
-    end = time.monotonic() + timeout
-    while True:
-        sheets = page.evaluate(JS_STYLESHEETS)
-        if not sheets["unloaded"] or time.monotonic() > end:
-            break
-        page.wait_for_timeout(200)
+    sheets = until(page, lambda: page.evaluate(JS_STYLESHEETS), lambda s: not s["unloaded"],
+                   timeout=timeout)
     foreign = [h for h in sheets["hrefs"] if not h.startswith(origin)]
     assert foreign == [], foreign
     assert sheets["unloaded"] == [], sheets["unloaded"]
@@ -85,7 +93,7 @@ def test_every_tab_and_interaction_stays_on_the_server_and_is_styled(page, serve
     assert {"Response", "Studies", "Compare", "Flange"} <= set(names), names
     for name in [*names[1:], names[0]]:
         open_tab(page, name)
-        page.wait_for_timeout(700)
+        models_made_in_callbacks(page)
         stylesheets_loaded(page, origin)
         if name == "Studies":
             # a study's progress bar and plots are models made in callbacks
@@ -110,7 +118,7 @@ def test_every_tab_and_interaction_stays_on_the_server_and_is_styled(page, serve
     box = page.locator(".fd-J-entry input")
     box.fill("1500")
     box.press("Enter")
-    page.wait_for_timeout(1000)
+    models_made_in_callbacks(page)
     stylesheets_loaded(page, origin)
     assert offline == []
 

@@ -21,8 +21,9 @@ import pytest
 from playwright.sync_api import expect, sync_playwright
 
 from browser import rss_mb, stop_server
-from conftest import (CHROMIUM_ARGS, block_external, free_port, open_app, open_tab,
-                      our_tracebacks, source, start_server, step_impact, wait_ready)
+from conftest import (CHROMIUM_ARGS, block_external, free_port,
+                      let_the_server_take_the_values, open_app, open_tab, our_tracebacks,
+                      source, start_server, step_impact, wait_ready)
 
 pytestmark = pytest.mark.ui
 
@@ -268,7 +269,7 @@ def test_studies_share_the_servers_workers_in_turn(browser, server):
         returns = p.locator(".fd-study-returns input")
         returns.fill("0")
         returns.press("Enter")
-        p.wait_for_timeout(300)
+        let_the_server_take_the_values(p)
         pages.append(p)
     first, second = pages
     first.locator(".fd-study-run button").click()

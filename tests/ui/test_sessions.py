@@ -16,7 +16,8 @@ import panel as pn
 import pytest
 from playwright.sync_api import expect
 
-from conftest import CHROMIUM_ARGS, free_port, open_pages, open_tab, wait_http
+from conftest import (CHROMIUM_ARGS, free_port, let_the_server_take_the_values, open_pages,
+                      open_tab, wait_http)
 
 pytestmark = pytest.mark.ui
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -71,7 +72,7 @@ def test_closed_sessions_free_every_session_object(playwright):
         for k, v in (("count1", 4), ("returns", 50)):
             page.locator(f".fd-study-{k} input").fill(str(v))
             page.locator(f".fd-study-{k} input").press("Enter")
-        page.wait_for_timeout(300)
+        let_the_server_take_the_values(page)
         page.locator(".fd-study-run button").click()
         page.wait_for_function("() => window.Bokeh.documents[0].get_model_by_name("
                                "'fd-study-bifurcation')", timeout=120000)

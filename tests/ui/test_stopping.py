@@ -14,7 +14,8 @@ import psutil
 import pytest
 from playwright.sync_api import expect
 
-from conftest import free_port, open_app, open_tab, start_server, wait_ready
+from conftest import (free_port, let_the_server_take_the_values, open_app, open_tab,
+                      start_server, wait_ready)
 
 pytestmark = pytest.mark.ui
 
@@ -49,7 +50,7 @@ def test_sigterm_with_a_study_running_exits_within_5_s_and_frees_the_port(page, 
             box.fill(str(v))
             box.press("Enter")
         page.locator(".fd-study-p2 select").select_option("theta_dot0")
-        page.wait_for_timeout(300)  # the last value reaches the server before the click
+        let_the_server_take_the_values(page)  # the last value, before the click
         page.locator(".fd-study-run button").click()
         expect(page.locator(".fd-study-info")).to_contain_text("running", timeout=30000)
         server = psutil.Process(proc.pid)
