@@ -25,7 +25,9 @@ from flangedyn_app.energy import EnergyView
 from flangedyn_app.flange_view import FlangeView
 from flangedyn_app.intro import Intro, model_notes
 from flangedyn_app.mechanism import MechanismView
-from flangedyn_app.paint import BokehPaint  # noqa: F401  (its script, on every page)
+from flangedyn_app.mends.debounce import debounce
+from flangedyn_app.mends.held_changes import hold_changes
+from flangedyn_app.mends.paint import BokehPaint  # noqa: F401  (its script, on every page)
 from flangedyn_app.panes import LiveAlert, LiveHTML, ShownLater
 from flangedyn_app.player import PageMode, Player
 from flangedyn_app.serve import local_stylesheets, mend_the_server, page_query
@@ -38,7 +40,7 @@ from flangedyn.presets import PRESETS
 #: the package's static files (installed with it)
 STATIC = pathlib.Path(__file__).resolve().parent / "static"
 MIN_INTERVAL = 0.04  # s: at most ~25 recomputations a second while a slider is dragged
-#: Panel waits 50 ms (``Syncable._debounce``) before it processes a change that
+#: Panel waits 50 ms (app/mends/debounce.py) before it processes a change that
 #: comes from the browser, gathering a burst into one; the controls here wait this
 #: long [ms] instead: a slider step's two messages (value, value_throttled) arrive
 #: within a few ms, and the bursts of a drag are gathered by `_schedule` itself
@@ -101,23 +103,6 @@ SLIDERS = {  # name: (label, start, end, step)
 
 def _css(name):
     return [f"fd-{name}"]
-
-
-def _held(widget) -> None:
-    """Send what a change from the browser to ``widget`` causes as one message.
-
-    A slider step sets its parameter, whose watchers each change the page: the
-    paired entry's value, the URL's query and the badge. Panel sends each change
-    as a message of its own, and Bokeh serializes each message against every
-    model of the session's document (about 670 here). Held, they are one.
-    Panel offers no public hook for it: ``_change_event`` is where a widget
-    handles what the browser changed."""
-    change = widget._change_event
-
-    def held_change(doc):
-        with pn.io.hold(doc):
-            change(doc)
-    widget._change_event = held_change
 
 
 class FlangeApp(pn.viewable.Viewer):
@@ -247,9 +232,11 @@ class FlangeApp(pn.viewable.Viewer):
         typed = (*self.w_coeffs.values(), *(w for pair in self.w_sliders.values() for w in pair),
                  *init, self.w_dd1, self.w_damping, self.w_t_end, self.w_n)
         for w in typed:
-            w._debounce = CONTROL_DEBOUNCE_MS
+            debounce(w, CONTROL_DEBOUNCE_MS)
         for w in (self.w_preset, self.w_model, self.w_formulation, self.w_spring1, *typed):
-            _held(w)
+            # a browser change's consequences (the paired entry, the URL, the
+            # badge) go to the page as one message, not one each
+            hold_changes(w)
 
     def _coupling_html(self, *_):  # bound to m, J, L so it redraws with them
         ratio = self.state.coupling
@@ -496,7 +483,7 @@ class FlangeApp(pn.viewable.Viewer):
     def read_query(self):
         """What the visitor's address asks for: the controls' values and the page
         mode (synced with the address), the tab. (A page made ahead is taken only by
-        an address without a query, app.serve.build_sessions_beside_the_loop.)"""
+        an address without a query, app/mends/pages_ahead.py.)"""
         if pn.state.location is not None:
             page_query(pn.state.location)  # a session made at its websocket's connection
         self._open_asked_tab()
@@ -558,7 +545,8 @@ def serve_app():
 
 
 # filedropper: the uploads (app/upload.py), whose scripts the page loads from the start;
-# app/static/bokeh-paint.js comes with every page through its component (app/paint.py)
+# app/mends/static/bokeh-paint.js comes with every page through its component
+# (app/mends/paint.py)
 pn.extension("filedropper", "mathjax", notifications=False, sizing_mode="stretch_width")
 
 if pn.state.served:

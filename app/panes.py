@@ -12,9 +12,9 @@ as before.
 
 from __future__ import annotations
 
-import contextlib
-
 import panel as pn
+
+from flangedyn_app.mends.same_models import same_models
 
 
 class _KeepStylesheets:
@@ -36,20 +36,6 @@ class LiveHTML(_KeepStylesheets, pn.pane.HTML):
 
 class LiveAlert(_KeepStylesheets, pn.pane.Alert):
     """`pn.pane.Alert` whose updates leave its stylesheets as rendered."""
-
-
-@contextlib.contextmanager
-def _same_models(doc):
-    """Changes of ``doc`` that leave its set of models as it is (models moved from
-    one property to another): Bokeh would walk the document's whole model graph
-    again at each of them (0.1 s for the dashboard's 666 models, on the server's
-    loop), to find nothing new. Its count of freezes held up meanwhile, it does not."""
-    models = doc.models
-    models._freeze_count += 1
-    try:
-        yield
-    finally:
-        models._freeze_count -= 1
 
 
 class ShownLater(pn.Column):
@@ -91,7 +77,7 @@ class ShownLater(pn.Column):
         held = self._held_back.pop(ref, None)
         if held is not None:  # (not if the column was given new objects since)
             model, children, tags = held
-            with pn.io.hold(doc), _same_models(doc):
+            with pn.io.hold(doc), same_models(doc):
                 model.update(children=children, tags=tags)
 
     def _update_model(self, events, msg, root, model, doc, comm=None):

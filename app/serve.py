@@ -25,10 +25,13 @@ Bounded: a websocket message over `MAX_MESSAGE_BYTES` closes that connection onl
 Warm: before it accepts a connection the server compiles (or loads) every kernel,
 imports the dashboard and builds one throw-away page (``--setup`` app/warm.py), so
 the first visitor waits no longer than the next; from its start on it keeps the next
-visitor's page made ahead (`build_sessions_beside_the_loop`).
+visitor's page made ahead (app/mends/pages_ahead.py).
 
 Offline: every stylesheet, script and font comes from the server itself
 (`local_stylesheets`), none from a CDN.
+
+Every change to Panel's, Bokeh's and Tornado's internals is in app/mends/, one
+module a mend; the server's log says at start-up which are installed.
 
 Memory: a server keeps the memory its closed sessions used (the sessions are
 freed; CPython's and glibc's allocators keep the pages).
@@ -42,13 +45,9 @@ from __future__ import annotations
 
 import argparse
 import ctypes.util
-import itertools
 import os
 import pathlib
 import sys
-import threading
-import time
-import weakref
 
 #: the installed package's folder (app/ in a checkout)
 HERE = pathlib.Path(__file__).resolve().parent
@@ -169,82 +168,24 @@ def main(argv=None) -> None:
 
 
 def local_stylesheets(doc) -> None:
-    """Make every stylesheet of ``doc``'s models load from this server.
+    """Make every stylesheet of ``doc``'s models load from this server, none from
+    Panel's CDN, and Panel's rewrite of them when it renders the page run only when
+    one would change (app/mends/local_styles.py, app/mends/page_css.py)."""
+    from .mends import local_styles, page_css
 
-    Panel points its components' stylesheets at its CDN and rewrites them to the
-    server's static route when it renders a session's HTML page (holoviz/panel#7073).
-    Models made before that (a session created when its websocket connects, after
-    the page's own session expired) or outside it (a lazily built tab, a design's
-    modifiers) keep the CDN address. With the rewrite's target known from the start,
-    every model is rewritten where it is made.
-
-    Where Panel does not know the document (a design's modifiers applied to a model
-    of a hidden tab) it "rewrites" to its CDN, turning a stylesheet of the server's
-    into one of the CDN's: in a served page nothing is rewritten to the CDN
-    (`_never_to_the_cdn`, installed once per process)."""
-    _never_to_the_cdn()
-    _page_css_patch_only_when_needed()
-    doc._template_variables.setdefault("dist_url", local_dist_url(doc))
+    local_styles.install()
+    page_css.install()
+    local_styles.point_at_the_server(doc)
 
 
 def mend_the_server() -> None:
-    """The server's mends of Tornado's, Bokeh's and Panel's internals, installed once
-    per process by the first session built (app/warm.py's warm-up builds one before
-    the server accepts a connection): here, and those of app/mends/."""
+    """The server's mends of Tornado's, Bokeh's and Panel's internals that every
+    served page needs (app/mends/: `MENDS`), installed once per process by the first
+    session built (app/warm.py's warm-up builds one before the server accepts a
+    connection)."""
     from .mends import install_all
 
-    no_nagle()
-    stranded_writes_sent()
     install_all()
-
-
-def no_nagle() -> None:
-    """Send every websocket frame at once: TCP_NODELAY on each connection opened
-    from then on.
-
-    Tornado leaves Nagle's algorithm on for websockets. A Bokeh message is a train of
-    frames, each binary buffer (a data source's column) after a small JSON header:
-    with Nagle, a small frame waits for the browser to acknowledge the data before
-    it, and the browser delays its acknowledgement (by up to 40 ms). Measured on a
-    slider step (eight columns of 2001 points, four energies): the last buffers came
-    35-40 ms after the first ones while both sides were idle."""
-    from bokeh.server.views.ws import WSHandler
-
-    if getattr(WSHandler.open, "_fd_no_nagle", False):
-        return
-    opened = WSHandler.open
-
-    def open(self):
-        self.set_nodelay(True)
-        return opened(self)
-    open._fd_no_nagle = True
-    WSHandler.open = open
-
-
-def stranded_writes_sent() -> None:
-    """Send the page changes that Panel queued but left behind.
-
-    When a session's websocket is busy writing, Panel queues the changes it cannot
-    send at once (``panel.io.document._WRITE_MSGS``) with a flag (``_WRITE_BLOCK``),
-    and starts a task to send them. A task that finishes clears the flag; a later
-    task that finds the flag clear returns at once, and the messages queued for it
-    stay queued until some other change of that session is queued behind them. A
-    slider step's result then never came: under load (50 sessions stepping every
-    2 s on one process) 2 to 22 sessions of a 30 s trial lost a result this way,
-    seen in their queue (one or two messages, the flag clear) while the server idled.
-    Here a task that finds messages queued sends them, flag or not."""
-    import panel.io.document as pdoc
-
-    if getattr(pdoc._dispatch_msgs, "_fd_stranded", False):
-        return
-    dispatch = pdoc._dispatch_msgs
-
-    async def dispatch_msgs(doc):
-        if doc not in pdoc._WRITE_BLOCK and pdoc._WRITE_MSGS.get(doc):
-            pdoc._WRITE_BLOCK[doc] = True
-        return await dispatch(doc)
-    dispatch_msgs._fd_stranded = True
-    pdoc._dispatch_msgs = dispatch_msgs
 
 
 def page_query(location) -> None:
@@ -271,391 +212,8 @@ def page_query(location) -> None:
         location.search = "?" + urlencode(pairs)
 
 
-def _never_to_the_cdn() -> None:
-    import panel.io.resources as resources
-    import panel.reactive as reactive
-
-    original = resources.patch_stylesheet
-    if getattr(original, "_flangedyn", False):
-        return
-
-    def patch_stylesheet(stylesheet, dist_url):
-        if dist_url == resources.CDN_DIST and not resources.use_cdn():
-            dist_url = resources.get_dist_path(cdn=False)  # the server's own route
-        return original(stylesheet, dist_url)
-    patch_stylesheet._flangedyn = True
-    # theme/base.py imports it from resources where it uses it; reactive.py by name
-    resources.patch_stylesheet = reactive.patch_stylesheet = patch_stylesheet
-
-
-def _page_css_patch_only_when_needed() -> None:
-    """Panel's rewrite of stylesheet addresses when it renders a session's page
-    (``patch_model_css``) walks the document's whole model graph, on the event
-    loop, for every page (0.1-0.2 s of this page's). With the addresses local from
-    the start (`local_stylesheets`) it has nothing to rewrite: it runs only when a
-    stylesheet of the document would change (a CDN address, a local one without
-    Panel's version suffix, a page whose static route is not the plain local one)."""
-    import panel.io.server as server
-    from bokeh.models import ImportedStyleSheet
-    from panel.io.resources import CDN_DIST, JS_VERSION, LOCAL_DIST
-
-    original = server.patch_model_css
-    if getattr(original, "_flangedyn", False):
-        return
-    suffix = f"?v={JS_VERSION}"
-
-    def unchanged(url) -> bool:
-        url = str(url)
-        return not url.startswith(CDN_DIST) and (
-            not url.startswith(LOCAL_DIST) or url.endswith(suffix))
-
-    def patch_model_css(root, dist_url):
-        doc = root.document
-        if doc is not None and dist_url == LOCAL_DIST and all(
-                unchanged(m.url) for m in doc.models if isinstance(m, ImportedStyleSheet)):
-            return
-        return original(root, dist_url)
-    patch_model_css._flangedyn = True
-    server.patch_model_css = patch_model_css
-
-
-class _CurdocStacks:
-    """Bokeh's stack of patched current documents (``bokeh.io.doc._PATCHED_CURDOCS``,
-    a module-wide list), one per thread: a document built beside the event loop
-    is never the loop's current document, nor the other way round."""
-
-    def __init__(self, items=()):
-        self._local = threading.local()
-        self._first = list(items)  # what the importing thread had
-
-    @property
-    def _stack(self) -> list:
-        if not hasattr(self._local, "stack"):
-            self._local.stack, self._first = self._first, []
-        return self._local.stack
-
-    def __len__(self):
-        return len(self._stack)
-
-    def __getitem__(self, i):
-        return self._stack[i]
-
-    def append(self, item):
-        self._stack.append(item)
-
-    def pop(self, *i):
-        return self._stack.pop(*i)
-
-
-#: the page whose next visitor's document is made ahead (`build_sessions_beside_the_loop`)
+#: the page whose next visitor's document is made ahead (app/mends/pages_ahead.py)
 DASHBOARD = HERE / "dashboard.py"
-#: a spare document taken, the next one is made once the server has been quiet this
-#: long [s] (no session made, no message from a page): a visitor who comes to a quiet
-#: server finds a page ready, and a busy server builds no page for nobody beside the
-#: pages of its visitors (a build holds the interpreter for a second or two: every
-#: step of every visitor meanwhile waits)
-SPARE_QUIET_S = 30.0
-#: each application context's spare: (document, stand-in session context, its build)
-SPARES: dict = {}
-#: pages whose build was dropped because their client had gone before it started
-DROPPED = {"pages": 0}
-def local_dist_url(doc) -> str:
-    """The address of Panel's own static files as ``doc``'s page sees it."""
-    from panel.io.resources import LOCAL_DIST
-    from panel.io.state import set_curdoc, state
-
-    with set_curdoc(doc):
-        rel = state.rel_path
-    return f"{rel}/{LOCAL_DIST}" if rel else LOCAL_DIST
-
-
-def build_sessions_beside_the_loop(ahead: pathlib.Path | None = DASHBOARD) -> None:
-    """Build each new session's document on a thread of its own (one at a time),
-    not on the event loop, which meanwhile serves every other session, /liveness
-    and new requests; and for the application served from ``ahead``, build the next
-    visitor's document before they come.
-
-    A page of the dashboard takes on the order of a second of Python to build; on
-    the loop that second would stop everything else. Bokeh awaits an application's
-    ``on_session_created`` before the document is initialised (it may "delay
-    session creation until the Future completes"): the document is built there, in
-    an executor, and ``initialize_document`` then finds it done. The document is
-    not yet known to any session or connection while it is built; afterwards Panel
-    is told it belongs to the loop's thread.
-
-    Made ahead: there is always one spare document of the page, built (or being
-    built) as a session's would be, for a stand-in session with no query. Bokeh
-    makes a session's document with a plain ``Document()`` call; that call is given
-    the spare, the session's context replaces the stand-in's, and the page reads
-    the visitor's request again (Panel's paths, the Location). Only a page asked for
-    without a query takes it: one with a query is built for it, since a page already
-    made would change too much of itself, its tabs among them.
-    The next spare is made once the server has been quiet for `SPARE_QUIET_S`: no
-    session made and no message from any page (made at once, its build would slow
-    the page that took the spare and the pages of a class arriving together; made
-    while a class works, it would hold every visitor's next steps up). A class
-    arriving at once takes the spare and builds the other pages one at a time on the
-    same thread, as before; a visitor who finds the spare still being built takes it
-    and waits for the rest of its build only.
-
-    Run once per server process (by app/warm.py, the ``--setup`` script)."""
-    import asyncio
-    import contextvars
-    from concurrent.futures import ThreadPoolExecutor
-
-    import bokeh.io.doc
-    import bokeh.server.contexts as contexts
-    from bokeh.document import Document
-    from bokeh.server.session import ServerSession, _needs_document_lock
-    from bokeh.server.views.ws import WSHandler
-    from panel.io.application import Application
-    from panel.io.location import _get_location_params
-    from panel.io.state import set_curdoc, state
-    from panel.util import edit_readonly
-    from tornado.web import Finish
-
-    if getattr(Application, "_flangedyn_beside_the_loop", False):
-        return
-    bokeh.io.doc._PATCHED_CURDOCS = _CurdocStacks(bokeh.io.doc._PATCHED_CURDOCS)
-    builder = FairBuilder()
-    puller = ThreadPoolExecutor(max_workers=1, thread_name_prefix="flangedyn-pull")
-    created, initialize = Application.on_session_created, Application.initialize_document
-    built = weakref.WeakSet()
-    taken = weakref.WeakKeyDictionary()  # a spare's document -> its build, once taken
-    offered = []   # the spare that Bokeh's next Document() call returns
-    count = itertools.count(1)
-    busy = {"last": 0.0}  # when a session was last made or a page last sent [monotonic s]
-    dropped = DROPPED
-
-    def build(app, doc):
-        # the thread is reused: the document is its current one for this build only.
-        # Frozen: Bokeh walks the document's whole model graph again at every root
-        # added and at every model that gains references (the template adds seven
-        # roots, Panel's design hooks restyle each model); once, at the end, is enough
-        if client_gone(request_of(doc)):  # asked for, then abandoned: not built
-            dropped["pages"] += 1
-            return
-        with set_curdoc(doc), doc.models.freeze():
-            initialize(app, doc)
-
-    def serves_ahead(app_context) -> bool:
-        paths = [getattr(getattr(h, "_runner", None), "path", None)
-                 for h in app_context.application.handlers]
-        return ahead is not None and any(
-            p and pathlib.Path(p).resolve() == ahead.resolve() for p in paths)
-
-    def make_spare(app_context) -> None:
-        doc = Document()
-        stand_in = contexts.BokehSessionContext(f"flangedyn-spare-{next(count)}",
-                                                app_context.server_context, doc)
-        stand_in._request = contexts._RequestProxy(None, arguments={}, cookies={}, headers={})
-        doc._session_context = weakref.ref(stand_in)
-        future = asyncio.wrap_future(builder.submit(
-            "", contextvars.Context().run, build, app_context.application, doc))
-        future.add_done_callback(lambda f: f.cancelled() or f.exception())  # seen when taken
-        SPARES[app_context] = (doc, stand_in, future)
-
-    def document():  # bokeh.server.contexts' Document(): the spare if one is offered
-        return offered.pop() if offered else Document()
-
-    create_session = contexts.ApplicationContext.create_session_if_needed
-    load_hook = contexts.ApplicationContext.run_load_hook
-
-    async def create_session_if_needed(self, session_id, request=None, token=None):
-        new = session_id and session_id not in self._sessions and (
-            session_id not in self._pending_sessions)
-        if new:
-            busy["last"] = time.monotonic()
-            if page_request(request) and client_gone(request):
-                # asked for and abandoned before its turn: no session, no page, no
-                # log line (tornado's Finish ends the request quietly)
-                dropped["pages"] += 1
-                raise Finish()
-        spare = SPARES.get(self)
-        if new and spare is not None and not asks_anything(request, token):
-            # Bokeh's Document() comes before its first await: it takes this one
-            del SPARES[self]
-            offered.append(spare[0])
-            taken[spare[0]] = spare[2]
-            self._loop.call_later(SPARE_QUIET_S, spare_when_quiet, self)
-        try:
-            return await create_session(self, session_id, request, token)
-        finally:
-            offered.clear()
-
-    def asks_anything(request, token) -> bool:
-        # a page whose address has a query (its own, or the one its token carries)
-        # is built for it: the spare is the plain page's
-        args = (contexts.get_token_payload(token).get("arguments") if token else None)
-        if args is None:
-            args = getattr(request, "arguments", None) or {}
-        return any(not k.startswith("bokeh-") for k in args)
-
-    def run_load_hook(self):
-        load_hook(self)
-        if serves_ahead(self):
-            make_spare(self)
-
-    def spare_when_quiet(app_context) -> None:
-        if app_context in SPARES:
-            return
-        wait = busy["last"] + SPARE_QUIET_S - time.monotonic()
-        if wait > 0:
-            app_context._loop.call_later(wait, spare_when_quiet, app_context)
-        else:
-            make_spare(app_context)
-
-    def adopt(app, doc) -> None:
-        """A spare becomes its visitor's: what the page read from the stand-in's
-        (empty) request it reads from the visitor's."""
-        with set_curdoc(doc):
-            rel = state.rel_path
-            app._set_session_prefix(doc)
-            if state.rel_path != rel:
-                doc._template_variables["dist_url"] = local_dist_url(doc)
-            req = doc.session_context.request
-            loc = state._locations.get(doc)
-            if loc is not None and req is not None and req._request is not None:
-                with edit_readonly(loc):
-                    loc.param.update(_get_location_params(req.protocol, req.host, req.uri))
-
-    async def on_session_created(self, session_context):
-        await created(self, session_context)
-        doc = session_context._document
-        spare = taken.pop(doc, None)
-        if spare is None:
-            request = request_of(doc)
-            await asyncio.wrap_future(builder.submit(
-                getattr(request, "remote_ip", None) or "", contextvars.Context().run,
-                build, self, doc))
-        else:
-            await spare  # built, or being built: a failure is raised (and logged) here
-        built.add(doc)
-        # the document's changes are made on the loop's thread from now on (those
-        # of a spare's adoption too: Panel takes a change made on another thread
-        # than the document's for one to be handed over to it)
-        state._thread_id_[doc] = threading.get_ident()
-        if spare is not None:
-            adopt(self, doc)
-
-    def initialize_document(self, doc):
-        if doc not in built:  # a document not built beside the loop (Panel's own stubs)
-            initialize(self, doc)
-
-    # the first message of a page's websocket asks for the whole document: its
-    # serialisation (a fifth of a build) is made beside the loop too, under the
-    # document's lock as Bokeh's other handlers are, on a thread of its own (not
-    # behind a page being built)
-    @_needs_document_lock
-    async def _handle_pull(self, message, connection):
-        return await asyncio.get_running_loop().run_in_executor(
-            puller, connection.protocol.create, "PULL-DOC-REPLY", message.header["msgid"],
-            self.document)
-
-    received = WSHandler.on_message
-
-    async def on_message(self, fragment):  # a page's message: the server is not quiet
-        busy["last"] = time.monotonic()
-        return await received(self, fragment)
-
-    contexts.Document = document
-    WSHandler.on_message = on_message
-    contexts.ApplicationContext.create_session_if_needed = create_session_if_needed
-    contexts.ApplicationContext.run_load_hook = run_load_hook
-    Application.on_session_created = on_session_created
-    Application.initialize_document = initialize_document
-    ServerSession._handle_pull = _handle_pull
-    Application._flangedyn_beside_the_loop = True
-
-
-class FairBuilder:
-    """One thread that builds pages one at a time, taking the addresses in turn: the
-    next build is the oldest one of the address after the last one served. A
-    visitor whose address asked for one page waits for at most one build of every
-    other address, however many pages one address asks for (100 page requests from
-    one client kept a real visitor behind 60 of them waiting 48 s). A class behind
-    one NAT is one address: it is served as before, one page after the other."""
-
-    def __init__(self, name: str = "flangedyn-session"):
-        import collections
-
-        self._queues = collections.OrderedDict()  # address -> deque of (fn, future)
-        self._ready = threading.Condition()
-        self._thread = threading.Thread(target=self._work, name=name, daemon=True)
-        self._thread.start()
-
-    def submit(self, address: str, fn, *args):
-        """``fn(*args)`` on the builder's thread, in turn; a concurrent Future."""
-        import collections
-        from concurrent.futures import Future
-
-        future = Future()
-        with self._ready:
-            self._queues.setdefault(address, collections.deque()).append((fn, args, future))
-            self._ready.notify()
-        return future
-
-    def pending(self) -> dict:
-        with self._ready:
-            return {a: len(q) for a, q in self._queues.items()}
-
-    def _next(self):
-        with self._ready:
-            while not self._queues:
-                self._ready.wait()
-            address, queue = next(iter(self._queues.items()))
-            item = queue.popleft()
-            del self._queues[address]
-            if queue:  # the address goes to the end of the turn
-                self._queues[address] = queue
-            return item
-
-    def _work(self):
-        while True:
-            fn, args, future = self._next()
-            if not future.set_running_or_notify_cancel():
-                continue
-            try:
-                future.set_result(fn(*args))
-            except BaseException as e:  # handed to whoever awaits the page
-                future.set_exception(e)
-
-
-def request_of(doc):
-    """The tornado request that asked for ``doc``'s page, or None (a spare's)."""
-    ctx = doc.session_context
-    proxy = getattr(ctx, "request", None) if ctx is not None else None
-    return getattr(proxy, "_request", None)
-
-
-def page_request(request) -> bool:
-    """``request`` asks for a page (not a websocket's upgrade)."""
-    headers = getattr(request, "headers", None)
-    return headers is not None and headers.get("Upgrade", "").lower() != "websocket"
-
-
-def client_gone(request) -> bool:
-    """The client of ``request`` closed its connection (a page nobody will see).
-
-    Tornado reads nothing more of a connection while its request is handled, so it
-    would learn of the close only when it writes the page: the socket is asked
-    (a peek: nothing is consumed, and an end of file means the client is gone)."""
-    import socket
-
-    stream = getattr(getattr(request, "connection", None), "stream", None)
-    if stream is None:
-        return False
-    if stream.closed():
-        return True
-    sock = getattr(stream, "socket", None)
-    if sock is None:
-        return True
-    try:
-        return sock.recv(1, socket.MSG_PEEK | socket.MSG_DONTWAIT) == b""
-    except (BlockingIOError, InterruptedError):
-        return False
-    except OSError:
-        return True
 
 
 #: jemalloc: purge freed pages after 1 s, in its own thread (no request waits for it)

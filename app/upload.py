@@ -30,7 +30,8 @@ class Upload(pn.widgets.FileDropper):
     on_upload = param.Callable(default=None, doc="on_upload(name, data: bytes | str)")
     on_refused = param.Callable(default=None, doc="on_refused(message): a refused upload")
 
-    _rename = {**pn.widgets.FileDropper._rename, "on_upload": None, "on_refused": None}
+    # not properties of the browser's model (Panel merges the classes' renames)
+    _rename = {"on_upload": None, "on_refused": None}
 
     def __init__(self, **params):
         params.setdefault("accepted_filetypes", [".csv", "text/csv", "text/plain"])

@@ -9,7 +9,7 @@ nothing that the server could have done beforehand.
   caches Panel and Bokeh fill on first use are filled;
 
 and from then on every session's document is built beside the event loop, the next
-visitor's made ahead (`app.serve.build_sessions_beside_the_loop`); the interpreter's
+visitor's made ahead (app/mends/pages_ahead.py); the interpreter's
 threads switch every `SWITCH_INTERVAL_S`, so that the loop gets it back quickly.
 """
 
@@ -22,24 +22,12 @@ import runpy
 import sys
 import time
 
+from flangedyn_app.mends.discard import discard  # (the tests free their pages with it)
+
 log = logging.getLogger("flangedyn.app")
 DASHBOARD = pathlib.Path(__file__).resolve().parent / "dashboard.py"
 #: the interpreter's thread switch interval in the server [s] (see the end)
 SWITCH_INTERVAL_S = 0.001
-
-
-def discard(doc) -> None:
-    """Free a page built outside a session (no session's end will): Panel's
-    records of its components and template, and the document."""
-    from panel.io.document import _destroy_document
-    from panel.io.state import state
-
-    for viewable, root, root_doc, _ in list(state._views.values()):
-        if root_doc is doc:
-            viewable._cleanup(root)
-    state._templates.pop(doc, None)
-    doc.destroy = lambda session=None: _destroy_document(doc, session)  # as Panel does
-    doc.destroy(None)
 
 
 def warm() -> dict:
@@ -68,16 +56,17 @@ def warm() -> dict:
 
 
 if __name__ in ("__main__", "panel_setup_module"):
-    from flangedyn_app.serve import build_sessions_beside_the_loop
+    from flangedyn_app import mends
 
     try:
         took = warm()
     except Exception as e:  # the sessions will show what is wrong; the server serves
         log.error("warm start failed: %s: %s", type(e).__name__, e)
         took = {}
-    build_sessions_beside_the_loop(ahead=DASHBOARD)  # the page this server serves
-    from flangedyn_app.mends import install_all
-    print("mends installed:", ", ".join(install_all()), file=sys.stderr, flush=True)
+    # every mend, those of this server's pages built beside the loop and made ahead
+    # (of the page served: app/dashboard.py) among them; the log says which
+    mends.install_all(server=True)
+    print(mends.summary(), file=sys.stderr, flush=True)
     # the study workers' fork server (started by the first study) preloads the
     # workers' code and compiled kernels (app/worker.py)
     import multiprocessing

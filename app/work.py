@@ -49,7 +49,7 @@ def on_the_loop(doc, fn) -> None:
     the event goes into the hold's list, which the loop empties and replaces; a
     callback registered at that instant would never run. (Sessions of a load trial
     that stopped getting results were first suspected of this; what they showed was
-    the stranded writes of `app.serve.stranded_writes_sent`. This is the safe way
+    the stranded writes of app/mends/stranded_writes.py. This is the safe way
     regardless.) Here the call is handed to the server's loop (tornado's
     ``add_callback``, which is thread-safe) and made there, between two of its
     callbacks, outside any hold. Without a server loop it is made here."""

@@ -1,5 +1,6 @@
 """app/serve.py (``flangedyn serve``): the server's environment (allocator), its
-command line and the versions it accepts."""
+command line and the versions it accepts. (The mends it installs, and their
+canaries: tests/test_mends.py; no test here patches Panel or Bokeh in this process.)"""
 
 from __future__ import annotations
 
@@ -108,82 +109,6 @@ def test_a_version_outside_the_range_is_refused_with_one_line(monkeypatch, capsy
     assert ran and "WARNING, untested: panel" in capsys.readouterr().err
 
 
-def test_the_curdoc_stack_is_one_per_thread():
-    import threading
-    stacks = serve._CurdocStacks(["main"])
-    assert len(stacks) == 1 and stacks[-1] == "main"
-    seen = []
-
-    def other():
-        seen.append(len(stacks))
-        stacks.append("built")
-        seen.append(stacks[-1])
-        stacks.pop()
-    t = threading.Thread(target=other)
-    t.start()
-    t.join()
-    assert seen == [0, "built"] and stacks[-1] == "main"
-
-
-def test_local_stylesheets_point_every_model_at_the_server():
-    from bokeh.document import Document
-    from bokeh.models import ImportedStyleSheet
-    import panel.io.resources as resources
-    doc = Document()
-    serve.local_stylesheets(doc)
-    assert doc._template_variables["dist_url"] == resources.LOCAL_DIST
-    # Panel's rewrite to its CDN (when it does not know the document) stays local
-    sheet = ImportedStyleSheet(url=f"{resources.LOCAL_DIST}css/loading.css")
-    resources.patch_stylesheet(sheet, resources.CDN_DIST)
-    assert sheet.url.startswith(resources.LOCAL_DIST)
-    sheet = ImportedStyleSheet(url=f"{resources.CDN_DIST}css/select.css")
-    resources.patch_stylesheet(sheet, resources.CDN_DIST)
-    assert not sheet.url.startswith("http")
-
-
-def test_a_websocket_sends_each_frame_at_once():
-    """A session's websocket has Nagle's algorithm off (TCP_NODELAY): a Bokeh
-    message's small frames do not wait for the browser's delayed acknowledgement.
-    A real Bokeh server and client, the socket option read on the server's side."""
-    import asyncio
-    import socket
-    import threading
-
-    from bokeh.application import Application
-    from bokeh.application.handlers.function import FunctionHandler
-    from bokeh.client import pull_session
-    from bokeh.server.server import Server
-    from tornado.ioloop import IOLoop
-
-    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "scripts"))
-    from browser import free_port
-
-    serve.no_nagle()
-    port, box, ready = free_port(), {}, threading.Event()
-
-    def run():
-        asyncio.set_event_loop(asyncio.new_event_loop())
-        srv = Server({"/app": Application(FunctionHandler(lambda doc: None))}, port=port,
-                     address="127.0.0.1", io_loop=IOLoop.current(),
-                     allow_websocket_origin=[f"127.0.0.1:{port}"])
-        srv.start()
-        box["srv"] = srv
-        ready.set()
-        srv.io_loop.start()
-
-    threading.Thread(target=run, daemon=True).start()
-    assert ready.wait(20)
-    srv = box["srv"]
-    try:
-        with pull_session(url=f"http://127.0.0.1:{port}/app"):
-            conns = list(srv._tornado._clients)
-            assert len(conns) == 1
-            sock = conns[0]._socket.ws_connection.stream.socket
-            assert sock.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY) == 1
-    finally:
-        srv.io_loop.add_callback(srv.io_loop.stop)
-
-
 def test_work_done_on_a_thread_is_handed_to_the_servers_loop():
     """A worker thread's result reaches its session through the server's loop: the
     session callback is registered on the loop's thread (between two of its
@@ -225,38 +150,6 @@ def test_work_done_on_a_thread_is_handed_to_the_servers_loop():
         box["loop"].add_callback(box["loop"].stop)
 
 
-def test_changes_panel_queued_behind_a_finished_write_task_are_sent():
-    """Changes Panel queued for a busy websocket are sent by the next write task even
-    when an earlier task cleared the queue's flag on finishing (a step's result was
-    otherwise left in the queue: the session waited for it until its next change)."""
-    import asyncio
-
-    import panel.io.document as pdoc
-    from bokeh.document import Document
-
-    class Socket:  # a socket type of its own: Panel's extra_socket_handlers writes to it
-        pass
-
-    class Connection:
-        def __init__(self):
-            self._socket = Socket()
-
-    sent = []
-    pdoc.extra_socket_handlers[Socket] = lambda conn, events=None, msg=None: sent.append(msg) or []
-    serve.stranded_writes_sent()
-    doc, conn = Document(), Connection()
-    try:
-        pdoc._WRITE_MSGS[doc] = {conn: ["the result"]}  # queued; the flag cleared
-        assert doc not in pdoc._WRITE_BLOCK
-        asyncio.run(pdoc._dispatch_msgs(doc))
-        assert sent == ["the result"]
-        assert doc not in pdoc._WRITE_MSGS and doc not in pdoc._WRITE_BLOCK
-    finally:
-        pdoc.extra_socket_handlers.pop(Socket, None)
-        pdoc._WRITE_MSGS.pop(doc, None)
-        pdoc._WRITE_BLOCK.pop(doc, None)
-
-
 def test_the_servers_setup_warms_and_gives_the_loop_the_interpreter_back_quickly():
     """app/warm.py, run as `panel serve --setup` runs it: the kernels and a first page
     made, sessions built beside the loop, and the thread switch interval shortened
@@ -266,9 +159,8 @@ def test_the_servers_setup_warms_and_gives_the_loop_the_interpreter_back_quickly
 
     code = (f"import runpy, sys; runpy.run_path({str(serve.HERE / 'warm.py')!r}, "
             "run_name='panel_setup_module');"
-            "from panel.io.application import Application;"
-            "print('SWITCH', sys.getswitchinterval(),"
-            " getattr(Application, '_flangedyn_beside_the_loop', False))")
+            "from flangedyn_app.mends import pages_ahead;"
+            "print('SWITCH', sys.getswitchinterval(), pages_ahead.installed())")
     proc = subprocess.run([sys.executable, "-c", code], cwd=serve.HERE.parent,
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
@@ -277,3 +169,9 @@ def test_the_servers_setup_warms_and_gives_the_loop_the_interpreter_back_quickly
     from flangedyn_app.warm import SWITCH_INTERVAL_S
     assert float(interval) == SWITCH_INTERVAL_S < 0.005 and beside == "True"
     assert "warm start:" in proc.stderr
+    # the log names every mend installed, and those applied to one object at a time
+    from flangedyn_app import mends
+    [line] = [ln for ln in proc.stderr.splitlines() if ln.startswith("mends installed:")]
+    every = [mends.name(m) for m in mends.MENDS + mends.SERVER_MENDS]
+    assert line == ("mends installed: " + ", ".join(every) + "; per object: "
+                    + ", ".join(mends.name(m) for m in mends.PER_OBJECT)), line

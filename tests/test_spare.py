@@ -1,4 +1,4 @@
-"""The next visitor's page is made ahead (`app.serve.build_sessions_beside_the_loop`)
+"""The next visitor's page is made ahead (app/mends/pages_ahead.py)
 and becomes theirs; a page asked for with a query is built for it.
 
 The server runs in a child process (the mends patch Bokeh and Panel process-wide);
@@ -19,14 +19,15 @@ ROOT = sys.argv[1]
 sys.path.insert(0, ROOT + "/scripts")
 from browser import free_port
 from flangedyn_app import serve
-serve.SPARE_QUIET_S = 0.5  # the next spare once the server has been quiet that long
-serve.build_sessions_beside_the_loop()
+from flangedyn_app.mends import pages_ahead
+pages_ahead.SPARE_QUIET_S = 0.5  # the next spare once the server has been quiet that long
+pages_ahead.install(ahead=serve.DASHBOARD)
 import panel as pn
 
 def spare(timeout=120):
     end = time.monotonic() + timeout
     while time.monotonic() < end:
-        for ctx, (doc, _, build) in list(serve.SPARES.items()):
+        for ctx, (doc, _, build) in list(pages_ahead.SPARES.items()):
             if build.done():
                 build.result()  # a failed build raises here
                 return ctx, doc
@@ -61,7 +62,7 @@ try:
     out["asked"] = [asked.document is first, app.state.theta_dot0, app.state.model,
                     app.page_mode.present, app._tabs.active,
                     len(app._tabs.objects[6].objects)]  # the Notes tab built, not only chosen
-    out["spare_kept"] = any(d is first for d, _, _ in serve.SPARES.values())
+    out["spare_kept"] = any(d is first for d, _, _ in pages_ahead.SPARES.values())
     # the plain page takes it, as its own session's: context, Location, defaults
     plain = get()
     doc = plain.document
@@ -97,21 +98,21 @@ try:
         await asyncio.sleep(0.3)
         await asyncio.get_running_loop().run_in_executor(None, lambda: urllib.request.urlopen(
             f"http://127.0.0.1:{port}/dashboard", timeout=60).read())
-        assert not serve.SPARES  # taken: the next is made once the server is quiet
+        assert not pages_ahead.SPARES  # taken: the next is made once the server is quiet
         made, end = [], time.monotonic() + seconds
         while time.monotonic() < end:
             await asyncio.sleep(0.1)
-            made.append(bool(serve.SPARES))
+            made.append(bool(pages_ahead.SPARES))
         done.set()
         await sender
         ws.close()
         return made
     import asyncio
-    busy_made = asyncio.run(talk(6 * serve.SPARE_QUIET_S))
+    busy_made = asyncio.run(talk(6 * pages_ahead.SPARE_QUIET_S))
     out["spare_while_busy"] = [sum(busy_made), len(busy_made)]
     # the next spare, made once the server has been quiet for SPARE_QUIET_S; the next
     # plain page takes it
-    _, second = spare(serve.SPARE_QUIET_S + 120)
+    _, second = spare(pages_ahead.SPARE_QUIET_S + 120)
     out["next_spare_is_new"] = second is not first
     out["second_taken"] = get().document is second
 finally:

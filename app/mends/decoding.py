@@ -14,6 +14,9 @@ What it changes (bokeh 3.9.2, verified; panel 1.9.6):
   the connection closed. Here a message may carry at most `MAX_BUFFERS` buffers of at
   most `MAX_DECODED_BYTES` in all; past that, a ``ValidationError``.
 
+Why: a visitor (or anything that reaches the websocket) could make the server
+allocate without bound with a few kilobytes sent, and so stop every other session.
+
 Either closes that connection with one log line (the buffers' through Bokeh's
 ``_protocol_error``, the values' through app/mends/refusals.py); the other sessions
 are not touched. The measurements are in

@@ -24,7 +24,9 @@ What it changes (bokeh 3.9.2, verified; panel 1.9.6):
   their own lines short too: any argument longer than `MAX_ARG` characters (a
   fragment, a header) is logged as its length.
 
-The measurements are in docs/deployment.md ("A hostile visitor"). Upstream:
+Why: a visitor sending invalid messages could fill the server's disk with its log,
+read the server's file paths in the replies and keep its CPU busy serialising the
+document. The measurements are in docs/deployment.md ("A hostile visitor"). Upstream:
 docs/upstream/bokeh-quiet-refusals.md.
 """
 

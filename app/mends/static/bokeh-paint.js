@@ -1,4 +1,4 @@
-// Loaded after BokehJS, before any document is rendered (app/paint.py lists it:
+// Loaded after BokehJS, before any document is rendered (app/mends/paint.py lists it:
 // Panel serves it from the installed package and puts it in every page).
 //
 // BokehJS 3.9 reads every visual property (line colour, fill, text colour...) of
