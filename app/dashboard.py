@@ -242,7 +242,7 @@ class FlangeApp(pn.viewable.Viewer):
         ratio = self.state.coupling
         if ratio is None:
             return "<span class='fd-coupling-state'>mL²/J undefined (m, J or L not valid)</span>"
-        unc = abs(ratio - 1) <= 1e-12
+        unc = self.state.uncoupled
         color = "#1a7f37" if unc else "#8250df"
         text = "uncoupled" if unc else "inertially coupled"
         return (f"<span class='fd-coupling-state' style='color:{color};font-weight:bold'>"

@@ -12,7 +12,7 @@ Everything is computed by `flangedyn.dynamics` and `flangedyn.analysis`; this
 module only draws. The tab is built when first opened and computes only while it
 is shown, in a thread (never on the server's event loop), one view after the
 other with a progress line; each computation is bounded before it starts
-(`flangedyn.limits.check_budget` on its ``*_cost`` estimate, `PAGE_SECONDS`) and a
+(`flangedyn.limits.check_budget` on its ``*_cost`` estimate, `DYNAMICS_SECONDS`) and a
 refused one says why in its place, a failed one its error (and the server's log its
 traceback), the other views computed all the same. HoloViews (bokeh backend) is
 imported by that thread the first time (a session that never opens the tab never
@@ -48,8 +48,10 @@ from .work import later
 
 log = logging.getLogger("flangedyn.app")
 
-#: the page's budget of estimated solver seconds for each of the tab's computations
-PAGE_SECONDS = 2.0
+#: the Dynamics tab's budget of estimated solver seconds for each of its computations
+#: (a section, an exponent, a horizon, a backbone look at the motion for longer than
+#: one run of the Response tab, whose budget is `flangedyn.limits.PAGE_SECONDS`)
+DYNAMICS_SECONDS = 2.0
 #: the section, the exponent and the horizon look this long at the motion by default [s]
 SECTION_SECONDS = 20.0
 #: impacts on the backbone, from 5 % to 200 % of the current one
@@ -442,7 +444,7 @@ class DynamicsView(pn.viewable.Viewer):
                 "chaotic (a cloud, a positive exponent, a short predictability horizon); how "
                 "its frequencies move with the impact energy, and its spectrum. Computed "
                 "while this tab is shown; each computation is refused beforehand if it "
-                f"would need more than {PAGE_SECONDS:g} s."),
+                f"would need more than {DYNAMICS_SECONDS:g} s."),
             pn.Row(self.w_t, self.w_kind, self.w_fmt, self.download, self.export_note,
                    sizing_mode="stretch_width"),
             self.progress, self.status,
@@ -514,14 +516,14 @@ class DynamicsView(pn.viewable.Viewer):
                 try:
                     if cost is not None:
                         c = cost()
-                        if kind == "backbone" and c.seconds > PAGE_SECONDS:
+                        if kind == "backbone" and c.seconds > DYNAMICS_SECONDS:
                             raise ValueError(
                                 f"its {BACKBONE_POINTS} runs of {t_end:g} s need about "
                                 f"{c.seconds:.2g} s of solver work (motion up to "
                                 f"{c.frequency_hz:.3g} Hz), over this limit of "
-                                f"{PAGE_SECONDS:g} s: a smaller impact or a softer law")
+                                f"{DYNAMICS_SECONDS:g} s: a smaller impact or a softer law")
                         # the duration this tab looks over is the field above
-                        check_budget(c, t_end, seconds=PAGE_SECONDS, memory=PAGE_MEMORY,
+                        check_budget(c, t_end, seconds=DYNAMICS_SECONDS, memory=PAGE_MEMORY,
                                      duration="the duration above")
                 except ValueError as e:
                     self._later(lambda k=kind, m=str(e): self._refused(token, k, m))

@@ -31,9 +31,8 @@ def energies(res) -> dict[str, np.ndarray]:
     """T, V(δ1), V(δ2) and E = T + V1 + V2 [J] at the result's instants; for a damped
     system also E + W, W the dampers' work (constant: the energy balance)."""
     s = res.system
-    T = 0.5 * (s.m * res.u_dot**2 + s.J * res.theta_dot**2)
-    V1 = s.spring.potential(res.delta1, s.formulation)
-    V2 = s.spring.potential(res.delta2, s.formulation)
+    T = s.kinetic_energy(res.u_dot, res.theta_dot)
+    V1, V2 = s.potential(res.delta1), s.potential(res.delta2)
     out = {"T": T, "V1": V1, "V2": V2, "E": T + V1 + V2}
     if s.damping > 0:
         out["EW"] = out["E"] + res.damper_work

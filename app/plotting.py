@@ -13,18 +13,14 @@ from bokeh.models import (ColumnDataSource, CustomJSHover, CustomJSTickFormatter
                           Label, Legend, LegendItem, Range1d, Span)
 from bokeh.plotting import figure
 
-#: Okabe–Ito: the colour-blind-safe palette, and the only colours the dashboard uses
-OKABE_ITO = {"black": "#000000", "orange": "#E69F00", "sky": "#56B4E9", "green": "#009E73",
-             "yellow": "#F0E442", "blue": "#0072B2", "vermillion": "#D55E00",
-             "purple": "#CC79A7"}
+from flangedyn.palette import FIRST, OKABE_ITO, SECOND, THIRD, ZONE_COLORS  # noqa: F401
+
+#: the palette (Okabe–Ito) and the zones' and curves' colours: the library's, one for
+#: the dashboard and the article's figures
 C = OKABE_ITO
-#: zone I, II, III, IV
-ZONE_COLORS = {1: C["blue"], 2: C["orange"], 3: C["green"], 4: C["purple"]}
 #: one hue per spring law, wherever laws are drawn side by side
 MODEL_COLORS = {"linear": C["black"], "bilinear": C["blue"], "quadratic": C["orange"],
                 "cubic": C["green"]}
-#: the curves of one plot, in order (u, θ; a study's f_u, f_θ; δ1, δ2 take the last two)
-FIRST, SECOND, THIRD = C["black"], C["vermillion"], C["blue"]
 MEASURED = C["sky"]
 #: a spring drawn in tension / in compression (the mechanism, the zone pictures)
 TENSION, COMPRESSION = C["vermillion"], C["sky"]

@@ -5,8 +5,8 @@ Bokeh's own SIGTERM handler only stops the event loop; the interpreter then wait
 at its exit for every process pool to finish its queued runs (35 s with a study
 running), and a server killed after a grace period (``docker stop``, ``cluster.sh
 stop``) left its study workers behind, holding its listening socket (forked workers
-inherit it; the pools now start theirs from a fork server: app/bifurcation.py,
-flangedyn/sweep.py). `install` replaces Bokeh's handler, once the server's loop runs,
+inherit it; the pools now start theirs from a fork server: flangedyn/executor.py,
+for sweeps and diagrams). `install` replaces Bokeh's handler, once the server's loop runs,
 with one that sets every event of `CANCELS` (each study's), ends the worker processes of this
 process, and then stops the loop as Bokeh's did (asyncio's public
 ``add_signal_handler``: no Bokeh internals).

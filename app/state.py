@@ -214,13 +214,23 @@ class FlangeState(param.Parameterized):
     def coupling(self) -> float | None:
         """mL²/J from valid m, J and L only (positive, in the plausible ranges);
         None while any of them is not."""
+        system = self._inertia()
+        return None if system is None else system.coupling
+
+    @property
+    def uncoupled(self) -> bool | None:
+        """The mass matrix in spring coordinates is diagonal (`System.is_uncoupled`);
+        None while m, J or L is not valid."""
+        system = self._inertia()
+        return None if system is None else system.is_uncoupled
+
+    def _inertia(self) -> fd.System | None:
+        # a System of the valid m, J and L only (its spring law does not matter here)
         try:
             check_parameters({"m": self.m, "J": self.J, "L": self.L})
+            return fd.System(m=self.m, J=self.J, L=self.L)
         except ValueError:
             return None
-        if not (self.m > 0 and self.J > 0 and self.L > 0):
-            return None
-        return self.m * self.L**2 / self.J
 
     @property
     def formulation_help(self) -> str:
@@ -376,7 +386,10 @@ class FlangeState(param.Parameterized):
 
     def make_uncoupled(self) -> None:
         """J = m L²: the mass matrix in spring coordinates becomes diagonal."""
-        self.J = clean(self.m * self.L**2)
+        try:
+            self.J = clean(fd.System.uncoupled_inertia(self.m, self.L))
+        except ValueError:  # m or L not valid: their own fields say so
+            pass
 
     @param.depends("preset", watch=True)
     def _preset_chosen(self):

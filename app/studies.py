@@ -33,11 +33,10 @@ import param
 
 from flangedyn.params import build
 from flangedyn.simulate import estimate_cost
-from flangedyn.sweep import NUMERIC, Vary, sweep
+from flangedyn.bifurcation import MAX_RETURNS, RETURNS, check_sections, returns_table, sections
+from flangedyn.sweep import DERIVED, NUMERIC, Vary, case, expand, relabel, sweep
 
 from . import shutdown
-from .bifurcation import (DERIVED, MAX_RETURNS, RETURNS, case, check_sections, expand, relabel,
-                          returns_table, sections)
 from .dynamics_view import DownloadFailed
 from .state import FlangeState
 from .work import on_the_loop
@@ -162,7 +161,7 @@ class StudyState(param.Parameterized):
     returns = param.Integer(default=RETURNS, bounds=(0, MAX_RETURNS),
                             doc="Poincaré returns per run for the bifurcation diagram (0: none)")
     table = param.Parameter(default=None, precedence=-1)
-    #: the diagram's points (`app.bifurcation.returns_table`) and why there is none
+    #: the diagram's points (`flangedyn.bifurcation.returns_table`) and why there is none
     returns_data = param.Parameter(default=None, precedence=-1)
     note = param.String(default="", precedence=-1)
 

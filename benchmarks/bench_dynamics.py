@@ -15,7 +15,7 @@ Baselines, all at rtol 1e-12 (the DOP853 solver's default):
   the same span and over 100 s (goal: <= 1 s).
 * Backbone: one ``solve_ivp`` run per impact on the same output grid, the same
   `dominant_frequency`.
-* Bifurcation diagram (the Studies tab's, `app.bifurcation.sections`): 200 values
+* Bifurcation diagram (the Studies tab's, `flangedyn.bifurcation.sections`): 200 values
   of k−/k+ × 500 returns of fig22 on 2 worker processes (pool start-up included;
   goal: <= 10 s), against the same sections in this one process.
 
@@ -199,7 +199,8 @@ def main():
     print("\nBifurcation diagram (fig22, 200 values of k−/k+ from 0.1 to 1000, 500 returns "
           "each) — baseline: the same sections in this process")
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-    from flangedyn_app.bifurcation import expand, sections
+    from flangedyn.bifurcation import sections
+    from flangedyn.sweep import expand
     base = PRESETS["fig22"].parameters()
     vary = expand(["b/a"], [np.geomspace(0.1, 1000.0, 200)], base)[0]
     cases = [{**base, vary.name: v} for v in vary.values]

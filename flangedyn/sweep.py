@@ -12,16 +12,16 @@ from __future__ import annotations
 
 import csv
 import math
-import multiprocessing
 import os
 import threading
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from .analysis import dominant_frequencies
+from .executor import SCHEDULER_TIMEOUT, run_chunks  # noqa: F401  (sweep.SCHEDULER_TIMEOUT)
 from .limits import MAX_SWEEP_RUNS
 from .params import build
 from .simulate import (
@@ -35,8 +35,6 @@ from .system import ZONE_NAMES
 
 NUMERIC = ("m", "J", "L", "u0", "theta0", "u_dot0", "theta_dot0", "a", "b", "c", "damping")
 VARIABLE = NUMERIC + ("formulation", "model")
-#: how long to wait for a dask scheduler before giving up with a message
-SCHEDULER_TIMEOUT = "5s"
 #: bytes a run's entry in the sweep costs this process (its parameters in the grid,
 #: its row of metrics, the table's row): ~1.3-1.5 kB measured with tracemalloc
 ROW_BYTES = 2000
@@ -173,13 +171,6 @@ def _run_chunk(cases, t_end, n_points):
     return [run_case(c, t_end, n_points) for c in cases]
 
 
-def _warm(nice: int = 0):
-    if nice:
-        os.nice(nice)  # background work: interactive processes on the machine come first
-    from .solvers import warmup
-    warmup()
-
-
 def check_grid(vary: Sequence[Vary], what: str = "the number of values varied") -> int:
     """The number of runs of the grid of ``vary`` (the product of its value counts),
     checked against `MAX_SWEEP_RUNS` before any case is built (ValueError naming
@@ -287,45 +278,10 @@ def sweep(base: dict, vary: Sequence[Vary], *, t_end: float | None = None,
     if chunk_size is None:
         n_exec = workers if client is None else 8
         chunk_size = max(1, min(200, total // max(1, 4 * n_exec)))
-    chunks = [list(range(i, min(total, i + chunk_size))) for i in range(0, total, chunk_size)]
-    results: list[dict | None] = [None] * total
-    done = 0
-
-    def record(idx, rows):
-        nonlocal done
-        for i, r in zip(idx, rows):
-            results[i] = r
-        done += len(idx)
-        if progress:
-            progress(done, total)
-
-    if client is not None:
-        _run_dask(client, cases, chunks, t_end, n_points, record, cancel)
-    elif workers <= 1:
-        _warm()
-        for idx in chunks:
-            if cancel is not None and cancel.is_set():
-                break
-            record(idx, _run_chunk([cases[i] for i in idx], t_end, n_points))
-    else:
-        # workers from a fork server, never forked from the caller: a process forked
-        # from a server would keep its listening socket, and forking a process with
-        # threads (a server, a dashboard) is unsafe (Python deprecates it)
-        with ProcessPoolExecutor(max_workers=workers, initializer=_warm, initargs=(nice,),
-                                 mp_context=multiprocessing.get_context("forkserver")) as ex:
-            pending = {ex.submit(_run_chunk, [cases[i] for i in idx], t_end, n_points): idx
-                       for idx in chunks}
-            try:
-                while pending:
-                    finished, _ = wait(pending, timeout=0.2, return_when=FIRST_COMPLETED)
-                    for f in finished:
-                        record(pending.pop(f), f.result())
-                    if cancel is not None and cancel.is_set():
-                        for f in pending:
-                            f.cancel()
-                        break
-            finally:
-                ex.shutdown(wait=True, cancel_futures=True)
+    # serially, on local worker processes (from a fork server, warm, niced) or on a
+    # Dask cluster: flangedyn.executor
+    results = run_chunks(_run_chunk, cases, chunk_size, t_end, n_points, workers=workers,
+                         client=client, nice=nice, progress=progress, cancel=cancel)
     rows = []
     for c, r in zip(cases, results):
         if r is None:
@@ -335,29 +291,81 @@ def sweep(base: dict, vary: Sequence[Vary], *, t_end: float | None = None,
     return SweepTable(tuple(names), rows)
 
 
-def _run_dask(client, cases, chunks, t_end, n_points, record, cancel):
-    from dask.distributed import Client, as_completed
+# ---- ratios swept through the parameter they set --------------------------------
 
-    own = False
-    if isinstance(client, str):
-        address = client
-        try:
-            client = Client(address, timeout=SCHEDULER_TIMEOUT)
-        except (OSError, TimeoutError) as e:
-            raise ValueError(f"cannot reach the dask scheduler at {address} within "
-                             f"{SCHEDULER_TIMEOUT}: {type(e).__name__}") from None
-        own = True
-    try:
-        futures = {}
-        for idx in chunks:
-            f = client.submit(_run_chunk, [cases[i] for i in idx], t_end, n_points, pure=False)
-            futures[f] = idx
-        ac = as_completed(list(futures))
-        for f in ac:
-            record(futures[f], f.result())
-            if cancel is not None and cancel.is_set():
-                client.cancel([g for g in futures if not g.done()])
-                break
-    finally:
-        if own:
-            client.close()
+class Derived(NamedTuple):
+    """A swept ratio that is not a parameter itself: the parameter it sets, how
+    (``to(value, base)``), and the parameters it depends on (which cannot vary
+    beside it)."""
+
+    label: str
+    sets: str
+    to: Callable[[float, dict], float]
+    depends: tuple[str, ...]
+
+
+#: the ratios a study can sweep besides `NUMERIC`
+DERIVED = {
+    "b/a": Derived("k−/k+ = b/a (compression over tension stiffness) [-]", "b",
+                   lambda r, p: r * float(p["a"]), ("a", "b")),
+    "mL²/J": Derived("mL²/J (1: uncoupled) [-]", "J",
+                     lambda r, p: float(p["m"]) * float(p["L"]) ** 2 / r, ("m", "L", "J")),
+}
+
+
+def swept_label(name: str) -> str:
+    """The axis label of a swept quantity."""
+    if name in DERIVED:
+        return DERIVED[name].label
+    return f"{name} [{UNITS.get(name, '')}]"
+
+
+def expand(names: Sequence[str], values: Sequence[Sequence[float]], base: dict) -> list[Vary]:
+    """The `Vary` list a sweep runs for the swept ``names`` (ratios of `DERIVED`
+    become the parameter they set). ValueError for a ratio beside what it depends on,
+    or one that sets a non-positive parameter."""
+    out = []
+    for name, vals in zip(names, values):
+        d = DERIVED.get(name)
+        if d is None:
+            out.append(Vary(name, tuple(vals)))
+            continue
+        others = [n for n in names if n != name]
+        clash = [n for n in others
+                 if n in d.depends or (n in DERIVED and DERIVED[n].sets in d.depends)]
+        if clash:
+            raise ValueError(f"{name} cannot be varied together with {clash[0]}")
+        if d.sets == "b" and base.get("model") != "bilinear":
+            raise ValueError("b/a is the bilinear law's stiffness ratio: choose the bilinear "
+                             f"model (the current one is {base.get('model')})")
+        if any(not (math.isfinite(v) and v > 0) for v in vals):
+            raise ValueError(f"{name} must be > 0, got {min(vals):g}")
+        out.append(Vary(d.sets, tuple(d.to(float(v), base) for v in vals)))
+    return out
+
+
+def relabel(table, names: Sequence[str], values: Sequence[Sequence[float]]):
+    """The sweep ``table`` with each derived ratio as its varied column (the row keeps
+    the parameter the ratio set, for `case`)."""
+    if not any(n in DERIVED for n in names):
+        return table
+    grids = [np.asarray(v, dtype=float) for v in values]
+    # the first parameter varies slowest (`sweep`'s order)
+    idx = np.indices([g.size for g in grids]).reshape(len(grids), -1)
+    for k, row in enumerate(table.rows):
+        for j, n in enumerate(names):
+            if n in DERIVED:
+                row[n] = float(grids[j][idx[j, k]])
+    table.varied = tuple(names)
+    return table
+
+
+def case(table, i: int) -> dict:
+    """The control values that load run ``i`` of ``table`` (a ratio as the parameter
+    it set)."""
+    row = table.rows[i]
+    out = {}
+    for n in table.varied:
+        d = DERIVED.get(n)
+        out[d.sets if d else n] = row[d.sets if d else n]
+    return out

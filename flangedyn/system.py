@@ -128,6 +128,12 @@ class System:
     def is_uncoupled(self) -> bool:
         return math.isclose(self.coupling, 1.0, rel_tol=1e-12)
 
+    @staticmethod
+    def uncoupled_inertia(m: float, L: float) -> float:
+        """The inertia ``J = m L²`` [kg·m²] that makes a system of mass ``m`` [kg] and
+        half-span ``L`` [m] uncoupled (its mass matrix in spring coordinates diagonal)."""
+        return _positive("m", m, "kg") * _positive("L", L, "m") ** 2
+
     def stiffness_matrix(self, k1: float, k2: float) -> np.ndarray:
         """``K_z`` in (u, θ) for spring stiffnesses k1, k2 (model.md §4)."""
         L = self.L
@@ -182,8 +188,12 @@ class System:
         # T in (u̇, θ̇), not as ½ δ̇ᵀ M_δ δ̇: when m and J/L² differ by orders of
         # magnitude M_δ's entries nearly cancel and that form loses digits
         ud, thd = self.from_delta(np.asarray(delta_dot1, float), np.asarray(delta_dot2, float))
-        kinetic = 0.5 * (self.m * ud * ud + self.J * thd * thd)
-        return kinetic + self.potential(delta1) + self.potential(delta2)
+        return self.kinetic_energy(ud, thd) + self.potential(delta1) + self.potential(delta2)
+
+    def kinetic_energy(self, u_dot, theta_dot):
+        """``T = ½ (m u̇² + J θ̇²)`` [J] from the generalised velocities [m/s, rad/s]."""
+        u_dot, theta_dot = np.asarray(u_dot, float), np.asarray(theta_dot, float)
+        return 0.5 * (self.m * u_dot * u_dot + self.J * theta_dot * theta_dot)
 
     # ---- coordinates ---------------------------------------------------------
     def to_delta(self, u, theta):

@@ -20,6 +20,8 @@ from flangedyn.sweep import Vary, sweep
 
 import holoviews as hv
 
+from flangedyn import bifurcation as lib_bif
+from flangedyn import sweep as lib_sweep
 from flangedyn_app import bifurcation as bif
 from flangedyn_app import dynamics_view as dv
 from flangedyn_app.state import FlangeState
@@ -170,7 +172,7 @@ def test_the_article_view_shows_the_librarys_claims_and_loads_a_preset(monkeypat
 
 def test_section_returns_are_the_poincare_sections_first_returns():
     base = PRESETS["fig22"].parameters()
-    out = bif.section_returns({**base, "L": 2.0}, 300)
+    out = lib_bif.section_returns({**base, "L": 2.0}, 300)
     system, state = build({**base, "L": 2.0})
     ref = poincare(system, state, out["t_end"])
     assert out["delta1"].size == 300 and out["status"] == "ok"
@@ -183,11 +185,11 @@ def test_sections_on_workers_equal_serial_and_fill_the_diagrams_table():
     base = PRESETS["fig22"].parameters()
     values = [0.5, 1.0, 1.5]
     cases = [{**base, "L": v} for v in values]
-    serial = bif.sections(cases, 40, workers=1)
-    pooled = bif.sections(cases, 40, workers=2)
+    serial = lib_bif.sections(cases, 40, workers=1)
+    pooled = lib_bif.sections(cases, 40, workers=2)
     for a, b in zip(serial, pooled):
         np.testing.assert_array_equal(a["delta1"], b["delta1"])
-    table = bif.returns_table(np.array(values), serial)
+    table = lib_bif.returns_table(np.array(values), serial)
     np.testing.assert_array_equal(table["run"], np.repeat([0, 1, 2], 40))
     np.testing.assert_array_equal(table["x"], np.repeat(values, 40))
     np.testing.assert_array_equal(table["delta1"], np.concatenate([s["delta1"] for s in serial]))
@@ -197,33 +199,33 @@ def test_sections_on_workers_equal_serial_and_fill_the_diagrams_table():
 def test_a_diagram_over_its_budget_is_refused_before_it_starts():
     base = PRESETS["fig22"].parameters()
     with pytest.raises(ValueError, match="over the diagram's"):
-        bif.check_sections([base] * 3000, 500)
+        lib_bif.check_sections([base] * 3000, 500)
     with pytest.raises(ValueError, match="limit of"):
-        bif.check_sections([{**base, "theta_dot0": 1.0, "b": 2.9e10}] * 200, 5000)
-    assert bif.check_sections([base] * 10, 100) < bif.BUDGET_SECONDS
+        lib_bif.check_sections([{**base, "theta_dot0": 1.0, "b": 2.9e10}] * 200, 5000)
+    assert lib_bif.check_sections([base] * 10, 100) < lib_bif.BUDGET_SECONDS
 
 
 def test_swept_ratios_set_the_parameter_and_load_back():
     base = {**PRESETS["fig22"].parameters(), **fd.make_spring("bilinear").coefficients}
-    (v,) = bif.expand(["b/a"], [[1.0, 2.0]], base)
+    (v,) = lib_sweep.expand(["b/a"], [[1.0, 2.0]], base)
     assert v.name == "b" and v.values == (base["a"], 2 * base["a"])
-    (w,) = bif.expand(["mL²/J"], [[1.0]], base)
+    (w,) = lib_sweep.expand(["mL²/J"], [[1.0]], base)
     assert w.name == "J" and w.values[0] == pytest.approx(base["m"] * base["L"] ** 2)
     with pytest.raises(ValueError, match="cannot be varied together"):
-        bif.expand(["mL²/J", "L"], [[1.0], [1.0]], base)
+        lib_sweep.expand(["mL²/J", "L"], [[1.0], [1.0]], base)
     with pytest.raises(ValueError, match="bilinear"):
-        bif.expand(["b/a"], [[2.0]], {**base, "model": "cubic"})
+        lib_sweep.expand(["b/a"], [[2.0]], {**base, "model": "cubic"})
     table = sweep(base, [v], t_end=0.2, n_points=201, workers=1)
-    table = bif.relabel(table, ["b/a"], [[1.0, 2.0]])
+    table = lib_sweep.relabel(table, ["b/a"], [[1.0, 2.0]])
     assert table.varied == ("b/a",) and [r["b/a"] for r in table.rows] == [1.0, 2.0]
-    assert bif.case(table, 1) == {"b": 2 * base["a"]}
+    assert lib_sweep.case(table, 1) == {"b": 2 * base["a"]}
 
 
 def test_study_plots_draw_the_sweep_table_and_the_returns_linked_on_the_run():
     base = PRESETS["fig22"].parameters()
     values = (0.5, 1.0, 2.0)
     table = sweep(base, [Vary("L", values)], t_end=0.5, n_points=501, workers=1)
-    returns = bif.returns_table(np.array(values), bif.sections(
+    returns = lib_bif.returns_table(np.array(values), lib_bif.sections(
         [{**base, "L": v} for v in values], 20, workers=1))
     loaded = []
     plots = bif.StudyPlots(load=loaded.append)
