@@ -1,6 +1,6 @@
 """Every change the dashboard makes to internals of Panel, Bokeh, BokehJS and
 Tornado, one module a mend; no other module of the app names a private attribute of
-those libraries (tests/test_mends.py::test_no_private_names_outside_the_mends).
+those libraries (tests/test_private_names.py).
 
 Each module says what it changes, why, the versions it is verified for and the
 upstream report it stands in for (its text, with the measurements, is in
