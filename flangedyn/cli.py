@@ -13,6 +13,7 @@ from . import analysis
 from .params import DEFAULTS, build
 from .presets import PRESETS, get_preset
 from .limits import CLI_MEMORY, CLI_SECONDS, MAX_POINTS, check_budget
+from .outfiles import check_writable
 from .simulate import (RESULT_BYTES_PER_POINT, RESULT_BYTES_PER_SWITCH,
                        SPECTRUM_BYTES_PER_POINT, estimate_cost, simulate)
 from .solvers import warmup
@@ -259,7 +260,7 @@ def _cmd_sweep(args) -> int:
     if not 2 <= args.points <= MAX_POINTS:
         raise ValueError(f"--points must be from 2 to {MAX_POINTS}, got {args.points}")
     system, state = build(params)  # the base case itself must be valid
-    _check_writable(args.out)
+    check_writable(args.out)
     cost = estimate_cost(system, params["t_end"], args.points, state)
     # the base case's cost times the runs, against --max-seconds per worker
     per_run = cost.seconds
@@ -284,18 +285,6 @@ def _cmd_sweep(args) -> int:
     bad = sum(1 for r in table.rows if r["status"] != "ok")
     sys.stderr.write(f"wrote {args.out}: {len(table.rows)} runs, {bad} not ok\n")
     return 0
-
-
-def _check_writable(path) -> None:
-    """Fail now, not after a long run, when the output cannot be written."""
-    existed = os.path.exists(path)
-    try:
-        with open(path, "a"):
-            pass
-    except OSError as e:
-        _fail(f"--out: cannot write {path}: {e.strerror}")
-    if not existed:
-        os.remove(path)
 
 
 def _cmd_fit(args) -> int:
@@ -384,7 +373,7 @@ def _cmd_poincare(args) -> int:
     _check(args, _total(dynamics.poincare_cost(system, state, t_end, args.section),
                         dynamics.lyapunov_cost(system, state, t_end)), t_end, None)
     if args.out:
-        _check_writable(args.out)
+        check_writable(args.out)
     warmup()
     sec = dynamics.poincare(system, state, t_end, args.section)
     lyap = dynamics.lyapunov(system, state, t_end) if dynamics.needs_lyapunov(sec) else None

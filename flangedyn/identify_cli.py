@@ -10,11 +10,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 
 from .analysis import json_safe
 from .identify import STATE_PARAMETERS, identify
 from .limits import CLI_SECONDS
+from .outfiles import check_writable
 from .params import DEFAULTS, build
 from .record import read_record_csv, write_record_csv
 from .springs import FORMULATIONS, SPRING_MODELS
@@ -73,18 +73,6 @@ def parse_fix(text: str | None) -> dict:
     return out
 
 
-def _check_writable(path) -> None:
-    """Fail now, not after the fit, when the output cannot be written."""
-    existed = os.path.exists(path)
-    try:
-        with open(path, "a"):
-            pass
-    except OSError as e:
-        raise ValueError(f"--out: cannot write {path}: {e.strerror}") from None
-    if not existed:
-        os.remove(path)
-
-
 def run(args) -> int:
     """The ``identify`` command."""
     record = read_record_csv(args.file)
@@ -112,7 +100,7 @@ def run(args) -> int:
     system, _ = build({**body, **coeffs, "model": law, "formulation": args.formulation,
                        "damping": fix.get("damping", 0.0)})
     if args.out:
-        _check_writable(args.out)
+        check_writable(args.out)
     result = identify(record, system, fit=fit, fix=fix, model=args.model,
                       max_nfev=args.max_nfev, restarts=args.restarts,
                       max_seconds=args.max_seconds, knob="--max-seconds")

@@ -41,17 +41,25 @@ def csv_text(data: str | bytes, what: str) -> str:
     return data
 
 
+def csv_rows(text: str | bytes, header: str) -> list[list[str]]:
+    """The non-blank rows of a CSV text (or bytes); ValueError for a file that is
+    binary, malformed (one message, none of the content) or empty (saying the
+    ``header`` expected)."""
+    text = csv_text(text, "the file")
+    try:
+        rows = [r for r in csv.reader(io.StringIO(text)) if any(c.strip() for c in r)]
+    except csv.Error as e:
+        raise ValueError(f"not a CSV file ({type(e).__name__})") from None
+    if not rows:
+        raise ValueError(f"empty file: expected a header {header}")
+    return rows
+
+
 def parse_measured_csv(text: str | bytes) -> tuple[str, np.ndarray, np.ndarray]:
     """(quantity, t, values) from the CSV text (or bytes, e.g. an upload);
     ValueError naming the line, or the problem with the whole file, and never more
     than a short quote of it."""
-    text = csv_text(text, "the file")
-    try:
-        rows = [r for r in csv.reader(io.StringIO(text)) if any(c.strip() for c in r)]
-    except csv.Error as e:  # malformed: one message, none of the content
-        raise ValueError(f"not a CSV file ({type(e).__name__})") from None
-    if not rows:
-        raise ValueError("empty file: expected a header t,<quantity>")
+    rows = csv_rows(text, "t,<quantity>")
     head = [c.strip() for c in rows[0]]
     if len(head) != 2 or head[0] != "t" or head[1] not in QUANTITIES:
         raise ValueError(f"header must be t and one of {', '.join(QUANTITIES)}, "

@@ -20,15 +20,13 @@ The CSV form has the header ``t`` and channel names, e.g. ``t,theta,accel@1.2``
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from .limits import MAX_BYTES, MAX_ROWS
-from .measured import _quote, csv_text
+from .measured import _quote, csv_rows
 
 #: channel name -> unit (``accel@x`` is the pattern for the accelerometers)
 CHANNELS = {"u": "m", "theta": "rad", "delta1": "m", "delta2": "m", "accel@x": "m/s²",
@@ -144,13 +142,7 @@ def parse_record_csv(text: str | bytes) -> Record:
     """A `Record` from the text (or bytes, e.g. an upload) of a CSV whose header is
     ``t`` and channel names; ValueError naming the line, or the problem with the
     whole file, never quoting more than a short piece of it."""
-    text = csv_text(text, "the file")
-    try:
-        rows = [r for r in csv.reader(io.StringIO(text)) if any(c.strip() for c in r)]
-    except csv.Error as e:  # malformed: one message, none of the content
-        raise ValueError(f"not a CSV file ({type(e).__name__})") from None
-    if not rows:
-        raise ValueError("empty file: expected a header t,<channel>,...")
+    rows = csv_rows(text, "t,<channel>,...")
     head = [c.strip() for c in rows[0]]
     if head[0] != "t" or len(head) < 2:
         raise ValueError(f"header must be t and one or more channels (u, theta, delta1, "

@@ -26,7 +26,7 @@ MAX_LINES = 800
 LAYERS: list[tuple[str, tuple[str, ...]]] = [
     # the model: spring laws, the two-spring system, its ranges, what a run returns
     ("model", ("flangedyn.springs", "flangedyn.system", "flangedyn.limits",
-               "flangedyn.result")),
+               "flangedyn.result", "flangedyn.palette")),
     # the ways of solving (and scipy's, the independent reference the tests use)
     ("solvers", ("flangedyn.solvers.*", "flangedyn.reference")),
     # the one entry function
@@ -38,11 +38,12 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
                   "flangedyn.studies.*", "flangedyn.fit", "flangedyn.flange",
                   "flangedyn.measured", "flangedyn.compare", "flangedyn.record",
                   "flangedyn.identify", "flangedyn.identify_report",
-                  "flangedyn.identify_start")),
+                  "flangedyn.identify_start", "flangedyn.executor",
+                  "flangedyn.bifurcation")),
     # the article's claims judged, its figures, the report
     ("report", ("flangedyn.report.*", "flangedyn.reproduce")),
     # the public API's re-exports and the command line
-    ("interface", ("flangedyn", "flangedyn.cli", "flangedyn.identify_cli",
+    ("interface", ("flangedyn", "flangedyn.cli", "flangedyn.identify_cli", "flangedyn.outfiles",
                    "flangedyn.__main__")),
     # the dashboard
     ("app", ("flangedyn_app.*",)),

@@ -12,6 +12,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import presets as _presets
+from ..palette import FIRST, OKABE_ITO, SECOND, THIRD, ZONE_COLORS
 from ..result import Result
 from ..system import ZONE_NAMES
 from .cases import Context, _axial_ratio, _frequencies, _names, _spring_ratio
@@ -19,11 +20,9 @@ from .checks import _L_frequencies, _section_case
 from .registry import G12, G13, G17, G22, G26, G30, G_ALL, G_MODEL
 
 
-#: the dashboard's palette (app/plotting.py; the library never imports app)
-ZONE_COLORS = {1: "#0072B2", 2: "#E69F00", 3: "#009E73", 4: "#CC79A7"}
-FIRST, SECOND, THIRD = "#000000", "#D55E00", "#0072B2"
-VERDICT_COLORS = {"holds": "#009E73", "holds-partly": "#E69F00",
-                  "does-not-hold": "#D55E00", "cannot-tell": "#777777"}
+#: a verdict's colour (the one palette's, flangedyn.palette; grey for "cannot tell")
+VERDICT_COLORS = {"holds": OKABE_ITO["green"], "holds-partly": OKABE_ITO["orange"],
+                  "does-not-hold": OKABE_ITO["vermillion"], "cannot-tell": "#777777"}
 
 
 def _plt():
