@@ -120,29 +120,31 @@ need_nginx() {
   fi
 }
 
+wait_gone() {  # seconds, pid...: until none of the pids runs (0) or the time is up
+  # (1); the ones still running are left in GONE_LEFT
+  local seconds=$1 pid i
+  shift
+  for ((i = 0; i < seconds * 10; i++)); do
+    GONE_LEFT=()
+    for pid; do running "$pid" && GONE_LEFT+=("$pid"); done
+    [ ${#GONE_LEFT[@]} -eq 0 ] && return 0
+    set -- "${GONE_LEFT[@]}"
+    sleep 0.1
+  done
+  return 1
+}
+
 stop_pids() {  # grace s, pid...: TERM (and CONT: a stopped process takes its TERM),
   # then wait for all of them at once; KILL what is left after the grace
-  local grace=$1 pid i left
+  local grace=$1
   shift
   [ $# -gt 0 ] || return 0
   kill -TERM "$@" 2>/dev/null || true
   kill -CONT "$@" 2>/dev/null || true
-  for ((i = 0; i < grace * 10; i++)); do
-    left=()
-    for pid; do running "$pid" && left+=("$pid"); done
-    [ ${#left[@]} -eq 0 ] && return 0
-    set -- "${left[@]}"
-    sleep 0.1
-  done
-  echo "cluster.sh: still running after ${grace} s, killed: $*" >&2
-  kill -KILL "$@" 2>/dev/null || true
-  for ((i = 0; i < 50; i++)); do
-    left=()
-    for pid; do running "$pid" && left+=("$pid"); done
-    [ ${#left[@]} -eq 0 ] && return 0
-    set -- "${left[@]}"
-    sleep 0.1
-  done
+  wait_gone "$grace" "$@" && return 0
+  echo "cluster.sh: still running after ${grace} s, killed: ${GONE_LEFT[*]}" >&2
+  kill -KILL "${GONE_LEFT[@]}" 2>/dev/null || true
+  wait_gone 5 "${GONE_LEFT[@]}" || true
 }
 
 cmd_stop() {

@@ -3,6 +3,7 @@ Playwright in Debian's chromium."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pathlib
 import re
@@ -54,6 +55,22 @@ def wait_ready(base: str, proc: subprocess.Popen, log_path, timeout: float = 180
                 raise RuntimeError(f"the server at {base} did not start:\n"
                                    + pathlib.Path(log_path).read_text()[-3000:]) from None
             time.sleep(0.1)
+
+
+@contextlib.contextmanager
+def own_server(tmp_path_factory, name: str):
+    """A server of its own (``flangedyn serve`` on a free port), nothing visited yet:
+    {base, url, proc, log}; stopped on exit."""
+    port = free_port()
+    log_path = tmp_path_factory.mktemp(name) / "server.log"
+    with open(log_path, "w") as log:
+        proc = start_server(port, log)
+        base = f"http://127.0.0.1:{port}"
+        try:
+            wait_ready(base, proc, log_path)
+            yield {"base": base, "url": base + "/dashboard", "proc": proc, "log": log_path}
+        finally:
+            stop_server(proc)
 
 
 @pytest.fixture(scope="session")

@@ -16,8 +16,8 @@ import time
 import psutil
 import pytest
 
-from browser import rss_mb, stop_server
-from conftest import ROOT, free_port, start_server, wait_ready
+from browser import rss_mb
+from conftest import ROOT, own_server
 
 sys.path.insert(0, str(ROOT / "benchmarks"))
 import bench_hostile as bh  # noqa: E402  (the attacks, as the benchmark sends them)
@@ -28,18 +28,9 @@ pytestmark = pytest.mark.ui
 
 @pytest.fixture(scope="module")
 def target(tmp_path_factory):
-    """A server of this module's own (flangedyn serve), its process and its log."""
-    port = free_port()
-    log_path = tmp_path_factory.mktemp("hostile") / "server.log"
-    with open(log_path, "w") as log:
-        proc = start_server(port, log)
-        base = f"http://127.0.0.1:{port}"
-        try:
-            wait_ready(base, proc, log_path)
-            yield {"url": base + "/dashboard", "proc": proc, "log": log_path,
-                   "ps": psutil.Process(proc.pid)}
-        finally:
-            stop_server(proc)
+    """A server of this module's own, its process, its log and its psutil handle."""
+    with own_server(tmp_path_factory, "hostile") as srv:
+        yield {**srv, "ps": psutil.Process(srv["proc"].pid)}
 
 
 async def opened(url: str, index: int) -> bl.Client:

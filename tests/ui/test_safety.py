@@ -20,10 +20,9 @@ import urllib.request
 import pytest
 from playwright.sync_api import expect, sync_playwright
 
-from browser import rss_mb, stop_server
-from conftest import (CHROMIUM_ARGS, block_external, free_port,
-                      let_the_server_take_the_values, open_app, open_tab, our_tracebacks,
-                      source, start_server, step_impact, wait_ready)
+from browser import rss_mb
+from conftest import (CHROMIUM_ARGS, block_external, let_the_server_take_the_values,
+                      open_app, open_tab, our_tracebacks, own_server, source, step_impact)
 
 pytestmark = pytest.mark.ui
 
@@ -77,16 +76,8 @@ def hammer_gets(url: str, stop, counts: dict, errors: list) -> None:
 @pytest.fixture(scope="module")
 def fresh(tmp_path_factory):
     """A server started for this module: nothing has visited it yet."""
-    port = free_port()
-    log_path = tmp_path_factory.mktemp("fresh") / "panel.log"
-    with open(log_path, "w") as log:
-        proc = start_server(port, log)
-        base = f"http://127.0.0.1:{port}"
-        try:
-            wait_ready(base, proc, log_path)
-            yield {"base": base, "url": base + "/dashboard", "proc": proc, "log": log_path}
-        finally:
-            stop_server(proc)
+    with own_server(tmp_path_factory, "fresh") as srv:
+        yield srv
 
 
 def test_the_first_page_of_a_fresh_server_needs_no_compilation(fresh, browser):
