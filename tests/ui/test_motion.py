@@ -239,12 +239,13 @@ def test_phone_layout_has_no_horizontal_overflow(page, server):
     stable_box(page.locator(".fd-mechanism"))  # the unfolded controls laid out
     assert (page.locator("#sidebar").bounding_box()["y"]
             < page.locator(".fd-mechanism").bounding_box()["y"])
-    # every plot of the Response tab the width of the screen, one under the other
+    # every plot of the Response tab the width of the screen, one under the other (a
+    # figure not displayed, e.g. the Identify overlay before a fit, is not laid out)
     widths = page.evaluate("""() => { const out = {};
       for (const m of window.Bokeh.documents[0].all_models) {
         if (m.type === 'Figure' && m.name && m.name.startsWith('fd-') && m.name !== 'fd-energy-bars') {
           const v = window.Bokeh.index.find_one_by_id(m.id);
-          if (v) out[m.name] = v.frame.bbox.width;
+          if (v && v.el.offsetParent !== null) out[m.name] = v.frame.bbox.width;
         } }
       return out; }""")
     assert len(widths) >= 7 and min(widths.values()) >= 250, widths
@@ -339,10 +340,10 @@ def test_slider_values_and_the_url_carry_no_float_noise(page, server):
     handle = page.locator(".fd-L .noUi-handle")
     handle.focus()
     for _ in range(20):  # 1 + 20 × 0.01 in floating point is 1.2000000000000002
-        now = handle.get_attribute("aria-valuenow")
+        now = handle.get_attribute("aria-valuetext")  # (aria-valuenow has one decimal)
         handle.press("ArrowRight")
         # one key, one step: the slider has moved before the next key
-        expect(handle).not_to_have_attribute("aria-valuenow", now)
+        expect(handle).not_to_have_attribute("aria-valuetext", now)
     page.wait_for_function("() => /[?&]L=1\\.[12]/.test(location.search)")
     L = query(page)["L"]
     assert re.fullmatch(r"1\.[12]\d?", L), L  # 1.19 or 1.2, never 1.2000000000000002
