@@ -397,16 +397,28 @@ class StudiesView(pn.viewable.Viewer):
         self._downloadable()
 
     def _show(self, table):
-        """Draw ``table``, or say in the figures' place why it cannot be."""
+        """Say what ``table`` holds, then draw it (or say in the figures' place why it
+        cannot be). The text is sent before the plots are drawn, which takes seconds
+        for a large study: the plots come in a callback of their own, and the text
+        is written to the page in between."""
         try:
-            self._draw(table)
+            fit = self._summarize(table)
+        except Exception as e:
+            log.exception("study: the figures could not be drawn")
+            self._failed(f"the study's figures could not be drawn: {type(e).__name__}: {e}")
+            return
+        self._later(lambda: self._show_plots(table, fit))
+
+    def _show_plots(self, table, fit):
+        try:
+            self._draw_plots(table, fit)
         except Exception as e:
             log.exception("study: the figures could not be drawn")
             self._failed(f"the study's figures could not be drawn: {type(e).__name__}: {e}")
 
-    def _draw(self, table):
+    def _summarize(self, table):
+        """The info line for ``table``; the fit line of an L study (or None)."""
         names = table.varied
-        how = SHOWN[self.study.metric]
         cancelled = sum(r["status"] == "cancelled" for r in table.rows)
         bad = sum(r["status"] not in ("ok", "cancelled") for r in table.rows)
         text = f"{len(table.rows) - cancelled} runs, {bad} not ok."
@@ -422,7 +434,11 @@ class StudiesView(pn.viewable.Viewer):
                      "(the article's Fig. 25 claim).")
         if self.study.note:
             text += " " + self.study.note
-        self.info.object = text  # before the plots, which take a moment to draw
+        self.info.object = text
+        return fit
+
+    def _draw_plots(self, table, fit):
+        how = SHOWN[self.study.metric]
         if self.plots is None:
             from .bifurcation import StudyPlots
             self.plots = StudyPlots(load=self._load_run)
