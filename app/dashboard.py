@@ -26,13 +26,16 @@ from flangedyn_app.flange_view import FlangeView
 from flangedyn_app.intro import Intro, model_notes
 from flangedyn_app.mechanism import MechanismView
 from flangedyn_app.paint import BokehPaint  # noqa: F401  (its script, on every page)
+from flangedyn_app.numbers import INPUT_FORMAT, eng
 from flangedyn_app.panes import LiveAlert, LiveHTML, ShownLater
+from flangedyn_app.plotting import keep_presented, present_document
 from flangedyn_app.player import PageMode, Player
 from flangedyn_app.serve import local_stylesheets, mend_the_server, page_query
 from flangedyn_app.state import SOLVE_POOL, CUSTOM, FlangeState, coefficient_label, free_session_memory
 from flangedyn_app.studies import StudiesView
 from flangedyn_app.work import on_the_loop
 from flangedyn_app.response import PLANES, PhaseView, SummaryView, TimeView, response_source
+from flangedyn import SPRING_MODELS
 from flangedyn.presets import PRESETS
 
 #: the package's static files (installed with it)
@@ -95,7 +98,7 @@ SLIDERS = {  # name: (label, start, end, step)
     "m": ("m — mass [kg]", 100.0, 5000.0, 10.0),
     "J": ("J — rotary inertia [kg·m²]", 100.0, 10000.0, 10.0),
     "L": ("L — spring distance [m]", 0.1, 5.0, 0.01),
-    "theta_dot0": ("θ̇0 — transverse impact [rad/s]", 0.0, 10.0, 0.1),
+    "theta_dot0": ("dθ/dt at t = 0 — transverse impact [rad/s]", 0.0, 10.0, 0.1),
 }
 
 
@@ -147,6 +150,7 @@ class FlangeApp(pn.viewable.Viewer):
         self.player = Player()
         self.page_mode = PageMode()
         self.page_mode.param.watch(self._present, "present")
+        keep_presented(self._doc, lambda: self.page_mode.present)
         self.intro = Intro()
         self.w_intro = pn.widgets.Button(name="Introduction", css_classes=["fd-intro-show"],
                                          button_type="light", margin=(0, 10), width=120,
@@ -160,7 +164,7 @@ class FlangeApp(pn.viewable.Viewer):
         uth.on_event("tap", self._tap)
         self._build_controls()
         st.param.watch(self._redraw, "generation")
-        st.param.watch(self._model_changed, "model")
+        st.param.watch(self._model_changed, ["model", "a", "b", "c"])
         st.param.watch(self._show_message, ["message", "message_kind"])
         st.param.watch(self._show_freshness, "freshness")
         self._redraw()
@@ -179,7 +183,7 @@ class FlangeApp(pn.viewable.Viewer):
             st.param.model, name="Stiffness model", css_classes=_css("model"),
             sizing_mode="stretch_width")
         self.w_coeffs = {k: pn.widgets.FloatInput.from_param(
-            st.param[k], css_classes=_css(k), format="0.[000000]e+0", sizing_mode="stretch_width")
+            st.param[k], css_classes=_css(k), format=INPUT_FORMAT, sizing_mode="stretch_width")
             for k in "abc"}
         self.w_formulation = pn.widgets.RadioButtonGroup.from_param(
             st.param.formulation, name="Force formulation", css_classes=_css("formulation"),
@@ -209,12 +213,12 @@ class FlangeApp(pn.viewable.Viewer):
         init = [pn.widgets.FloatInput.from_param(st.param[k], name=lab, css_classes=_css(k),
                                                  sizing_mode="stretch_width")
                 for k, lab in (("u0", "u0 [m]"), ("theta0", "θ0 [rad]"),
-                               ("u_dot0", "u̇0 [m/s]"))]
+                               ("u_dot0", "du/dt at t = 0 [m/s]"))]
         self.w_spring1 = pn.widgets.Checkbox.from_param(
-            st.param.spring1_only, name="Only spring 1 moving (δ̇2(0) = 0)",
+            st.param.spring1_only, name="Only spring 1 moving (dδ2/dt = 0 at t = 0)",
             css_classes=_css("spring1_only"))
         self.w_dd1 = pn.widgets.FloatInput.from_param(
-            st.param.delta_dot1_0, name="δ̇1(0) [m/s]", css_classes=_css("delta_dot1_0"),
+            st.param.delta_dot1_0, name="dδ1/dt at t = 0 [m/s]", css_classes=_css("delta_dot1_0"),
             sizing_mode="stretch_width")
         self.w_damping = pn.widgets.FloatInput.from_param(
             st.param.damping, name="Damping c per spring [N·s/m] (0 = the article's model)",
@@ -223,7 +227,7 @@ class FlangeApp(pn.viewable.Viewer):
             st.param.t_end, name="Duration [s]", css_classes=_css("t_end"),
             sizing_mode="stretch_width", start=None, end=None)
         self.w_n = pn.widgets.IntInput.from_param(
-            st.param.n_points, name="Output points", css_classes=_css("n_points"),
+            st.param.n_points, name="Output points [-]", css_classes=_css("n_points"),
             sizing_mode="stretch_width")
         self.init_card = pn.Card(*init, self.w_spring1, self.w_dd1, self.w_damping,
                                  self.w_t_end, self.w_n,
@@ -266,8 +270,9 @@ class FlangeApp(pn.viewable.Viewer):
         for k, w in self.w_coeffs.items():
             label = coefficient_label(model, k)
             w.visible = label is not None
-            if label:
-                w.name = label
+            if label:  # the value in engineering notation beside its SI entry
+                unit = SPRING_MODELS[model].coefficient_info[k][0]
+                w.name = f"{label}: {eng(getattr(self.state, k), unit)}"
 
     def _show_message(self, *_):
         st = self.state
@@ -397,6 +402,7 @@ class FlangeApp(pn.viewable.Viewer):
                 if hasattr(v, "present"):
                     v.present(on)
             self.player.css_classes = ["fd-player", *(["fd-present"] if on else [])]
+            present_document(self._doc, on)  # the other tabs' figures too
             # the introduction is for reading, not for projecting
             self.intro.visible = not on and not self.intro.dismissed
             self._arrange()

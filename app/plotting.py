@@ -246,3 +246,30 @@ def legend(p, items, place: str | None = None, **kw) -> Legend:
     else:
         p.add_layout(leg, place)
     return leg
+
+
+def present_document(doc, on: bool) -> None:
+    """Every figure of ``doc`` (a tab's, a study's HoloViews plot) in ``on``
+    presentation mode's fonts: the projector's type wherever a figure is shown."""
+    from bokeh.models import Plot
+    if doc is None:
+        return
+    for p in doc.select({"type": Plot}):
+        set_fonts(p, on)
+
+
+#: a change of these properties may bring new figures into a page (a tab opened, a
+#: study's plot drawn anew): presentation mode's fonts are given to them then
+NEW_FIGURE_ATTRS = frozenset({"children", "tabs", "child", "objects"})
+
+
+def keep_presented(doc, present) -> None:
+    """While ``present()`` is true, every figure that enters ``doc`` gets presentation
+    mode's fonts (`present_document`), whatever view made it."""
+    if doc is None:
+        return
+
+    def entered(event):
+        if getattr(event, "attr", None) in NEW_FIGURE_ATTRS and present():
+            present_document(doc, True)
+    doc.on_change(entered)

@@ -34,6 +34,8 @@ from flangedyn.params import build as build_run
 from flangedyn.presets import PRESETS
 from flangedyn.springs import FORMULATION_HELP
 
+from .numbers import significant
+
 log = logging.getLogger("flangedyn.app")
 
 try:
@@ -139,6 +141,15 @@ class Rounded(Number):
         super().__set__(obj, clean(val) if type(val) is float else val)
 
 
+class Significant(Number):
+    """A Number stored to 5 significant digits (`numbers.significant`): a fitted
+    coefficient (300467735.0317238 N/m) is kept, shown and put in the URL as what
+    the fit can tell, 300470000; the article's stiffnesses have five digits too."""
+
+    def __set__(self, obj, val):
+        super().__set__(obj, significant(val) if type(val) is float else val)
+
+
 _DEFAULT_COEFFS = {name: cls().coefficients for name, cls in fd.SPRING_MODELS.items()}
 
 
@@ -155,9 +166,9 @@ class FlangeState(param.Parameterized):
                             doc="An article parameter set; sets every control at once.")
     model = param.Selector(default="bilinear", objects=list(fd.SPRING_MODELS),
                            doc="The spring law (from the library's registry).")
-    a = Number(default=_DEFAULT_COEFFS["bilinear"]["a"], doc="Coefficient a [SI].")
-    b = Number(default=_DEFAULT_COEFFS["bilinear"]["b"], doc="Coefficient b [SI].")
-    c = Number(default=_DEFAULT_COEFFS["cubic"]["c"], doc="Coefficient c [N/m] (cubic).")
+    a = Significant(default=_DEFAULT_COEFFS["bilinear"]["a"], doc="Coefficient a [SI].")
+    b = Significant(default=_DEFAULT_COEFFS["bilinear"]["b"], doc="Coefficient b [SI].")
+    c = Significant(default=_DEFAULT_COEFFS["cubic"]["c"], doc="Coefficient c [N/m] (cubic).")
     formulation = param.Selector(default="paper", objects=list(fd.FORMULATIONS))
     # the sliders' values (Rounded: no float noise from a slider's steps)
     m = Rounded(default=1000.0, softbounds=(100.0, 5000.0), doc="Mass [kg].")

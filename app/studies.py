@@ -33,7 +33,7 @@ import param
 
 from flangedyn.params import build
 from flangedyn.simulate import estimate_cost
-from flangedyn.sweep import NUMERIC, Vary, sweep
+from flangedyn.sweep import NUMERIC, UNITS, Vary, sweep
 
 from . import shutdown
 from .bifurcation import (DERIVED, MAX_RETURNS, RETURNS, case, check_sections, expand, relabel,
@@ -277,6 +277,11 @@ class StudiesView(pn.viewable.Viewer):
                        "workers", "metric", "returns")}
         w["returns"].name = "Returns per run (diagram)"
         w["metric"].name = "Show (second curve, map)"
+        # the whole label of a metric in view (the menu is as wide as its longest)
+        w["metric"].min_width, w["metric"].width = 320, 320
+        self._w = w
+        self.study.param.watch(self._name_controls, ["p1", "p2"])
+        self._name_controls()
         w["metric"].options = {how.label: k for k, how in SHOWN.items()}
         self.run_btn = pn.widgets.Button(name="Run study", button_type="primary",
                                          css_classes=["fd-study-run"])
@@ -305,6 +310,18 @@ class StudiesView(pn.viewable.Viewer):
             self.progress, self.info, sizing_mode="stretch_width")
         self._layout = pn.Column(self._controls, self._plots,
                                  css_classes=["fd-studies"], sizing_mode="stretch_width")
+
+    def _name_controls(self, *_):
+        """The controls named as what they are, the range's with the unit of the
+        parameter chosen ("from [m]")."""
+        w = self._w
+        for i, which in ((1, "first"), (2, "second")):
+            p = getattr(self.study, f"p{i}")
+            unit = ("-" if p in DERIVED else UNITS.get(p, "")) if p != NONE else ""
+            w[f"p{i}"].name = f"{which} parameter" + (" (optional)" if i == 2 else "")
+            w[f"start{i}"].name = f"from [{unit}]" if unit else "from"
+            w[f"stop{i}"].name = f"to [{unit}]" if unit else "to"
+            w[f"count{i}"].name = "runs"
 
     # ---- running ---------------------------------------------------------
     def _start(self):
