@@ -33,14 +33,19 @@ log = logging.getLogger("flangedyn.app")
 VERDICT_TEXT = {"holds": "holds", "holds-partly": "holds partly",
                 "does-not-hold": "does not hold", "cannot-tell": "cannot tell"}
 
+#: a row's look: its own stylesheet (a pane's shadow root takes no rule of the
+#: Column around it), three columns as in a table
 CSS = """
-.fd-claim { display: grid; grid-template-columns: 118px 110px 1fr; gap: 4px 12px;
+:host { width: 100%; }
+.fd-claim { display: grid; grid-template-columns: 118px 160px 1fr; gap: 4px 12px;
   padding: 6px 4px; border-bottom: 1px solid #e5e5e5; font-size: 13px; line-height: 1.35; }
 .fd-claim-verdict { color: white; border-radius: 4px; padding: 2px 6px; font-weight: bold;
   text-align: center; align-self: start; font-size: 12px; }
 .fd-claim-figure { font-weight: bold; }
 .fd-claim-why { color: #333; }
-.fd-claim-id { color: #777; font-size: 11px; }
+.fd-claim-says { display: block; margin-bottom: 2px; }
+.fd-claim-why { display: block; }
+:host-context(body.fd-present) .fd-claim { font-size: 18px; }
 @media (max-width: 700px) { .fd-claim { grid-template-columns: 1fr; } }
 """
 
@@ -54,17 +59,42 @@ def claim_html(c: dict) -> str:
     return (f"<div class='fd-claim' data-id='{e(c['id'])}' data-verdict='{e(v)}'>"
             f"<span class='fd-claim-verdict' style='background:{color}'>"
             f"{e(VERDICT_TEXT.get(v, v))}</span>"
-            f"<span class='fd-claim-figure'>{e(c['figure'])}"
-            f"<br><span class='fd-claim-id'>{e(c['id'])}</span></span>"
-            f"<span><span class='fd-claim-says'>{e(c['article_says'])}</span><br>"
+            f"<span class='fd-claim-figure'>{e(c['figure'])}</span>"
+            f"<span><span class='fd-claim-says'>{e(c['article_says'])}</span>"
             f"<span class='fd-claim-why'><i>The equations:</i> {e(c['why'])}</span></span>"
             "</div>")
 
 
+#: a verdict said of one claim and of several
+VERDICT_VERBS = {"holds": ("holds", "hold"), "holds-partly": ("holds partly", "hold partly"),
+                 "does-not-hold": ("does not hold", "do not hold"),
+                 "cannot-tell": ("cannot be judged", "cannot be judged")}
+_WORDS = ("no one two three four five six seven eight nine ten eleven twelve thirteen "
+          "fourteen fifteen sixteen seventeen eighteen nineteen twenty").split()
+_TENS = {20: "twenty", 30: "thirty", 40: "forty", 50: "fifty"}
+
+
+def in_words(n: int) -> str:
+    """A count in words up to 59 ("thirty-one"), in digits beyond."""
+    if n <= 20:
+        return _WORDS[n]
+    if n < 60:
+        t, u = divmod(n, 10)
+        return _TENS[10 * t] + (f"-{_WORDS[u]}" if u else "")
+    return str(n)
+
+
 def summary_text(claims: list[dict]) -> str:
+    """"Of the 31 claims, eight hold, one does not hold." — counts in words, each
+    verb agreeing with its count."""
     n = Counter(c["verdict"] for c in claims)
-    parts = [f"{n[v]} {VERDICT_TEXT[v]}" for v in reproduce.VERDICTS if n[v]]
-    return f"{len(claims)} claims: " + ", ".join(parts) + "."
+    parts = [f"{in_words(n[v])} {VERDICT_VERBS[v][n[v] != 1]}"
+             for v in reproduce.VERDICTS if n[v]]
+    if len(parts) > 1:
+        parts[-1] = "and " + parts[-1]
+    total = len(claims)
+    head = "Of the one claim" if total == 1 else f"Of the {in_words(total)} claims"
+    return f"{head}, " + ", ".join(parts) + "."
 
 
 class ArticleView(pn.viewable.Viewer):
@@ -80,14 +110,14 @@ class ArticleView(pn.viewable.Viewer):
         self.progress = pn.indicators.Progress(value=-1, active=True, css_classes=["fd-article-progress"],
                                                sizing_mode="stretch_width", height=12)
         self.status = pn.pane.Markdown("", css_classes=["fd-article-status"])
-        self.rows = pn.Column(sizing_mode="stretch_width", css_classes=["fd-claims"],
-                              stylesheets=[CSS])
+        self.rows = pn.Column(sizing_mode="stretch_width", css_classes=["fd-claims"])
         self._layout = pn.Column(
             pn.pane.Markdown(
                 "Every claim the article makes about the motion (sections 5–8), judged by "
-                "the equations on the article's own parameter sets: `flangedyn reproduce`'s "
-                "checks, recomputed on this server (the same list as its report). A row's "
-                "button loads that figure's case into the Response tab."),
+                "the equations on the article's own parameter sets, recomputed on this "
+                "server (the same list as the project's reproduction report). A row's "
+                "button loads that figure's case into the Response tab.",
+                stylesheets=[":host-context(body.fd-present) p { font-size: 18px; }"]),
             self.progress, self.status, self.rows,
             css_classes=["fd-article"], sizing_mode="stretch_width")
         self._start()
@@ -99,11 +129,11 @@ class ArticleView(pn.viewable.Viewer):
         n = len(reproduce.CLAIMS)
         t0 = time.monotonic()
         done = threading.Event()
-        self.status.object = f"computing the article's {n} claims (once per server)…"
+        self.status.object = f"computing the article's {in_words(n)} claims (once per server)…"
 
         def tick():
             if not done.is_set():
-                self.status.object = (f"computing the article's {n} claims (once per server, "
+                self.status.object = (f"computing the article's {in_words(n)} claims (once per server, "
                                       f"about 10 s)… {time.monotonic() - t0:.0f} s")
         cb = None
         if self._doc is not None and self._doc.session_context is not None:
@@ -146,7 +176,7 @@ class ArticleView(pn.viewable.Viewer):
                                     else None)
             btn.on_click(lambda e, p=preset: self.load(p))
             rows.append(pn.Row(pn.pane.HTML(claim_html(c), sizing_mode="stretch_width",
-                                            margin=0), btn, sizing_mode="stretch_width",
+                                            margin=0, stylesheets=[CSS]), btn, sizing_mode="stretch_width",
                                css_classes=["fd-claim-row"]))
         self.rows.objects = rows
         self.status.object = summary_text(claims)

@@ -23,7 +23,7 @@ from flangedyn_app.compare import CompareView
 from flangedyn_app.dynamics_view import DynamicsView
 from flangedyn_app.energy import EnergyView
 from flangedyn_app.flange_view import FlangeView
-from flangedyn_app.intro import Intro, model_notes
+from flangedyn_app.intro import CODE_CSS, Intro, model_notes
 from flangedyn_app.mechanism import MechanismView
 from flangedyn_app.paint import BokehPaint  # noqa: F401  (its script, on every page)
 from flangedyn_app.numbers import INPUT_FORMAT, eng
@@ -154,7 +154,7 @@ class FlangeApp(pn.viewable.Viewer):
         self.intro = Intro()
         self.w_intro = pn.widgets.Button(name="Introduction", css_classes=["fd-intro-show"],
                                          button_type="light", margin=(0, 10), width=120,
-                                         sizing_mode="fixed")
+                                         height=32, sizing_mode="fixed")
         self.w_intro.on_click(lambda e: self._show_intro())
         # a click in the u–θ plane starts the motion there: the browser tells the
         # player to play the new run from its start, the server sets (u0, θ0)
@@ -431,7 +431,8 @@ class FlangeApp(pn.viewable.Viewer):
     # ---- layout ---------------------------------------------------------------
     def __panel__(self):
         summ = self.summary
-        about = pn.Row(pn.pane.Markdown(MODEL_TEXT, sizing_mode="stretch_width"),
+        about = pn.Row(pn.pane.Markdown(MODEL_TEXT, sizing_mode="stretch_width",
+                                        stylesheets=[CODE_CSS]),
                        pn.pane.SVG(str(STATIC / "schematic.svg"), width=380,
                                    css_classes=["fd-schematic"]),
                        sizing_mode="stretch_width")
@@ -477,7 +478,10 @@ class FlangeApp(pn.viewable.Viewer):
                        ("Notes", holders[6]), dynamic=True,
                        css_classes=["fd-tabs"], sizing_mode="stretch_width",
                        # on a phone the tab names wrap instead of running off the screen
-                       stylesheets=[".bk-headers-wrapper { flex-wrap: wrap; }"])
+                       stylesheets=[".bk-headers-wrapper { flex-wrap: wrap; }",
+                                    # readable from the back of the room
+                                    ":host-context(body.fd-present) .bk-tab "
+                                    "{ font-size: 20px; padding: 6px 16px; }"])
         self._tabs = tabs
 
         def opened(event):
@@ -516,7 +520,8 @@ class FlangeApp(pn.viewable.Viewer):
             # session slow to build
             sidebar=[pn.Column(*self.sidebar, sizing_mode="stretch_width")],
             main=[self], sidebar_width=380,
-            header=[pn.Row(self.page_mode, self.w_intro, margin=0, sizing_mode="fixed")],
+            header=[pn.Row(self.page_mode, self.w_intro, margin=0, width=340, height=36,
+                           sizing_mode="fixed")],
             header_background="#0b3d5c",
             # a phone lays the page out at its own width (no zoomed-out desktop page)
             meta_viewport="width=device-width, initial-scale=1",

@@ -65,8 +65,8 @@ def _zones():
             f"<div style='font-size:12px;line-height:1.2'><b>zone {ZONE_NAMES[z]}</b>"
             f"<br>{caption}</div></div>",
             width=146, margin=(2, 2), css_classes=[f"fd-zone-card-{ZONE_NAMES[z]}"]))
-    return pn.FlexBox(*cards, flex_wrap="wrap", css_classes=["fd-zone-pictures"], width=300,
-                      sizing_mode="fixed")
+    return pn.FlexBox(*cards, flex_wrap="wrap", css_classes=["fd-zone-pictures"], max_width=300,
+                      sizing_mode="stretch_width")
 
 
 def intro_content():
@@ -81,7 +81,7 @@ def intro_content():
     # inline (not an <img>): its labels are text a reader can select and a test can measure
     schematic = pn.pane.SVG(str(STATIC / "schematic.svg"), width=300, encode=False,
                             css_classes=["fd-schematic"], margin=(2, 0))
-    pictures = pn.Column(schematic, _zones(), width=304, sizing_mode="fixed",
+    pictures = pn.Column(schematic, _zones(), width=304,
                          styles={"flex": "0 0 auto"})
     return pn.FlexBox(pictures, text, flex_wrap="wrap", sizing_mode="stretch_width")
 
@@ -149,12 +149,18 @@ export function render({model, view}) {
         self.dismissed = False
 
 
+#: code blocks as written: Panel's markdown stylesheet joins a <pre>'s lines
+#: (white-space: nowrap); a wide one scrolls inside the page, not the page itself
+CODE_CSS = ("pre { white-space: pre; overflow-x: auto; max-width: 100%; } "
+            ":host-context(body.fd-present) { font-size: 18px; }")
+
+
 def model_notes():
     """docs/model.md, rendered (the page's Notes tab): the model written out."""
     text = MODEL_MD.read_text(encoding="utf-8")
     return pn.Column(
-        pn.pane.Markdown("*This is docs/model.md from the repository, rendered.*",
+        pn.pane.Markdown("*The model notes (docs/model.md in the repository), rendered.*",
                          sizing_mode="stretch_width"),
         pn.pane.Markdown(text, sizing_mode="stretch_width", css_classes=["fd-model-notes"],
-                         styles={"max-width": "60em"}),
+                         styles={"max-width": "60em"}, stylesheets=[CODE_CSS]),
         sizing_mode="stretch_width")

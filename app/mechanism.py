@@ -251,7 +251,7 @@ class MechanismView(pn.viewable.Viewer):
         # one slim row under the picture: the factor (the title states it too) and
         # what the colours mean
         self.w_factor = pn.widgets.Select.from_param(
-            self.param.exaggeration, name="", width=90, sizing_mode="fixed",
+            self.param.exaggeration, name="", width=90, height=32, sizing_mode="fixed",
             css_classes=["fd-exaggeration"], margin=(0, 4))
         self.note = LiveHTML("", css_classes=["fd-mechanism-note"],
                                  sizing_mode="stretch_width", margin=(0, 4))
@@ -265,7 +265,7 @@ class MechanismView(pn.viewable.Viewer):
             self.heading,
             pn.pane.Bokeh(p, sizing_mode="stretch_width"),
             pn.Row(pn.pane.HTML("<span style='font-size:13px;white-space:nowrap'>u, θ drawn ×"
-                                "</span>", margin=(6, 0, 0, 10), sizing_mode="fixed", width=90),
+                                "</span>", margin=(6, 0, 0, 10), sizing_mode="fixed", width=90, height=22),
                    self.w_factor, self.note, sizing_mode="stretch_width"),
             css_classes=["fd-mechanism"], name="fd-mechanism", sizing_mode="stretch_width")
         self.param.watch(lambda e: self._set_info(), "exaggeration")

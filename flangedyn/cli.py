@@ -611,6 +611,12 @@ def make_parser() -> argparse.ArgumentParser:
     pre = sub.add_parser("presets", help="list the article's parameter sets")
     pre.add_argument("--json", action="store_true")
     pre.set_defaults(func=_cmd_presets)
+    from . import animate
+    an = sub.add_parser("animate", conflict_handler="resolve",
+                        help="the mechanism and the u–θ trajectory as a GIF or MP4")
+    add_model_arguments(an)
+    animate.add_arguments(an)
+    an.set_defaults(func=lambda a: animate.run(a, resolve_parameters(a)))
     from . import reproduce
     rep = sub.add_parser("reproduce", help="recompute the article's figures and claims, "
                          "judged by the equations; a self-contained HTML report")

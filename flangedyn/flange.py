@@ -52,7 +52,7 @@ PARAMETERS = {
 #: reaches round-off) to 100 MN, beyond any bolt's strength (an M100 bolt holds
 #: ~5 MN); the worked example's preload is 30 kN.
 LOAD_RANGE = (1e-3, 1e8, "N")
-RECONSTRUCTION_NOTE = ("Reconstructed static model (docs/model.md §7): the article's "
+RECONSTRUCTION_NOTE = ("Reconstructed static model (the model notes, §7): the article's "
                        "Eqs. 1–9 are garbled and its Table 1 is lost; the defaults are "
                        "illustrative assumptions, not the article's values.")
 

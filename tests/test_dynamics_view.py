@@ -161,7 +161,7 @@ def test_the_article_view_shows_the_librarys_claims_and_loads_a_preset(monkeypat
     assert view.claims == fake and len(view.rows.objects) == 2
     html = view.rows.objects[0].objects[0].object
     assert "x&lt;1&gt;" in html and "a &amp; b" in html and "holds partly" in html
-    assert "2 claims: 1 holds partly, 1 does not hold." == view.status.object
+    assert "Of the two claims, one holds partly, and one does not hold." == view.status.object
     view.rows.objects[0].objects[1].clicks += 1
     assert st.preset == "fig17" and st.model == "quadratic" and shown == [True]
 
