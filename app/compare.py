@@ -55,8 +55,8 @@ table.fd-compare-table { border-collapse: collapse; font-size: 14px; }
 :host-context(body.fd-present) table.fd-compare-table,
 :host-context(body.fd-present) .fd-compare-reference { font-size: 20px; }
 """
-#: the figures' heights: at 1600×1000 three time plots and the table fit with room
-PLOT_HEIGHT = 240
+#: the figures' heights: frames of about 200 px, readable from the back of a room
+PLOT_HEIGHT = 270
 
 
 def law_label(model: str, formulation: str) -> str:

@@ -22,6 +22,7 @@ from flangedyn_app.article_view import ArticleView
 from flangedyn_app.compare import CompareView
 from flangedyn_app.dynamics_view import DynamicsView
 from flangedyn_app.energy import EnergyView
+from flangedyn_app.film import FilmDownload
 from flangedyn_app.flange_view import FlangeView
 from flangedyn_app.intro import CODE_CSS, Intro, model_notes
 from flangedyn_app.mechanism import MechanismView
@@ -150,7 +151,7 @@ class FlangeApp(pn.viewable.Viewer):
         self.player = Player()
         self.page_mode = PageMode()
         self.page_mode.param.watch(self._present, "present")
-        keep_presented(self._doc, lambda: self.page_mode.present)
+        keep_presented(self._doc, self.page_mode)
         self.intro = Intro()
         self.w_intro = pn.widgets.Button(name="Introduction", css_classes=["fd-intro-show"],
                                          button_type="light", margin=(0, 10), width=120,
@@ -247,7 +248,8 @@ class FlangeApp(pn.viewable.Viewer):
                                       stylesheets=[BADGE_CSS])
         self.sidebar = [self.w_preset, self.w_model, *self.w_coeffs.values(),
                         self.w_formulation, self.formulation_help, *rows, self.w_uncouple,
-                        self.coupling, self.init_card, self.dl_csv, self.dl_json]
+                        self.coupling, self.init_card, self.dl_csv, self.dl_json,
+                        FilmDownload(state=st)]
         typed = (*self.w_coeffs.values(), *(w for pair in self.w_sliders.values() for w in pair),
                  *init, self.w_dd1, self.w_damping, self.w_t_end, self.w_n)
         for w in typed:
@@ -489,6 +491,8 @@ class FlangeApp(pn.viewable.Viewer):
             if i in builders and i not in built:
                 built[i] = builders[i]()
                 holders[i].objects = [built[i]]
+            if self.page_mode.present:  # the tab's figures in the projector's type
+                present_document(self._doc, True)
             for k in (2, 4):  # Compare and Dynamics compute only while shown
                 if k in built:
                     built[k].active = i == k

@@ -42,7 +42,7 @@ from flangedyn.limits import PAGE_MEMORY, check_budget
 from flangedyn.simulate import estimate_cost
 from flangedyn.system import State
 
-from .plotting import FIRST, MM, SECOND, THIRD, ZONE_COLORS, ticks
+from .plotting import FIRST, MM, SECOND, THIRD, ZONE_COLORS, presented, set_fonts, ticks
 from .state import SOLVE_POOL, FlangeState
 from .work import later
 
@@ -130,6 +130,7 @@ def _house(name, xscale=1.0, yscale=1.0):
         fig.toolbar.logo = None
         for leg in fig.legend:  # no "Element" heading over a selection's layers
             leg.title = None
+        set_fonts(fig, presented(pn.state.curdoc))  # a projector's type if presenting
         for axes, scale in ((fig.xaxis, xscale), (fig.yaxis, yscale)):
             for ax in axes:
                 if getattr(ax.formatter, "args", {}).get("scale") != scale:

@@ -21,7 +21,8 @@ from flangedyn.fit import fit_spring, parse_curve_csv
 from flangedyn.flange import PARAMETERS, RECONSTRUCTION_NOTE, Flange
 from flangedyn.measured import csv_text
 
-from .plotting import MODEL_COLORS, SECOND, following, legend, make_figure
+from .numbers import MM
+from .plotting import MODEL_COLORS, SECOND, following, legend, make_figure, set_ticks
 from .state import CUSTOM, FlangeState
 from .upload import Upload
 from .work import beside_the_loop
@@ -85,7 +86,8 @@ class FlangeView(pn.viewable.Viewer):
         #: "curve" and each law -> its legend entry (a fit's label carries its R²)
         self.legend_items = dict(zip(["curve", *SPRING_MODELS], leg.items))
         self.x_follow, self.y_follow = following(p)
-        p.xaxis.axis_label = "displacement δ [m]"
+        p.xaxis.axis_label = "displacement δ [mm]"
+        set_ticks(p, MM, 1.0)  # in mm, as on every tab (the data stay SI)
         p.yaxis.axis_label = "load F [N]"
         self.fig = p
         self._layout = pn.Row(

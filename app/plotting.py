@@ -7,6 +7,8 @@ ranges' ends), so the user's zoom and the legend's state survive each update.
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 from bokeh.core.properties import value
 from bokeh.models import (ColumnDataSource, CustomJSHover, CustomJSTickFormatter, GlyphRenderer,
@@ -254,22 +256,28 @@ def present_document(doc, on: bool) -> None:
     from bokeh.models import Plot
     if doc is None:
         return
-    for p in doc.select({"type": Plot}):
-        set_fonts(p, on)
+    # walked from the roots, not the document's index: Panel freezes that index
+    # while it builds, so a tab's new figures are not in it yet
+    for root in list(doc.roots):
+        for p in root.select({"type": Plot}):
+            set_fonts(p, on)
 
 
-#: a change of these properties may bring new figures into a page (a tab opened, a
-#: study's plot drawn anew): presentation mode's fonts are given to them then
-NEW_FIGURE_ATTRS = frozenset({"children", "tabs", "child", "objects"})
+#: document -> whether its page is in presentation mode (`keep_presented`)
+_PRESENTED: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
-def keep_presented(doc, present) -> None:
-    """While ``present()`` is true, every figure that enters ``doc`` gets presentation
-    mode's fonts (`present_document`), whatever view made it."""
-    if doc is None:
-        return
+def keep_presented(doc, mode) -> None:
+    """Say that ``doc``'s page is in presentation mode while ``mode.present`` is
+    true: figures drawn anew later (a study's, the Dynamics tab's HoloViews plots)
+    take its fonts from `presented` in their hook. (``mode`` is held weakly: the
+    page's objects hold its document, which must be free to go with the session.)"""
+    if doc is not None:
+        _PRESENTED[doc] = weakref.ref(mode)
 
-    def entered(event):
-        if getattr(event, "attr", None) in NEW_FIGURE_ATTRS and present():
-            present_document(doc, True)
-    doc.on_change(entered)
+
+def presented(doc) -> bool:
+    """Whether ``doc``'s page is in presentation mode (False if nobody said)."""
+    ref = _PRESENTED.get(doc) if doc is not None else None
+    mode = ref() if ref is not None else None
+    return bool(mode is not None and mode.present)

@@ -22,6 +22,10 @@ from flangedyn.limits import MAX_BYTES, MAX_ROWS
 
 log = logging.getLogger("flangedyn.app")
 CHUNK_BYTES = 1_000_000
+#: FilePond's drop label is one line (nowrap) that ran out of a narrow box
+UPLOAD_CSS = (".filepond--drop-label, .filepond--drop-label label { white-space: normal; "
+              "overflow-wrap: anywhere; max-width: 100%; text-align: center; } "
+              ".filepond--root { max-width: 100%; }")
 
 
 class Upload(pn.widgets.FileDropper):
@@ -39,6 +43,9 @@ class Upload(pn.widgets.FileDropper):
         params.setdefault("multiple", False)
         params.setdefault("layout", "compact")
         params.setdefault("previews", [])
+        # its words inside its box on a phone: the label wraps, the box keeps a width
+        params.setdefault("min_width", 240)
+        params.setdefault("stylesheets", [UPLOAD_CSS])
         super().__init__(**params)
         self._received = {}  # name -> bytes received so far
         self._lines = {}     # name -> line ends received so far

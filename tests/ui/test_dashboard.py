@@ -412,8 +412,9 @@ def test_flange_view_upload_fit_and_simulate(page, server, tmp_path, console_err
     expect(page.locator(".fd-model select")).to_have_value("bilinear")
     a = float(page.locator(".fd-a input").input_value())
     b = float(page.locator(".fd-b input").input_value())
-    assert a == pytest.approx(expected["a"], rel=1e-5)
-    assert b == pytest.approx(expected["b"], rel=1e-5)
+    # kept to what the fit can tell: five significant digits (no float noise)
+    from flangedyn_app.numbers import significant
+    assert a == significant(expected["a"]) and b == significant(expected["b"])
     expect(page.locator(".fd-formulation-help")).to_contain_text(
         "the fitted load curve F(δ) itself")
     expect(page.locator(".fd-summary .fd-status")).to_have_text("ok")
