@@ -143,6 +143,8 @@ class CompareView(pn.viewable.Viewer):
             value=default_laws(self.state.model, self.state.formulation),
             button_type="primary", button_style="outline", css_classes=["fd-compare-laws"],
             sizing_mode="stretch_width", stylesheets=[
+                # six laws wrap onto two rows on a phone rather than widen the page
+                ".bk-btn-group { flex-wrap: wrap; } .bk-btn { flex: 1 0 auto; }",
                 ":host-context(body.fd-present) .bk-btn { font-size: 18px; }"])
         self.w_laws.param.watch(self._show_laws, "value")
         self.reference = pn.pane.HTML("", css_classes=["fd-compare-reference-pane"],

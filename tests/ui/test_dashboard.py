@@ -410,8 +410,8 @@ def test_flange_view_upload_fit_and_simulate(page, server, tmp_path, console_err
     # 2-core machine that took over 15 s once)
     wait_generation_above(page, g, timeout=40000)
     expect(page.locator(".fd-model select")).to_have_value("bilinear")
-    a = float(page.locator(".fd-a input").input_value())
-    b = float(page.locator(".fd-b input").input_value())
+    a = float(page.locator(".fd-a input").input_value().replace(",", ""))  # 19,045,000
+    b = float(page.locator(".fd-b input").input_value().replace(",", ""))
     # kept to what the fit can tell: five significant digits (no float noise)
     from flangedyn_app.numbers import significant
     assert a == significant(expected["a"]) and b == significant(expected["b"])
