@@ -20,6 +20,7 @@ from flangedyn.analysis import zone_modes
 from flangedyn.system import ZONE_NAMES, ZONE_SPRINGS
 
 from .measured import MeasuredOverlay
+from .numbers import eng, fixed, frequency
 from .panes import LiveHTML
 from .plotting import (FIRST, MM, MRAD, SECOND, SWITCH_T_FORMAT, T_FORMAT, THIRD,
                        ZONE_COLORS, FollowRange, cursor_dot, cursor_span, following, lean, legend,
@@ -337,6 +338,11 @@ def _fmt(x, unit="", digits=4):
     return f"{x:.{digits}g}{(' ' + unit) if unit else ''}"
 
 
+def _hz(f) -> str:
+    """A frequency with two decimals, as in the mode table ("—" when there is none)."""
+    return "—" if f is None or not math.isfinite(f) else frequency(f)
+
+
 def _predictability(info: dict) -> str:
     """The summary's predictability line, when the library reports a horizon (absent
     or None: not computed, or never lost within the run)."""
@@ -388,11 +394,13 @@ class SummaryView(pn.viewable.Viewer):
         rows = []
         modes = zone_modes(s)
         for z, mo in modes.items():
-            shapes = "; ".join(f"(u, Lθ) = ({mo.shapes[0, j]:+.3f}, {s.L * mo.shapes[1, j]:+.3f})"
-                               for j in range(2))
+            # fixed decimals, never "−0.000" (app/numbers.py)
+            shapes = "; ".join(f"(u, Lθ) = ({fixed(mo.shapes[0, j])}, "
+                               f"{fixed(s.L * mo.shapes[1, j])})" for j in range(2))
             rows.append(f"<tr><td style='color:{ZONE_COLORS[z]};font-weight:bold'>{ZONE_NAMES[z]}"
-                        f"</td><td>{mo.k1:.4g}</td><td>{mo.k2:.4g}</td>"
-                        f"<td>{mo.frequencies_hz[0]:.4g}</td><td>{mo.frequencies_hz[1]:.4g}</td>"
+                        f"</td><td>{eng(mo.k1, 'N/m')}</td><td>{eng(mo.k2, 'N/m')}</td>"
+                        f"<td>{fixed(mo.frequencies_hz[0], 2)}</td>"
+                        f"<td>{fixed(mo.frequencies_hz[1], 2)}</td>"
                         f"<td>{shapes}</td></tr>")
         lin = " (linearised at δ = 0)" if any(m.linearised for m in modes.values()) else ""
         mx = info["max_abs"]
@@ -420,14 +428,14 @@ class SummaryView(pn.viewable.Viewer):
 <b>mL²/J</b> = {info['coupling_mL2_over_J']:.4g}: {coupled}<br></span>
 <b>Zones visited:</b> <span class="fd-zones">{' → '.join(info['zones_visited'])}</span>;
  {len(sw)} switches<span class="fd-details">{': ' + sw_text if sw else ''}</span><br>
-<b>Dominant frequency:</b> axial u {_fmt(fd_['u'], 'Hz')} <span class="fd-details">{html.escape(notes['u'])}</span>,
- transverse θ {_fmt(fd_['theta'], 'Hz')} <span class="fd-details">{html.escape(notes['theta'])}</span><br>
+<b>Dominant frequency:</b> axial u {_hz(fd_['u'])} <span class="fd-details">{html.escape(notes['u'])}</span>,
+ transverse θ {_hz(fd_['theta'])} <span class="fd-details">{html.escape(notes['theta'])}</span><br>
 <b>Max amplitudes:</b> |u| {_fmt(mm(mx['u']), 'mm')}, |θ| {_fmt(mm(mx['theta']), 'mrad')},
  |δ1| {_fmt(mm(mx['delta1']), 'mm')}, |δ2| {_fmt(mm(mx['delta2']), 'mm')}<span class="fd-details">{predictable}</span></p>
 </div>"""
         self.modes.object = f"""
 <table class="fd-modes" style="border-collapse:collapse;font-size:14px" border="1" cellpadding="4">
-<tr><th>zone</th><th>k1 [N/m]</th><th>k2 [N/m]</th><th>f1 [Hz]</th><th>f2 [Hz]</th>
+<tr><th>zone</th><th>k1</th><th>k2</th><th>f1 [Hz]</th><th>f2 [Hz]</th>
 <th>mode shapes{lin}</th></tr>
 {''.join(rows)}
 </table>"""
