@@ -305,10 +305,10 @@ class StudiesView(pn.viewable.Viewer):
             pn.pane.Markdown("**Vary** (values from start to stop inclusive)"),
             pn.Row(w["p1"], w["start1"], w["stop1"], w["count1"]),
             pn.Row(w["p2"], w["start2"], w["stop2"], w["count2"]),
-            # wraps rather than cut the last button off (the metric menu is wide)
-            pn.FlexBox(w["workers"], w["metric"], w["returns"], self.run_btn, self.cancel_btn,
-                       self.download, flex_wrap="wrap", align_items="end",
-                       sizing_mode="stretch_width"),
+            # the buttons on a row of their own: the metric menu's whole label in
+            # view cut the last button off when they shared one
+            pn.Row(w["workers"], w["metric"], w["returns"]),
+            pn.Row(self.run_btn, self.cancel_btn, self.download),
             self.progress, self.info, sizing_mode="stretch_width")
         self._layout = pn.Column(self._controls, self._plots,
                                  css_classes=["fd-studies"], sizing_mode="stretch_width")
