@@ -116,10 +116,17 @@ def test_simulating_a_fit_simulates_the_fitted_load_curve():
     fit = view.fits["cubic"]
     system = st.result.system
     assert st.formulation == system.formulation == "load-curve"
-    assert st.model == "cubic" and st.coefficients() == fit.coefficients
-    # the simulated spring force is the fitted curve itself
+    # kept to what the fit can tell (five significant digits: no float noise)
+    from flangedyn import make_spring
+    from flangedyn_app.numbers import significant
+    told = {k: significant(v) for k, v in fit.coefficients.items()}
+    assert st.model == "cubic" and st.coefficients() == told
+    # the simulated spring force is the fitted curve itself, to those digits
     d = np.linspace(-2e-5, 2e-5, 41)
-    np.testing.assert_allclose(system.force(d), fit.predict(d), rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(system.force(d), make_spring("cubic", **told).load(d),
+                               rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(system.force(d), fit.predict(d), rtol=1e-3,
+                               atol=1e-3 * np.abs(fit.predict(d)).max())
     assert "load-curve" in view.use_note.object and "simulating the cubic fit" in \
         view.use_note.object.lower()
 
