@@ -108,10 +108,11 @@ def animate(result: Result, path, *, t_start: float = 0.0, t_end: float | None =
     played ``slow`` times slower than real time, to ``path``: ``.gif`` (Pillow) or
     ``.mp4`` (ffmpeg, ValueError if it is not installed). The frame count is checked
     first (`frame_count`). Returns the path written."""
-    import matplotlib
-    matplotlib.use("Agg", force=False)
-    from matplotlib import animation
-    from matplotlib.figure import Figure
+    try:
+        from matplotlib import animation
+        from matplotlib.figure import Figure
+    except ImportError:
+        raise ValueError("a film needs matplotlib: pip install 'flangedyn[report]'") from None
 
     path = pathlib.Path(path)
     kind = path.suffix.lower()
@@ -191,7 +192,8 @@ def add_arguments(p) -> None:
 
 def run(args, params: dict) -> int:
     """``flangedyn animate``: simulate the case of ``params`` (the command line's
-    resolved parameters), check the film's size first, write it."""
+    resolved parameters), check the film's size first, write it (needs matplotlib,
+    the report extra)."""
     from .params import build
     from .simulate import simulate
     n = frame_count(args.t_start, args.t_end, args.slow, args.fps)  # before any work
