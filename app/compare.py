@@ -1,5 +1,8 @@
 """The "Compare" view: every spring law and both formulations on the current m, J,
-L and impact, overlaid, with the difference from the linear case.
+L and impact, with the difference from the linear case. The laws overlaid are
+chosen (the linear reference and the current law first: two or three curves read
+from the back of a room, six do not); the table lists them all, in mm and mrad,
+and the linear reference's stiffness is stated with how it was chosen.
 
 The current model keeps the coefficients set in the sidebar; the other laws use
 the article's values. Recomputed when the tab is shown and, while it is shown,

@@ -8,7 +8,6 @@ browser recording). The span is checked before any frame is drawn: at most
 from __future__ import annotations
 
 import io
-import logging
 import pathlib
 import tempfile
 
@@ -18,8 +17,6 @@ import param
 from flangedyn.animate import FPS, frame_count
 
 from .state import FlangeState
-
-log = logging.getLogger("flangedyn.app")
 
 #: a page's film: 0.6 s of motion at 1/50 speed, 10 fps (about 15 s of drawing)
 MAX_FRAMES = 301
