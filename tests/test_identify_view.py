@@ -48,7 +48,9 @@ def test_identify_shows_intervals_overlays_and_loads_the_sidebar(page):
     assert panel.load.visible
     panel.load_into_state()
     assert state.preset == "custom" and state.model == "bilinear"
-    assert state.a == pytest.approx(res.estimates["a"])
+    # the sidebar keeps a stiffness to 5 significant digits (no float noise in the URL)
+    assert state.a == pytest.approx(res.estimates["a"], rel=5e-5) and state.a == float(
+        f"{res.estimates['a']:.5g}")
     assert state.damping == pytest.approx(res.estimates["damping"])
     assert state.theta_dot0 == pytest.approx(res.estimates["theta_dot0"])
 

@@ -40,8 +40,8 @@ LAYERS: list[tuple[str, tuple[str, ...]]] = [
                   "flangedyn.identify", "flangedyn.identify_report",
                   "flangedyn.identify_start", "flangedyn.executor",
                   "flangedyn.bifurcation")),
-    # the article's claims judged, its figures, the report
-    ("report", ("flangedyn.report.*", "flangedyn.reproduce")),
+    # the article's claims judged, its figures, the report; a run drawn as a film
+    ("report", ("flangedyn.report.*", "flangedyn.reproduce", "flangedyn.animate")),
     # the public API's re-exports and the command line
     ("interface", ("flangedyn", "flangedyn.cli", "flangedyn.identify_cli", "flangedyn.outfiles",
                    "flangedyn.__main__")),
