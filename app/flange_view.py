@@ -21,7 +21,7 @@ from flangedyn.fit import fit_spring, parse_curve_csv
 from flangedyn.flange import PARAMETERS, RECONSTRUCTION_NOTE, Flange
 from flangedyn.measured import csv_text
 
-from .numbers import MM
+from .numbers import INPUT_FORMAT, MM
 from .plotting import MODEL_COLORS, SECOND, following, legend, make_figure, set_ticks
 from .state import CUSTOM, FlangeState
 from .upload import Upload
@@ -52,7 +52,7 @@ class FlangeView(pn.viewable.Viewer):
         self.inputs = {}
         for k, (unit, meaning) in PARAMETERS.items():
             w = pn.widgets.FloatInput(name=f"{k} — {meaning} [{unit}]", value=getattr(d, k),
-                                      format="0.[0000]e+0", css_classes=[f"fd-flange-{k}"],
+                                      format=INPUT_FORMAT, css_classes=[f"fd-flange-{k}"],
                                       sizing_mode="stretch_width", start=None, end=None)
             w.param.watch(self._recompute, "value")
             self.inputs[k] = w
@@ -73,7 +73,8 @@ class FlangeView(pn.viewable.Viewer):
         self.use_btn.on_click(lambda e: self.use_fit())
         self.use_note = pn.pane.HTML(USE_NOTE, css_classes=["fd-flange-use-note"],
                                      sizing_mode="stretch_width")
-        self.info = pn.pane.HTML("", css_classes=["fd-flange-info"], sizing_mode="stretch_width")
+        self.info = pn.pane.HTML("", css_classes=["fd-flange-info"], sizing_mode="stretch_width",
+                                 styles={"overflow-x": "auto"})  # the fit table, on a phone
         self.curve_src = ColumnDataSource(name="fd-src-flange", data=dict(x=[], y=[]))
         self.fit_src = ColumnDataSource(name="fd-src-flange-fits",
                                         data={"x": [], **{m: [] for m in SPRING_MODELS}})
@@ -90,17 +91,20 @@ class FlangeView(pn.viewable.Viewer):
         set_ticks(p, MM, 1.0)  # in mm, as on every tab (the data stay SI)
         p.yaxis.axis_label = "load F [N]"
         self.fig = p
-        self._layout = pn.Row(
+        # the inputs beside the curve on a desk, above it on a phone (a Row would
+        # make a 390 px page 816 px wide)
+        self._layout = pn.FlexBox(
             pn.Column(pn.pane.Alert(RECONSTRUCTION_NOTE, alert_type="warning"),
                       *self.inputs.values(), self.w_fmax, width=360),
             pn.Column(
                 pn.pane.Markdown("**Or upload a measured curve**: a CSV with the header "
                                  "`displacement_m,load_N` (SI units, ≤ 100 000 rows)."),
-                pn.Row(self.upload, self.reset_btn),
+                pn.FlexBox(self.upload, self.reset_btn, flex_wrap="wrap"),
                 pn.pane.Bokeh(p, sizing_mode="stretch_width"), self.info,
                 pn.Row(self.w_use_model, self.use_btn, self.use_note),
-                sizing_mode="stretch_width"),
-            css_classes=["fd-flange"], sizing_mode="stretch_width")
+                sizing_mode="stretch_width", min_width=320,
+                styles={"flex": "1 1 480px"}),
+            flex_wrap="wrap", css_classes=["fd-flange"], sizing_mode="stretch_width")
         self._recompute()
 
     # ---- data ---------------------------------------------------------------
@@ -187,7 +191,7 @@ class FlangeView(pn.viewable.Viewer):
             coeffs = ", ".join(f"{k} = {v:.4g}" for k, v in fit.coefficients.items())
             warn = "<br>".join(html.escape(w) for w in fit.warnings) or "—"
             rows.append(f"<tr class='fd-fit-{m}'><td>{m}</td><td>{coeffs}</td>"
-                        f"<td>{fit.r2:.5f}</td><td>{fit.max_residual_N:.4g}</td><td>{warn}</td></tr>")
+                        f"<td>{fit.r2:.4f}</td><td>{fit.max_residual_N:.4g}</td><td>{warn}</td></tr>")
         self.fit_src.data = fits_data
         self.x_follow.follow(d)
         self.y_follow.follow(f, *(fits_data[m] for m in self.fits))

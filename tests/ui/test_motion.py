@@ -264,6 +264,10 @@ def test_phone_layout_has_no_horizontal_overflow(page, server):
     frames = settled(page, lambda: page.evaluate(js), "the Compare figures", timeout=30)
     assert frames is not None and min(frames) >= 250, frames
     assert page_width(page) <= 390
+    # nor the Flange tab: its inputs above its curve, its fit table scrolled in its box
+    open_tab(page, "Flange")
+    expect(page.locator(".fd-flange-info")).to_contain_text("static model", timeout=30000)
+    assert settled(page, lambda: page_width(page), "the Flange tab's width") <= 390
 
 
 def test_no_request_leaves_the_server(page, server):
