@@ -551,7 +551,7 @@ def make_parser() -> argparse.ArgumentParser:
     fit.add_argument("--model", choices=list(SPRING_MODELS), required=True)
     fit.add_argument("--json", action="store_true", help="print one JSON object")
     fit.set_defaults(func=_cmd_fit)
-    from .identify_cli import add_identify_parser  # issue 26: its own module
+    from .identify_cli import add_identify_parser  # its own module (its options, its checks)
     add_identify_parser(sub)
     from .flange import PARAMETERS, Flange
     fl = sub.add_parser("flange", help="the (reconstructed) static flange model's "

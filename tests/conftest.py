@@ -12,12 +12,13 @@ sys.path.insert(0, os.path.dirname(__file__))
 #: first files: the image is built in the background from the start of
 #: scripts/test.sh, and a fresh machine needs ~5 min for it.
 FILE_COST = {
-    "ui/test_dashboard.py": 230, "ui/test_safety.py": 175, "ui/test_cluster.py": 163,
-    "ui/test_dynamics_tab.py": 150, "ui/test_motion.py": 120, "ui/test_docker.py": 110,
-    "ui/test_memory.py": 73, "ui/test_serving.py": 66, "ui/test_hostile.py": 52,
-    "ui/test_offline.py": 51, "ui/test_stopping.py": 49, "test_spare.py": 46,
-    "test_page_document.py": 46, "ui/test_sessions.py": 41, "test_reproduce.py": 23,
-    "test_sweep.py": 17,
+    "ui/test_dashboard.py": 272, "ui/test_safety.py": 195, "ui/test_dynamics_tab.py": 183,
+    "ui/test_motion.py": 163, "ui/test_cluster.py": 121, "ui/test_docker.py": 85,
+    "ui/test_teaching.py": 100, "ui/test_sessions.py": 83, "ui/test_offline.py": 80,
+    "ui/test_memory.py": 72, "ui/test_serving.py": 64, "ui/test_hostile.py": 51,
+    "test_solvers.py": 35, "test_page_document.py": 24, "test_install.py": 20,
+    "test_sweep.py": 19, "ui/test_stopping.py": 18, "test_reproduce.py": 18,
+    "test_dynamics_view.py": 18, "test_spare.py": 17,
 }
 
 

@@ -345,6 +345,7 @@ def test_slider_values_and_the_url_carry_no_float_noise(page, server):
     handle.focus()
     for _ in range(20):  # 1 + 20 × 0.01 in floating point is 1.2000000000000002
         now = handle.get_attribute("aria-valuetext")  # (aria-valuenow has one decimal)
+        handle.focus()  # (the answer to the step before may have taken the focus)
         handle.press("ArrowRight")
         # one key, one step: the slider has moved before the next key
         expect(handle).not_to_have_attribute("aria-valuetext", now)

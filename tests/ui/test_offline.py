@@ -11,8 +11,8 @@ import time
 import pytest
 from playwright.sync_api import expect
 
-from conftest import (generation_now, open_app, open_tab, step_impact, until,
-                      wait_generation_above)
+from conftest import (generation_now, open_app, open_tab, our_tracebacks, step_impact,
+                      until, wait_generation_above)
 
 pytestmark = pytest.mark.ui
 
@@ -62,9 +62,20 @@ def computed(page, css: str, prop: str) -> str:
         "(el, p) => getComputedStyle(el).getPropertyValue(p)", prop)
 
 
+#: a tab -> what shows it has drawn its content
+SHOWN = {"Studies": ".fd-study-run", "Compare": ".fd-compare-table",
+         "Flange": ".fd-fit-bilinear", "Dynamics": ".fd-dynamics", "Article": ".fd-claim",
+         "Notes": ".fd-model-notes", "Response": ".fd-summary-body"}
+
+
 def test_every_tab_and_interaction_stays_on_the_server_and_is_styled(page, server, offline,
                                                                     tmp_path):
+    """A visit of every tab (a study run, a curve uploaded, a control changed while
+    another tab is shown): nothing is asked of another host, every stylesheet is
+    the server's, and the server's log stays quiet (no Bokeh W-1005 warning, no
+    "reference already known", no traceback of ours)."""
     origin = server["url"].rsplit("/", 1)[0]
+    log_from = server["log"].stat().st_size
     open_app(page, server["url"], "?preset=fig22")
     stylesheets_loaded(page, origin)
     # Panel's own widget rules apply (select.css, button.css: not the browser's
@@ -93,6 +104,8 @@ def test_every_tab_and_interaction_stays_on_the_server_and_is_styled(page, serve
     assert {"Response", "Studies", "Compare", "Flange"} <= set(names), names
     for name in [*names[1:], names[0]]:
         open_tab(page, name)
+        if name in SHOWN:
+            page.locator(SHOWN[name]).first.wait_for(timeout=180000)
         models_made_in_callbacks(page)
         stylesheets_loaded(page, origin)
         if name == "Studies":
@@ -121,6 +134,12 @@ def test_every_tab_and_interaction_stays_on_the_server_and_is_styled(page, serve
     models_made_in_callbacks(page)
     stylesheets_loaded(page, origin)
     assert offline == []
+    with open(server["log"], errors="replace") as f:
+        f.seek(log_from)
+        text = f.read()
+    assert "W-1005" not in text, text[-3000:]
+    assert "reference already known" not in text, text[-3000:]
+    assert our_tracebacks(text) == [], text[-3000:]
 
 
 def test_a_session_made_when_its_websocket_connects_is_styled_from_the_server(

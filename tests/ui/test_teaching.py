@@ -1,6 +1,7 @@
-"""Browser tests of issue 25: the dashboard for a teacher's demo and a student's
-phone. Compare for teaching, one way to show numbers, labels that read at 1×,
-presentation mode on every tab, the phone's upload box, a quiet server log."""
+"""The dashboard for a teacher's demo and a student's phone: Compare for teaching,
+one way to show numbers, labels that read at 1×, presentation mode on every tab,
+the phone's upload box (the quiet server log over a visit of every tab:
+tests/ui/test_offline.py)."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import urllib.parse
 
 from playwright.sync_api import expect
 
-from conftest import open_app, open_tab, our_tracebacks, settled, stable_box
+from conftest import open_app, open_tab, settled, stable_box
 
 #: a figure's tick label and axis label sizes as the browser has them
 JS_FONTS = """(names) => { const d = window.Bokeh.documents[0]; const out = {};
@@ -152,22 +153,3 @@ def test_phone_upload_box_holds_its_words(page, server):
     assert inner["sw"] <= inner["cw"] + 1, inner  # its words do not run out of it
     assert outer["x"] - 1 <= inner["x"] and inner["x"] + inner["width"] <= \
         outer["x"] + outer["width"] + 1, (outer, inner)
-
-
-def test_a_visit_of_every_tab_leaves_the_log_quiet(page, server):
-    log = server["log"]
-    start = log.stat().st_size
-    open_app(page, server["url"], "?preset=fig22")
-    shown = {"Studies": ".fd-study-run", "Compare": ".fd-compare-table",
-             "Flange": ".fd-fit-bilinear", "Dynamics": ".fd-dynamics",
-             "Article": ".fd-claim", "Notes": ".fd-model-notes",
-             "Response": ".fd-summary-body"}
-    for name, css in shown.items():
-        open_tab(page, name)
-        page.locator(css).first.wait_for(timeout=180000)
-    with open(log, errors="replace") as f:
-        f.seek(start)
-        text = f.read()
-    assert "W-1005" not in text, text[-3000:]
-    assert "reference already known" not in text, text[-3000:]
-    assert our_tracebacks(text) == [], text[-3000:]
