@@ -38,11 +38,12 @@ export FLANGEDYN_IMAGE_BUILD=$(mktemp -d /tmp/flangedyn-image.XXXXXX)
 # warm-up) waits for the kernels to compile
 .venv/bin/python -P -c "import flangedyn; print('JIT warm-up', round(flangedyn.warmup(), 2), 's')"
 
-# four workers on 2 cores: the browser tests spend most of their time waiting (a
-# page drawn, a server started, a study queued; with three workers the suite used
-# one core of the two on average), so more files overlap those waits; a file stays on one worker (its module fixtures: one server, one image),
+# three workers on 2 cores: the browser tests spend much of their time waiting (a
+# page drawn, a server started, a study queued), so a third file overlaps those
+# waits (measured on a clean clone: 2 workers 764 s, 3 workers 611 s, 4 workers
+# 756 s: the two cores are then the limit, and load-bound asserts fail); a file stays on one worker (its module fixtures: one server, one image),
 # the dearest files first (tests/conftest.py, FILE_COST).
 # PYTHONSAFEPATH (python -P, for the workers and every server a test starts too): the
 # checkout is not on the import path; the tests import the installed package
 export PYTHONSAFEPATH=1
-exec .venv/bin/python -m pytest -n 4 --dist loadfile --durations=25 "$@"
+exec .venv/bin/python -m pytest -n 3 --dist loadfile --durations=25 "$@"

@@ -14,7 +14,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 FILE_COST = {
     "ui/test_dashboard.py": 272, "ui/test_safety.py": 195, "ui/test_dynamics_tab.py": 183,
     "ui/test_motion.py": 163, "ui/test_cluster.py": 121, "ui/test_docker.py": 85,
-    "ui/test_teaching.py": 100, "ui/test_sessions.py": 83, "ui/test_offline.py": 80,
+    "ui/test_teaching.py": 100, "ui/test_sessions.py": 130, "ui/test_offline.py": 120,
     "ui/test_memory.py": 72, "ui/test_serving.py": 64, "ui/test_hostile.py": 51,
     "test_solvers.py": 35, "test_page_document.py": 24, "test_install.py": 20,
     "test_sweep.py": 19, "ui/test_stopping.py": 18, "test_reproduce.py": 18,

@@ -10,6 +10,7 @@ import re
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 import warnings
 
@@ -37,8 +38,18 @@ def serve_env(port: int, origin: str | None = None) -> dict:
 
 
 def start_server(port: int, log, origin: str | None = None) -> subprocess.Popen:
-    return subprocess.Popen([FLANGEDYN, "serve"], cwd=ROOT, stdout=log,
-                            stderr=subprocess.STDOUT, text=True, env=serve_env(port, origin))
+    """``flangedyn serve`` as a user runs it: from a directory outside the checkout,
+    its options on the command line (the image gives the same ones as environment
+    variables, tests/ui/test_docker.py)."""
+    return subprocess.Popen(
+        [FLANGEDYN, "serve", "--address", "127.0.0.1", "--port", str(port),
+         "--allow-websocket-origin", origin or f"127.0.0.1:{port}"],
+        cwd=OUTSIDE, stdout=log, stderr=subprocess.STDOUT, text=True,
+        env=serve_env(port, origin))
+
+
+#: a directory outside the checkout, to serve from
+OUTSIDE = tempfile.gettempdir()
 
 
 def wait_ready(base: str, proc: subprocess.Popen, log_path, timeout: float = 180.0) -> None:

@@ -37,19 +37,30 @@ def ways(port: int, outside: pathlib.Path) -> dict:
 @pytest.mark.parametrize("way", ["flangedyn serve", "python app/serve.py",
                                  "panel serve app/dashboard.py"])
 def test_every_way_of_serving_gives_the_same_page_without_a_404_or_an_error(
-        way, page, console_errors, tmp_path):
+        way, page, console_errors, tmp_path, request):
     import subprocess
 
-    port = free_port()
-    outside = tmp_path / "elsewhere"
-    outside.mkdir()
-    cmd, cwd = ways(port, outside)[way]
-    log_path = tmp_path / "server.log"
-    with open(log_path, "w") as log:
-        proc = subprocess.Popen(cmd, cwd=cwd, stdout=log, stderr=subprocess.STDOUT, text=True)
-    try:
+    proc, log_from = None, 0
+    if way == "flangedyn serve" and PYTHON == sys.executable:
+        # the browser tests' own server is this way already (conftest.start_server:
+        # flangedyn serve from outside the checkout, its options given): its page,
+        # and what it logged from its start
+        server = request.getfixturevalue("server")
+        base, log_path = server["url"].rsplit("/", 1)[0], server["log"]
+    else:
+        port = free_port()
+        outside = tmp_path / "elsewhere"
+        outside.mkdir()
+        cmd, cwd = ways(port, outside)[way]
+        log_path = tmp_path / "server.log"
+        with open(log_path, "w") as log:
+            proc = subprocess.Popen(cmd, cwd=cwd, stdout=log, stderr=subprocess.STDOUT,
+                                    text=True)
         base = f"http://127.0.0.1:{port}"
-        if way == "panel serve app/dashboard.py":
+    try:
+        if proc is None:
+            log_from = log_path.stat().st_size
+        elif way == "panel serve app/dashboard.py":
             wait_http(base + "/dashboard", 180)  # no /liveness without our options
         else:
             wait_ready(base, proc, log_path)
@@ -70,11 +81,13 @@ def test_every_way_of_serving_gives_the_same_page_without_a_404_or_an_error(
         assert page.evaluate("window.__fdCssVisualsOff === true")
         assert failed == []
         assert console_errors == []
-        text = log_path.read_text()
+        whole = log_path.read_text()
+        text = whole[log_from:]  # (a shared server: what it logged meanwhile)
         assert our_tracebacks(text) == [] and "Traceback" not in text, text[-3000:]
         if way != "panel serve app/dashboard.py":
             # where to open it, and our options taken (the warm start ran first)
-            assert f"http://127.0.0.1:{port}/dashboard" in text
-            assert "warm start:" in text
+            assert f"{base}/dashboard" in whole
+            assert "warm start:" in whole
     finally:
-        stop_server(proc)
+        if proc is not None:
+            stop_server(proc)
