@@ -23,8 +23,10 @@ import subprocess
 import time
 
 import pytest
+from playwright.sync_api import expect
 
-from conftest import block_external, free_port, open_app, source, step_impact, wait_app
+from conftest import (block_external, free_port, generation, open_app, settled, source,
+                      step_impact, wait_app)
 
 pytestmark = pytest.mark.ui
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -303,6 +305,10 @@ def test_a_killed_server_page_reloads_on_the_other_and_it_is_restarted(browser, 
     _healthy(cluster, rotation=False)
     page, left = _new_page(browser)
     open_app(page, cluster["url"], QUERY)
+    # the result of the query's values, not one drawn before them (CI9: a first
+    # amplitude 1/1.126 of the stepped one): the law chosen, no newer result coming
+    expect(page.locator(".fd-model select")).to_have_value("linear")
+    settled(page, lambda: generation(page), "the page's first result", still=6)
     _step(page)  # θ̇0 1.0 -> 1.1: the address keeps it
     url, amplitude = page.url, _amplitude(page)
     assert "theta_dot0=1.1" in url, url
