@@ -10,7 +10,8 @@ import numpy as np
 
 from ..simulate import simulate
 from ..system import State, System
-from .predictability import GENERIC_DIRECTION, _motion_scales, _rel_perturbation
+from .predictability import (GENERIC_DIRECTION, _motion_scales, _rel_perturbation,
+                             _unit_direction)
 from .sections import _t_end
 
 
@@ -231,13 +232,7 @@ def lyapunov(system: System, initial: State, t_end: float, *,
     eps = _rel_perturbation(rel_perturbation)
     t_end = _t_end(t_end)
     max_segments = _segments(max_segments)
-    try:
-        n = np.asarray(direction, dtype=float)
-    except (TypeError, ValueError):
-        n = np.zeros(0)
-    if n.shape != (4,) or not np.all(np.isfinite(n)) or not np.any(n):
-        raise ValueError(f"direction must be four finite numbers, not all zero, got {direction!r}")
-    n = n / np.linalg.norm(n)
+    n = _unit_direction(direction)
     tau0, tau_lo, tau_hi = _tau_limits(system, t_end, max_segments)
     adaptive = tau is None
     if not adaptive:

@@ -85,6 +85,18 @@ class Separation:
         return float(self.t[i - 1] + frac * (self.t[i] - self.t[i - 1]))
 
 
+def _unit_direction(direction) -> np.ndarray:
+    """``direction`` (four numbers, in state space) scaled to length 1; ValueError
+    for anything else."""
+    try:
+        n = np.asarray(direction, dtype=float)
+    except (TypeError, ValueError):
+        n = np.zeros(0)
+    if n.shape != (4,) or not np.all(np.isfinite(n)) or not np.any(n):
+        raise ValueError(f"direction must be four finite numbers, not all zero, got {direction!r}")
+    return n / np.linalg.norm(n)
+
+
 def _rel_perturbation(value) -> float:
     try:
         eps = float(value)
@@ -161,13 +173,7 @@ def separation(system: System, initial: State, t_end: float, *,
     (X = V = 0) the perturbation is zero and so is the distance.
     """
     eps = _rel_perturbation(rel_perturbation)
-    try:
-        n = np.asarray(direction, dtype=float)
-    except (TypeError, ValueError):
-        n = np.zeros(0)
-    if n.shape != (4,) or not np.all(np.isfinite(n)) or not np.any(n):
-        raise ValueError(f"direction must be four finite numbers, not all zero, got {direction!r}")
-    n = n / np.linalg.norm(n)
+    n = _unit_direction(direction)
     kw = dict(t_end=t_end, n_points=n_points, rtol=rtol, method=method)
     if reference is None:
         reference = simulate(system, initial, **kw)
