@@ -42,6 +42,7 @@ CSS = """
 .fd-claim-verdict { color: white; border-radius: 4px; padding: 2px 6px; font-weight: bold;
   text-align: center; align-self: start; font-size: 12px; }
 .fd-claim-figure { font-weight: bold; }
+.fd-claim-case { display: block; font-weight: normal; color: #555; font-size: 12px; }
 .fd-claim-why { color: #333; }
 .fd-claim-says { display: block; margin-bottom: 2px; }
 .fd-claim-why { display: block; }
@@ -59,7 +60,8 @@ def claim_html(c: dict) -> str:
     return (f"<div class='fd-claim' data-id='{e(c['id'])}' data-verdict='{e(v)}'>"
             f"<span class='fd-claim-verdict' style='background:{color}'>"
             f"{e(VERDICT_TEXT.get(v, v))}</span>"
-            f"<span class='fd-claim-figure'>{e(c['figure'])}</span>"
+            f"<span class='fd-claim-figure'>{e(c['figure'])}"
+            f"<span class='fd-claim-case'>case {e(str(c.get('preset')))}</span></span>"
             f"<span><span class='fd-claim-says'>{e(c['article_says'])}</span>"
             f"<span class='fd-claim-why'><i>The equations:</i> {e(c['why'])}</span></span>"
             "</div>")
@@ -110,15 +112,23 @@ class ArticleView(pn.viewable.Viewer):
         self.progress = pn.indicators.Progress(value=-1, active=True, css_classes=["fd-article-progress"],
                                                sizing_mode="stretch_width", height=12)
         self.status = pn.pane.Markdown("", css_classes=["fd-article-status"])
-        self.rows = pn.Column(sizing_mode="stretch_width", css_classes=["fd-claims"])
+        self.rows = pn.pane.HTML("", sizing_mode="stretch_width", margin=0,
+                                 stylesheets=[CSS], css_classes=["fd-claims"])
+        self.case = pn.widgets.Select(label="A claim's case", options={}, width=420,
+                                      css_classes=["fd-claim-case-select"])
+        self.load_btn = pn.widgets.Button(label="Load this case", button_type="primary",
+                                          css_classes=["fd-claim-load"], align="end",
+                                          disabled=True)
+        self.load_btn.on_click(lambda e: self.load(self.case.value))
         self._layout = pn.Column(
             pn.pane.Markdown(
                 "Every claim the article makes about the motion (sections 5–8), judged by "
                 "the equations on the article's own parameter sets, recomputed on this "
-                "server (the same list as the project's reproduction report). A row's "
-                "button loads that figure's case into the Response tab.",
+                "server (the same list as the project's reproduction report). Each row "
+                "names its case: choose it below and *Load this case* shows it in the "
+                "Response tab.",
                 stylesheets=[":host-context(body.fd-present) p { font-size: 18px; }"]),
-            self.progress, self.status, self.rows,
+            self.progress, self.status, pn.Row(self.case, self.load_btn), self.rows,
             css_classes=["fd-article"], sizing_mode="stretch_width")
         self._start()
 
@@ -166,19 +176,10 @@ class ArticleView(pn.viewable.Viewer):
                                   f"{type(e).__name__}: {e}")
 
     def _show(self, claims):
-        rows = []
-        for c in claims:
-            preset = c.get("preset")
-            btn = pn.widgets.Button(label=f"Load {preset}", width=110,
-                                    css_classes=["fd-claim-load"], margin=(8, 5),
-                                    disabled=preset not in PRESETS,
-                                    description=PRESETS[preset].title if preset in PRESETS
-                                    else None)
-            btn.on_click(lambda e, p=preset: self.load(p))
-            rows.append(pn.Row(pn.pane.HTML(claim_html(c), sizing_mode="stretch_width",
-                                            margin=0, stylesheets=[CSS]), btn, sizing_mode="stretch_width",
-                               css_classes=["fd-claim-row"]))
-        self.rows.objects = rows
+        self.rows.object = "".join(claim_html(c) for c in claims)
+        cases = list(dict.fromkeys(c.get("preset") for c in claims))
+        self.case.options = {f"{p} — {PRESETS[p].title}": p for p in cases if p in PRESETS}
+        self.load_btn.disabled = not self.case.options
         self.status.object = summary_text(claims)
         self.claims = claims
 

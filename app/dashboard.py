@@ -404,8 +404,8 @@ class FlangeApp(pn.viewable.Viewer):
         if parts is None:
             return
         on = self.page_mode.present
-        summary = [self.summary.pane]
-        parts["modes"].visible = not on
+        summary = [self.summary.pane, parts["details"]]
+        parts["modes"].visible = parts["details"].visible = not on
         self._response.objects = [
             self.message, self.freshness, self.intro, self.player, parts["planes"],
             *([] if on else summary), self.time_view, *(summary if on else []), self.energy,
@@ -440,18 +440,27 @@ class FlangeApp(pn.viewable.Viewer):
                              "and mode shapes", collapsed=False, css_classes=["fd-modes-card"],
                              header_background=CARD_HEADER,
                              sizing_mode="stretch_width"),
+            # how the result was computed and checked, folded under the summary
+            "details": pn.Card(summ.details, title="Details: the solver, the energy check, "
+                               "the switch instants", collapsed=True,
+                               css_classes=["fd-details-card"], header_background=CARD_HEADER,
+                               sizing_mode="stretch_width"),
             "about": pn.Card(about, title="About the model", collapsed=True,
                              header_background=CARD_HEADER,
                              sizing_mode="stretch_width")}
         # what is below the fold is drawn once the rest is
         response = self._response = ShownLater(
-            later=[self.time_view, self.energy, self._parts["modes"], self._parts["about"]],
+            later=[self.time_view, self.energy, self._parts["details"], self._parts["modes"],
+                   self._parts["about"]],
             sizing_mode="stretch_width")
         self._arrange()
         self._apply_dim()  # dimmed already if the values were refused before this
         # The other tabs are built when first opened (most sessions never open
-        # them: less memory per session, a faster first render); dynamic: a tab is
-        # only rendered while shown. Compare computes only while it is shown.
+        # them: less memory per session, a faster first render): until then each is
+        # an empty column. Not Panel's dynamic tabs: those send a tab's models anew
+        # each time it is opened, and the browser builds every view of it again
+        # (1.2-1.5 s to come back to Response); here a tab seen before is only shown
+        # again (docs/benchmarks.md). Compare and Dynamics compute only while shown.
         builders = {1: lambda: StudiesView(state=self.state),
                     2: lambda: CompareView(state=self.state),
                     3: lambda: FlangeView(state=self.state,
@@ -464,7 +473,7 @@ class FlangeApp(pn.viewable.Viewer):
         built = {}
         tabs = pn.Tabs(("Response", response), ("Studies", holders[1]), ("Compare", holders[2]),
                        ("Flange", holders[3]), ("Dynamics", holders[4]), ("Article", holders[5]),
-                       ("Notes", holders[6]), dynamic=True,
+                       ("Notes", holders[6]), dynamic=False,
                        css_classes=["fd-tabs"], sizing_mode="stretch_width",
                        # on a phone the tab names wrap instead of running off the screen
                        stylesheets=[".bk-headers-wrapper { flex-wrap: wrap; }",

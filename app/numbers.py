@@ -90,6 +90,17 @@ def frequency(f_hz: float, decimals: int = 2) -> str:
     return f"{fixed(f_hz, decimals)} Hz"
 
 
+def order(x: float) -> str:
+    """The order of a small relative error, as a class reads it: 1.11e-14 -> "1e-14",
+    0.0023 -> "2e-3"; "0" when it is zero, "—" when there is none."""
+    if x is None or not math.isfinite(x):
+        return "—"
+    if x == 0:
+        return "0"
+    mant, exp = f"{abs(x):.0e}".split("e")
+    return _sign(f"{'-' if x < 0 else ''}{mant}e{int(exp)}")
+
+
 def ratio(x: float, decimals: int = 4) -> str:
     """A dimensionless goodness (R²) with four decimals everywhere: "0.5596"."""
     return fixed(x, decimals)

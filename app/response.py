@@ -20,7 +20,7 @@ from flangedyn.analysis import zone_modes
 from flangedyn.system import ZONE_NAMES, ZONE_SPRINGS
 
 from .measured import MeasuredOverlay
-from .numbers import eng, fixed, frequency
+from .numbers import angle, eng, fixed, frequency, length, order, ratio
 from .panes import LiveHTML
 from .plotting import (FIRST, MM, MRAD, SECOND, SWITCH_T_FORMAT, T_FORMAT, THIRD,
                        ZONE_COLORS, FollowRange, cursor_dot, cursor_span, following, lean, legend,
@@ -328,17 +328,6 @@ PLANES = {
 }
 
 
-def mm(x):
-    """m → mm (rad → mrad); None stays None."""
-    return None if x is None else 1e3 * x
-
-
-def _fmt(x, unit="", digits=4):
-    if x is None or (isinstance(x, float) and not math.isfinite(x)):
-        return "—"
-    return f"{x:.{digits}g}{(' ' + unit) if unit else ''}"
-
-
 def _hz(f) -> str:
     """A frequency with two decimals, as in the mode table ("—" when there is none)."""
     return "—" if f is None or not math.isfinite(f) else frequency(f)
@@ -365,13 +354,15 @@ class SummaryView(pn.viewable.Viewer):
         super().__init__(**params)
         # the details fold away in compact mode (a class on the pane, no new HTML)
         self.pane = LiveHTML("", css_classes=["fd-summary"], sizing_mode="stretch_width",
-                                 stylesheets=[":host(.fd-compact) .fd-details {display: none}"
-                                              " :host(.fd-compact) .fd-summary-body "
-                                              "{font-size: 17px !important}"])
+                             stylesheets=[":host(.fd-compact) .fd-summary-body "
+                                          "{font-size: 17px !important}"])
         # the zones' modes depend on m, J, L and the springs only: a step of the
         # impact leaves this HTML unchanged, and an unchanged string is not re-sent
         self.modes = LiveHTML("", css_classes=["fd-modes-pane"], sizing_mode="stretch_width")
-        self._layout = pn.Column(self.pane, self.modes, sizing_mode="stretch_width")
+        # how it was computed and checked: the solver, the energy formula, the switch
+        # instants (app/dashboard.py folds it in a card under the summary)
+        self.details = LiveHTML("", css_classes=["fd-details"], sizing_mode="stretch_width")
+        self._layout = pn.Column(self.pane, self.details, self.modes, sizing_mode="stretch_width")
         self._shown = None  # the (result, generation) on show
         # refused values: the status line says the result shown is stale (until a
         # new result is drawn). A pending request changes nothing here: the badge
@@ -410,29 +401,40 @@ class SummaryView(pn.viewable.Viewer):
         if self.state.freshness == "stale":  # never "ok" for values that were not run
             status, status_color = "stale: not run", "#6e4b00"
         coupled = "uncoupled (J = mL²)" if info["uncoupled"] else "inertially coupled"
+        # plain words first (what a class reads off the screen); how it was computed
+        # and checked in the Details card below it
         if s.damping > 0:
-            energy = (f"<b>damped</b>, c = {s.damping:.4g} N·s/m per spring: "
-                      f"{info['damper_work_J']:.4g} J of E0 = {info['energy0_J']:.4g} J "
-                      f"dissipated; energy balance E + W − E0 within "
-                      f"{info['energy_balance_error']:.1e} (quadrature of the output)")
+            energy = (f"{eng(info['damper_work_J'], 'J')} of the impact's "
+                      f"{eng(info['energy0_J'], 'J')} taken by the dampers")
+            check = (f"<b>Energy balance:</b> damped, c = {eng(s.damping, 'N·s/m')} per "
+                     f"spring; E + W − E0 within {info['energy_balance_error']:.1e} "
+                     f"(quadrature of the output)")
         else:
-            energy = (f"<b>energy drift</b> max|E−E0| / E_scale = {info['energy_drift']:.2e} "
-                      f"(E0 = {info['energy0_J']:.4g} J, E_scale = {info['energy_scale_J']:.4g}"
-                      " J: the size of the energy in play)")
-        predictable = _predictability(info)
+            energy = f"conserved to {order(info['energy_drift'])}"
+            check = (f"<b>Energy drift:</b> max|E−E0| / E_scale = {info['energy_drift']:.2e} "
+                     f"(E0 = {eng(info['energy0_J'], 'J')}, E_scale = "
+                     f"{eng(info['energy_scale_J'], 'J')}: the size of the energy in play)")
+        why = "" if res.status == "ok" else f" — {html.escape(res.message)}"
         self.pane.object = f"""
 <div class="fd-summary-body" data-generation="{generation}" style="font-size:14px">
-<p><span class="fd-details"><b>Status:</b> <span class="fd-status" style="color:{status_color}">{html.escape(status)}</span>
- — {html.escape(res.message)}<br>
-<b>Solver:</b> {html.escape(res.solver)}, solve time {res.solve_seconds * 1e3:.3f} ms;
- {energy}<br>
-<b>mL²/J</b> = {info['coupling_mL2_over_J']:.4g}: {coupled}<br></span>
-<b>Zones visited:</b> <span class="fd-zones">{' → '.join(info['zones_visited'])}</span>;
- {len(sw)} switches<span class="fd-details">{': ' + sw_text if sw else ''}</span><br>
-<b>Dominant frequency:</b> axial u {_hz(fd_['u'])} <span class="fd-details">{html.escape(notes['u'])}</span>,
- transverse θ {_hz(fd_['theta'])} <span class="fd-details">{html.escape(notes['theta'])}</span><br>
-<b>Max amplitudes:</b> |u| {_fmt(mm(mx['u']), 'mm')}, |θ| {_fmt(mm(mx['theta']), 'mrad')},
- |δ1| {_fmt(mm(mx['delta1']), 'mm')}, |δ2| {_fmt(mm(mx['delta2']), 'mm')}<span class="fd-details">{predictable}</span></p>
+<p><b>Zones visited:</b> <span class="fd-zones">{' → '.join(info['zones_visited'])}</span>,
+ {len(sw)} switch{'' if len(sw) == 1 else 'es'} between them<br>
+<b>Frequencies:</b> axial u {_hz(fd_['u'])}, transverse θ {_hz(fd_['theta'])}<br>
+<b>Largest amplitudes:</b> |u| {length(mx['u'])}, |θ| {angle(mx['theta'])},
+ |δ1| {length(mx['delta1'])}, |δ2| {length(mx['delta2'])}<br>
+<b>Energy:</b> <span class="fd-energy">{energy}</span>{_predictability(info)}<br>
+<b>Result:</b> <span class="fd-status" style="color:{status_color}">{html.escape(status)}</span>{why}</p>
+</div>"""
+        freq_notes = "".join(f"<br>{label}: {html.escape(notes[k])}" for k, label in
+                             (("u", "axial u"), ("theta", "transverse θ")) if notes.get(k))
+        self.details.object = f"""
+<div class="fd-details-body" style="font-size:14px">
+<p><b>Solver:</b> {html.escape(res.solver)}, solve time {res.solve_seconds * 1e3:.3f} ms —
+ {html.escape(res.message)}<br>
+{check}<br>
+<b>mL²/J</b> = {ratio(info['coupling_mL2_over_J'])}: {coupled}<br>
+<b>Switches:</b> {sw_text or 'none'}<br>
+<b>Frequencies</b> (the dominant peak of each spectrum){freq_notes}</p>
 </div>"""
         self.modes.object = f"""
 <table class="fd-modes" style="border-collapse:collapse;font-size:14px" border="1" cellpadding="4">

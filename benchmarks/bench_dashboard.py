@@ -93,6 +93,50 @@ ALL_DRAWN = """(names) => {
 }"""
 
 
+#: the names of the document's figures whose views are drawn and on the screen (a
+#: hidden tab's figures have views too, with no size)
+SHOWN_FIGURES = """() => {
+  const d = window.Bokeh.documents[0], roots = Object.values(window.Bokeh.index), out = [];
+  for (const m of d.all_models) {
+    if (m.type !== 'Figure' || !m.name) continue;
+    const v = roots.map((r) => r.owner.find_one(m)).find((x) => x);
+    if (v && v.has_finished() && v.el.isConnected && v.el.getBoundingClientRect().width > 0)
+      out.push(m.name);
+  }
+  return out.sort();
+}"""
+
+#: a click on the tab header named ``name``, timed in the page
+CLICK_TAB = """(name) => {
+  for (const h of document.querySelectorAll('.fd-tabs .bk-tab'))
+    if (h.textContent.trim() === name) { window.__tab_t0 = performance.now(); h.click(); return true; }
+  return false;
+}"""
+
+
+async def tab_returns(page, away=("Compare", "Notes", "Studies", "Compare")):
+    """[ms] from a click on the Response tab's header, coming back from each tab of
+    ``away`` (opened and drawn first), until every figure the Response tab showed is
+    drawn and on the screen again (two animation frames after: painted)."""
+    shown = await page.evaluate(SHOWN_FIGURES)
+    out = []
+    for name in away:
+        assert await page.evaluate(CLICK_TAB, name), name
+        await page.wait_for_function(f"() => !({SHOWN_FIGURES})().includes({shown[0]!r})",
+                                     timeout=60000, polling=20)
+        await page.wait_for_function("() => window.Bokeh.documents[0].is_idle",
+                                     timeout=60000, polling=20)
+        await page.wait_for_timeout(1500)  # its own computation (Compare) drawn
+        assert await page.evaluate(CLICK_TAB, "Response")
+        done = await page.wait_for_function(
+            "(names) => { const s = (%s)(); if (!names.every((n) => s.includes(n))) return false;"
+            " return new Promise((ok) => requestAnimationFrame(() => requestAnimationFrame("
+            "() => ok(performance.now() - window.__tab_t0)))); }" % SHOWN_FIGURES,
+            arg=shown, timeout=60000, polling=20)
+        out.append(await done.json_value())
+    return out, shown
+
+
 def cpu_seconds(pid: int) -> float:
     fields = pathlib.Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
@@ -245,7 +289,9 @@ async def main_async(args, base):
             await asyncio.sleep(0.5)  # let the last step's painting finish
             cpu = (browser_cpu_seconds() - b0) / args.steps
             scpu = (cpu_seconds(args.server_pid) - s0) / args.steps
+            returns = (await tab_returns(page))[0] if label == "dashboard" else [float("nan")]
             results[label] = dict(median=statistics.median(lat), p95=pct(lat, 0.95),
+                                  returns=returns,
                                   first=statistics.median(firsts), first_max=max(firsts),
                                   drawn=statistics.median(drawns), drawn_max=max(drawns),
                                   complete=statistics.median(completes),
@@ -264,7 +310,12 @@ async def main_async(args, base):
         print(f"  ratio of medians dashboard/minimal: {d['median'] / m['median']:.2f} "
               f"(goal <= 1.5); dashboard p95 {d['p95']:.0f} ms (goal <= 250); "
               f"first page drawn {d['drawn'] / 1000:.2f} s, at most {d['drawn_max'] / 1000:.2f} s "
-              f"(goal <= 3)")
+              f"= {d['drawn'] / m['drawn']:.2f}x the minimal app's {m['drawn'] / 1000:.2f} s "
+              f"(goal <= 2)")
+        r = d["returns"]
+        print(f"  back to Response from another tab (Compare, Notes, Studies, Compare): "
+              f"median {statistics.median(r):.0f} ms, max {max(r):.0f} ms (goal <= 500); "
+              f"each {', '.join(f'{x:.0f}' for x in r)} ms")
         if args.sessions > 1:
             # the baseline: the server warm (both apps served, kernels loaded), the
             # single-session pages closed and cleaned up, before the sessions open

@@ -447,3 +447,22 @@ def test_compare_is_refused_over_the_budget_and_draws_only_the_latest():
     st.param.update(model="linear", a=1.0, t_end=5e4, n_points=2001)
     assert st.freshness == "fresh"  # the linear case itself is cheap...
     assert "cannot compare" in view.info.object and "over this limit" in view.info.object
+
+
+def test_the_summary_says_it_in_plain_words_and_folds_the_solver_away():
+    """Zones, frequencies, amplitudes and the energy check first, in words and units a
+    class reads; the solver, its segments and the drift formula in the Details."""
+    from flangedyn_app.response import SummaryView
+    st = FlangeState(preset="fig22")
+    view = SummaryView(state=st)
+    view.update(st.result, st.generation)
+    lead, details = view.pane.object, view.details.object
+    drift = st.info["energy_drift"]
+    assert 0 < drift < 1e-9
+    mant, exp = f"{drift:.0e}".split("e")
+    assert f"conserved to {mant}e{int(exp)}".replace("-", "\u2212") in lead, lead
+    for word in ("Zones visited", "Frequencies", "Largest amplitudes", " mm", " mrad", " Hz"):
+        assert word in lead, word
+    for jargon in (st.result.solver, st.result.message, "E_scale", "max|E−E0|"):
+        assert jargon not in lead, jargon
+        assert jargon in details, jargon

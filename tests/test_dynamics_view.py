@@ -160,11 +160,16 @@ def test_the_article_view_shows_the_librarys_claims_and_loads_a_preset(monkeypat
     shown = []
     view = av.ArticleView(state=st, on_load=lambda: shown.append(True))
     _wait(lambda: view.claims is not None)
-    assert view.claims == fake and len(view.rows.objects) == 2
-    html = view.rows.objects[0].objects[0].object
+    html = view.rows.object
+    assert view.claims == fake and html.count("class='fd-claim'") == 2
     assert "x&lt;1&gt;" in html and "a &amp; b" in html and "holds partly" in html
+    assert "case fig17" in html and "case fig22" in html
     assert "Of the two claims, one holds partly, and one does not hold." == view.status.object
-    view.rows.objects[0].objects[1].clicks += 1
+    # the cases the claims name, in their order, to load one of
+    assert list(view.case.options.values()) == ["fig17", "fig22"]
+    assert not view.load_btn.disabled
+    view.case.value = "fig17"
+    view.load_btn.clicks += 1
     assert st.preset == "fig17" and st.model == "quadratic" and shown == [True]
 
 

@@ -279,9 +279,14 @@ def test_article_tab_shows_every_claim_and_a_row_loads_its_preset(page, server, 
     shown = rows.evaluate_all("(els) => els.map((e) => [e.dataset.id, e.dataset.verdict])")
     assert shown == [[c["id"], c["verdict"]] for c in claims]
     expect(page.locator(".fd-article-progress").first).to_be_hidden()
-    # a claim about fig17: its button loads the preset and shows the Response tab
-    k = next(i for i, c in enumerate(claims) if c["preset"] == "fig17")
-    page.locator(".fd-claim-row").nth(k).locator(".fd-claim-load button").click()
+    # each row names its case; fig17's chosen, its button loads the preset and shows
+    # the Response tab
+    cases = rows.locator(".fd-claim-case").all_inner_texts()
+    assert cases == [f"case {c['preset']}" for c in claims]
+    page.locator(".fd-claim-case-select select").select_option(
+        label=f"fig17 — {PRESETS['fig17'].title}")
+    let_the_server_take_the_values(page)
+    page.locator(".fd-claim-load button").click()
     expect(page.locator(".fd-preset select")).to_have_value(re.compile("^fig17"), timeout=15000)
     expect(page.locator(".fd-model select")).to_have_value("quadratic")
     expect(page.locator(".fd-summary-body").first).to_be_visible(timeout=15000)

@@ -211,13 +211,20 @@ def test_presentation_mode_fits_a_1280x720_screen(page, server):
     assert sizes and all(int(s.rstrip("px")) >= 16 for s in sizes), sizes
     expect(page.locator(".fd-modes")).to_be_hidden()
     expect(page.locator(".fd-summary .fd-zones")).to_be_visible()
-    expect(page.locator(".fd-summary").get_by_text("Solver:")).to_be_hidden()
+    expect(page.locator(".fd-summary .fd-energy")).to_contain_text("conserved to")
+    expect(page.locator(".fd-details-card")).to_be_hidden()
     expect(page.locator("#sidebar")).to_be_hidden()
     # the toggle leaves it (and the URL says so)
     page.locator(".fd-present-toggle").click()
     page.wait_for_function("() => !document.body.classList.contains('fd-present')")
     page.wait_for_function("() => location.search.includes('present=false')")
     expect(page.locator(".fd-modes")).to_be_visible()
+    # the details card is back, folded: its header shown, the solver in it once opened
+    card = page.locator(".fd-details-card")
+    expect(card).to_be_visible()
+    expect(card.get_by_text("Solver:")).to_be_hidden()
+    card.get_by_text("Details:").click()
+    expect(card.get_by_text("Solver:")).to_be_visible()
 
 
 def page_width(page) -> int:

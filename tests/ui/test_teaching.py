@@ -153,3 +153,30 @@ def test_phone_upload_box_holds_its_words(page, server):
     assert inner["sw"] <= inner["cw"] + 1, inner  # its words do not run out of it
     assert outer["x"] - 1 <= inner["x"] and inner["x"] + inner["width"] <= \
         outer["x"] + outer["width"] + 1, (outer, inner)
+
+
+#: the view BokehJS draws the figure ``name`` with, kept on the window as ``key``, or
+#: whether the one drawn now is that same view (and is on the screen)
+JS_VIEW = """([name, key, keep]) => {
+  const m = window.Bokeh.documents[0].get_model_by_name(name);
+  const v = Object.values(window.Bokeh.index).map((r) => r.owner.find_one(m)).find((x) => x);
+  if (keep) { window[key] = v; return !!v; }
+  return v === window[key] && v.has_finished() && v.el.getBoundingClientRect().width > 0; }"""
+
+
+def test_a_tab_seen_before_is_shown_again_not_drawn_again(page, server):
+    """Coming back to Response from Compare (or to Compare from Response) shows the
+    figures the browser drew before: the same views, not views built anew from the
+    tab's models sent again (1.2-1.5 s at 1600×1000; benchmarks/bench_dashboard.py
+    times the return)."""
+    page.set_viewport_size({"width": 1600, "height": 1000})
+    open_app(page, server["url"], "?preset=fig22")
+    assert page.evaluate(JS_VIEW, ["fd-u-theta-fig", "__fdResponse", True])
+    open_tab(page, "Compare")
+    wait_compare(page)
+    assert page.evaluate(JS_VIEW, ["fd-compare-u", "__fdCompare", True])
+    for tab, name, key in (("Response", "fd-u-theta-fig", "__fdResponse"),
+                           ("Compare", "fd-compare-u", "__fdCompare"),
+                           ("Response", "fd-u-theta-fig", "__fdResponse")):
+        open_tab(page, tab)
+        page.wait_for_function(JS_VIEW, arg=[name, key, False], timeout=15000)
