@@ -29,7 +29,7 @@ from flangedyn_app.mechanism import MechanismView
 from flangedyn_app.mends.debounce import debounce
 from flangedyn_app.mends.held_changes import hold_changes
 from flangedyn_app.mends.paint import BokehPaint  # noqa: F401  (its script, on every page)
-from flangedyn_app.numbers import INPUT_FORMAT, eng
+from flangedyn_app.numbers import INPUT_FORMAT, MM, MRAD, eng, significant
 from flangedyn_app.panes import LiveAlert, LiveHTML, ShownLater
 from flangedyn_app.plotting import keep_presented, present_document
 from flangedyn_app.player import PageMode, Player
@@ -158,6 +158,34 @@ class FlangeApp(pn.viewable.Viewer):
         self._show_message()
 
     # ---- controls ---------------------------------------------------------
+    def _scaled_input(self, name: str, label: str, scale: float):
+        """A number field for the state's ``name`` (SI) shown times ``scale`` (m in mm),
+        to what it can tell (no float noise either way); an emptied field keeps the
+        value and says so, as the other fields do."""
+        st = self.state
+        w = pn.widgets.FloatInput(name=label, value=significant(getattr(st, name) * scale),
+                                  css_classes=_css(name), sizing_mode="stretch_width",
+                                  start=None, end=None)
+        showing = []
+
+        def to_state(event):
+            if showing:
+                return
+            if event.new is None:
+                st._emptied(name)  # its trigger shows the value again (to_field)
+            else:
+                setattr(st, name, significant(event.new / scale))
+
+        def to_field(*_):
+            showing.append(True)
+            try:
+                w.value = significant(getattr(st, name) * scale)
+            finally:
+                showing.pop()
+        w.param.watch(to_state, "value")
+        st.param.watch(to_field, name)
+        return w
+
     def _build_controls(self):
         st = self.state
         labels = {"custom (your own values)": CUSTOM} | {
@@ -196,10 +224,13 @@ class FlangeApp(pn.viewable.Viewer):
         self.w_uncouple.on_click(lambda e: st.make_uncoupled())
         self.coupling = LiveHTML(pn.bind(self._coupling_html, st.param.m, st.param.J,
                                              st.param.L), css_classes=["fd-coupling"])
-        init = [pn.widgets.FloatInput.from_param(st.param[k], name=lab, css_classes=_css(k),
-                                                 sizing_mode="stretch_width")
-                for k, lab in (("u0", "u0 [m]"), ("theta0", "θ0 [rad]"),
-                               ("u_dot0", "du/dt at t = 0 [m/s]"))]
+        # the initial displacement in mm and rotation in mrad, as every plot shows them
+        # (the state, the URL and the data files stay SI)
+        init = [self._scaled_input("u0", "u0 [mm]", MM),
+                self._scaled_input("theta0", "θ0 [mrad]", MRAD),
+                pn.widgets.FloatInput.from_param(st.param.u_dot0, name="du/dt at t = 0 [m/s]",
+                                                 css_classes=_css("u_dot0"),
+                                                 sizing_mode="stretch_width")]
         self.w_spring1 = pn.widgets.Checkbox.from_param(
             st.param.spring1_only, name="Only spring 1 moving (dδ2/dt = 0 at t = 0)",
             css_classes=_css("spring1_only"))

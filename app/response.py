@@ -404,7 +404,7 @@ class SummaryView(pn.viewable.Viewer):
         # plain words first (what a class reads off the screen); how it was computed
         # and checked in the Details card below it
         if s.damping > 0:
-            energy = (f"{eng(info['damper_work_J'], 'J')} of the impact's "
+            energy = (f"damped: {eng(info['damper_work_J'], 'J')} of the impact's "
                       f"{eng(info['energy0_J'], 'J')} taken by the dampers")
             check = (f"<b>Energy balance:</b> damped, c = {eng(s.damping, 'N·s/m')} per "
                      f"spring; E + W − E0 within {info['energy_balance_error']:.1e} "

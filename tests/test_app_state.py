@@ -466,3 +466,23 @@ def test_the_summary_says_it_in_plain_words_and_folds_the_solver_away():
     for jargon in (st.result.solver, st.result.message, "E_scale", "max|E−E0|"):
         assert jargon not in lead, jargon
         assert jargon in details, jargon
+
+
+def test_the_initial_displacement_and_rotation_fields_are_in_mm_and_mrad():
+    """The fields show u0 in mm and θ0 in mrad, as the plots do; the state (and the
+    URL) stays SI, with no float noise either way; an emptied field keeps its value."""
+    from flangedyn_app.dashboard import FlangeApp
+    st = FlangeState(preset="fig22")
+    app = FlangeApp(state=st)
+    fields = {w.css_classes[0]: w for w in app.init_card.objects if hasattr(w, "value")}
+    u0, th0 = fields["fd-u0"], fields["fd-theta0"]
+    assert (u0.name, th0.name) == ("u0 [mm]", "θ0 [mrad]")
+    u0.value = 1.5
+    assert st.u0 == 0.0015
+    th0.value = 3.1
+    assert st.theta0 == 0.0031
+    st.u0 = 0.0020000000000000004   # what a computation may give
+    assert u0.value == 2.0
+    before = st.u0
+    u0.value = None
+    assert st.u0 == before and u0.value == 2.0 and "u0 field was emptied" in st.message

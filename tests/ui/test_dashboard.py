@@ -26,6 +26,8 @@ def set_entry(page, css, value):
 
 def test_page_loads_without_console_errors_and_every_figure_renders(page, server,
                                                                     console_errors):
+    """The default page: every figure drawn with its data, no console error; a
+    legend click then hides its curve."""
     open_app(page, server["url"])
     for css in (".fd-time", ".fd-u-theta", ".fd-delta", ".fd-summary"):
         expect(page.locator(css).first).to_be_visible()
@@ -37,6 +39,14 @@ def test_page_loads_without_console_errors_and_every_figure_renders(page, server
     expect(page.locator(".fd-summary .fd-status")).to_have_text("ok")
     page.wait_for_timeout(500)  # measuring window: an error the drawn page logs late
     assert console_errors == []
+    # a legend click hides its curve
+    visible = ("() => { const p = window.Bokeh.documents[0].get_model_by_name('fd-time-displacement');"
+               " return p.renderers.filter(r => r.data_source && r.data_source.name === 'fd-src-time')"
+               ".map(r => [r.glyph.y.field, r.visible]); }")
+    assert page.evaluate(visible) == [["u", True], ["Ltheta", True]]
+    page.locator(".fd-time").get_by_text("L·θ [mm]", exact=True).first.click()
+    page.wait_for_function(f"() => ({visible})()[1][1] === false")
+    assert page.evaluate(visible) == [["u", True], ["Ltheta", False]]
 
 
 #: records, at the instant BokehJS first calls the page drawn (its document's idle
@@ -74,9 +84,12 @@ def test_the_figures_below_the_fold_are_drawn_once_the_page_is(page, server):
     expect(page.locator(".fd-modes-card")).to_be_attached()
 
 
-def test_stepping_the_impact_slider_changes_the_plotted_data(page, server):
+def test_stepping_the_impact_slider_changes_the_data_and_the_views_keep_the_zoom(page, server):
+    """A step of θ̇0 scales a linear motion (and the views follow the data); a view
+    the user panned keeps its range until reset, then follows again."""
     open_app(page, server["url"], "?preset=custom&model=linear")
     before = source(page, "fd-src-time")["data"]
+    r0 = _x_range(page)
     step_impact(page)
     after = source(page, "fd-src-time")["data"]
     amp_before = max(abs(x) for x in before["Ltheta"])
@@ -84,8 +97,30 @@ def test_stepping_the_impact_slider_changes_the_plotted_data(page, server):
     # linear springs: the rotation amplitude is proportional to θ̇0 (1.0 -> 1.1)
     assert amp_after / amp_before == pytest.approx(1.1, rel=1e-6)
     expect(page.locator(".fd-theta_dot0-entry input")).to_have_value(re.compile(r"^1\.1"))
+    r1 = _x_range(page)  # θ̇0 1.0 -> 1.1 scales the θ range by 1.1
+    assert (r1[1] - r1[0]) / (r0[1] - r0[0]) == pytest.approx(1.1, rel=1e-3)
+    # the user pans the u–θ plane
+    box = stable_box(page.locator(".fd-u-theta canvas").first)
+    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    page.mouse.move(cx, cy)
+    page.mouse.down()
+    page.mouse.move(cx + 80, cy + 40, steps=5)
+    page.mouse.up()
+    panned = _x_range(page)
+    assert panned != r1
+    let_the_server_take_the_values(page)  # the pan reaches the server
+    step_impact(page)
+    assert _x_range(page) == panned  # kept: the new data did not move the view
+    # reset: the view of the current data, and from then on it follows again
+    page.locator(".fd-u-theta .bk-tool-icon-reset").first.click()
+    r2 = until(page, lambda: _x_range(page), lambda r: r != panned)
+    assert (r2[1] - r2[0]) / (r0[1] - r0[0]) == pytest.approx(1.2, rel=1e-3)
+    step_impact(page)
+    r3 = _x_range(page)
+    assert (r3[1] - r3[0]) / (r0[1] - r0[0]) == pytest.approx(1.3, rel=1e-3)
 
-def test_a_slider_step_reaches_the_page_in_two_messages(page, server):
+
+def test_a_slider_step_reaches_the_page_in_two_messages_and_moves_nothing(page, server):
     """What a step changes comes as two document patches: at once the paired entry,
     the URL and the badge; then the result (figures, summary, badge). Each patch
     costs the server a pass over every model of the session's document, and a
@@ -107,6 +142,7 @@ def test_a_slider_step_reaches_the_page_in_two_messages(page, server):
         counts.append(settled(page, lambda: len(patches), "the patches", timeout=20,
                               still=9) - n0)
     assert min(counts) == 2 and max(counts) <= 3, counts
+    _a_step_neither_dims_nor_moves(page)
 
 
 #: every animation frame while the slider is stepped: its instant, the badge's
@@ -130,14 +166,13 @@ WATCH_A_STEP = """([badge, planes]) => {
 }"""
 
 
-def test_a_slider_step_neither_dims_nor_moves_the_page(page, server):
+def _a_step_neither_dims_nor_moves(page):
     """A step answered at once shows no "computing" state: the figures are not
     dimmed within COMPUTING_DELAY_S of the key (on a loaded machine a step may take
     longer, and then dims, as it should), and the badge above them keeps its height
     (a badge that grew and shrank made the browser lay the Response tab out twice a
     step). BokehJS runs without its CSS lookups of plot styles (assets/bokeh-paint.js)."""
     from flangedyn_app.dashboard import COMPUTING_DELAY_S
-    open_app(page, server["url"], "?preset=fig22")
     assert page.evaluate("() => window.__fdCssVisualsOff === true")
     page.evaluate(WATCH_A_STEP, [page.locator(".fd-freshness").first.element_handle(),
                                  page.locator(".fd-planes").first.element_handle()])
@@ -212,34 +247,11 @@ def test_url_round_trip_restores_the_state(page, server):
     page2.close()
 
 
-def test_bad_value_shows_a_message_and_the_page_stays_usable(page, server, console_errors):
-    open_app(page, server["url"])
-    good = source(page, "fd-src-time")["data"]["delta1"]
-    set_entry(page, ".fd-J-entry", 0)
-    msg = page.locator(".fd-message")
-    expect(msg).to_be_visible()
-    expect(msg).to_contain_text("J must be finite and > 0 kg·m²")
-    # the last good figures stay
-    assert source(page, "fd-src-time")["data"]["delta1"] == good
-    g = generation(page)
-    set_entry(page, ".fd-J-entry", 1500)
-    wait_generation_above(page, g)
-    expect(msg).to_be_hidden()
-    # an escaping motion: partial motion, labelled
-    page.locator(".fd-model select").select_option("quadratic")
-    g = generation(page)
-    set_entry(page, ".fd-theta_dot0-entry", 300)
-    wait_generation_above(page, g)
-    expect(msg).to_contain_text("escaped")
-    expect(page.locator(".fd-status")).to_have_text("escaped")
-    assert console_errors == []
-    log = server["log"].read_text()
-    assert our_tracebacks(log) == []
-
-
-def test_an_emptied_field_keeps_its_value_and_says_why(page, server, console_errors):
-    """Deleting the text of the J field used to log a traceback (a None for a
-    number) and leave the old value without a word."""
+def test_an_emptied_field_or_a_bad_value_says_why_and_the_page_stays_usable(
+        page, server, console_errors):
+    """Deleting the text of the J field used to log a traceback (a None for a number)
+    and leave the old value without a word; a refused J keeps the last good figures;
+    an escaping motion is drawn up to the escape, labelled."""
     open_app(page, server["url"])
     log_from = server["log"].stat().st_size
     g = generation(page)
@@ -257,7 +269,26 @@ def test_an_emptied_field_keeps_its_value_and_says_why(page, server, console_err
         f.seek(log_from)
         logged = f.read()
     assert "Traceback" not in logged and "Callback failed" not in logged, logged[-2000:]
+    # a refused value: its message, and the last good figures stay
+    good = source(page, "fd-src-time")["data"]["delta1"]
+    set_entry(page, ".fd-J-entry", 0)
+    expect(msg).to_be_visible()
+    expect(msg).to_contain_text("J must be finite and > 0 kg·m²")
+    assert source(page, "fd-src-time")["data"]["delta1"] == good
+    g = generation(page)
+    set_entry(page, ".fd-J-entry", 1500)
+    wait_generation_above(page, g)
+    expect(msg).to_be_hidden()
+    # an escaping motion: partial motion, labelled
+    page.locator(".fd-model select").select_option("quadratic")
+    g = generation(page)
+    set_entry(page, ".fd-theta_dot0-entry", 300)
+    wait_generation_above(page, g)
+    expect(msg).to_contain_text("escaped")
+    expect(page.locator(".fd-status")).to_have_text("escaped")
     assert console_errors == []
+    log = server["log"].read_text()
+    assert our_tracebacks(log) == []
 
 
 def test_downloaded_csv_equals_the_library_result(page, server, tmp_path):
@@ -303,9 +334,10 @@ def test_studies_tab_runs_a_study_and_a_click_loads_the_case(page, server, conso
     assert console_errors == []
 
 
-def _studies(page, server, **fields):
-    open_app(page, server["url"], "?preset=fig22")
-    open_tab(page, "Studies")
+def _studies(page, server, open_page=True, **fields):
+    if open_page:
+        open_app(page, server["url"], "?preset=fig22")
+        open_tab(page, "Studies")
     for k, v in fields.items():
         if k in ("p1", "p2", "metric"):
             page.locator(f".fd-study-{k} select").select_option(label=v) if k == "metric" \
@@ -318,7 +350,10 @@ def _studies(page, server, **fields):
     page.locator(".fd-study-run button").click()
 
 
-def test_studies_two_parameter_zones_map_is_categorical(page, server, console_errors):
+def test_studies_two_parameter_zones_map_is_categorical_and_a_study_can_be_cancelled(
+        page, server, console_errors):
+    """A 3 × 3 map of the zones visited, each cell the library's; then a study of
+    40 000 runs cancelled while the main view stays live."""
     _studies(page, server, count1=3, p2="theta_dot0", start2=0.5, stop2=5, count2=3,
              metric="zones visited, in order")
     page.wait_for_function("() => window.Bokeh.documents[0].get_model_by_name('fd-study-map')",
@@ -337,14 +372,11 @@ def test_studies_two_parameter_zones_map_is_categorical(page, server, console_er
         assert v == "-".join(fd.ZONE_NAMES[z] for z in r.zones_visited)
     expect(page.locator(".fd-study-info")).to_contain_text("9 runs")
     assert console_errors == []
-
-
-def test_a_running_study_can_be_cancelled_and_the_main_view_stays_live(page, server):
     # 40 000 runs: minutes of work unless cancelled
-    _studies(page, server, count1=200, p2="theta_dot0", start2=0.5, stop2=5, count2=200)
+    _studies(page, server, open_page=False, count1=200, count2=200)
     expect(page.locator(".fd-study-progress").first).to_be_visible(timeout=20000)
-    # the main view still answers while the study runs (tabs render on demand:
-    # go to Response, step the impact, come back)
+    # the main view still answers while the study runs (go to Response, step the
+    # impact, come back)
     open_tab(page, "Response")
     step_impact(page, timeout=40000)
     open_tab(page, "Studies")
@@ -355,7 +387,10 @@ def test_a_running_study_can_be_cancelled_and_the_main_view_stays_live(page, ser
     expect(page.locator(".fd-study-progress").first).to_be_hidden()
 
 
-def test_compare_view_overlays_every_law_and_follows_the_controls(page, server, console_errors):
+def test_compare_view_overlays_every_law_and_the_damping_and_measured_overlay(
+        page, server, tmp_path, console_errors):
+    """Compare: every law, following the controls; then, back on Response, the
+    damping control and a measured record's overlay (its decay gives back ζ)."""
     open_app(page, server["url"], "?preset=fig22")
     open_tab(page, "Compare")
     page.wait_for_function(
@@ -380,6 +415,24 @@ def test_compare_view_overlays_every_law_and_follows_the_controls(page, server, 
         " return d && d.data.Lth0 && Math.max(...d.data.Lth0.map(Math.abs)) > b * 1.05; }",
         arg=before, timeout=40000)
     expect(page.locator(".fd-compare-info")).to_contain_text("cubic (load-curve)")
+    assert console_errors == []
+    open_tab(page, "Response")
+    g = generation(page)
+    set_entry(page, ".fd-damping", 5000)
+    wait_generation_above(page, g)
+    expect(page.locator(".fd-summary")).to_contain_text("damped")
+    # a measured record of the same damped system: its decay gives back ζ
+    lin = fd.System(s.m, s.J, s.L, fd.make_spring("linear", a=2e7))
+    c = lin.damping_for_ratio(0.03)
+    r = fd.simulate(fd.System(s.m, s.J, s.L, lin.spring, damping=c), theta_dot0=1.0,
+                    t_end=1.0, n_points=4001)
+    csv = tmp_path / "measured.csv"
+    csv.write_text("t,theta\n" + "".join(f"{t:.17g},{x:.17g}\n" for t, x in zip(r.t, r.theta)))
+    page.locator(".fd-measured-upload input[type=file]").set_input_files(str(csv))
+    expect(page.locator(".fd-measured-zeta")).to_contain_text("0.03", timeout=20000)
+    page.wait_for_function(
+        "() => window.Bokeh.documents[0].get_model_by_name('fd-src-measured').data.t.length === 4001",
+        timeout=10000)
     assert console_errors == []
 
 
@@ -422,66 +475,9 @@ def test_flange_view_upload_fit_and_simulate(page, server, tmp_path, console_err
     assert console_errors == []
 
 
-def test_damping_control_and_measured_overlay(page, server, tmp_path):
-    open_app(page, server["url"], "?preset=fig22")
-    g = generation(page)
-    set_entry(page, ".fd-damping", 5000)
-    wait_generation_above(page, g)
-    expect(page.locator(".fd-summary")).to_contain_text("damped")
-    # a measured record of the same damped system: its decay gives back ζ
-    s = PRESETS["fig22"].system()
-    lin = fd.System(s.m, s.J, s.L, fd.make_spring("linear", a=2e7))
-    c = lin.damping_for_ratio(0.03)
-    r = fd.simulate(fd.System(s.m, s.J, s.L, lin.spring, damping=c), theta_dot0=1.0,
-                    t_end=1.0, n_points=4001)
-    csv = tmp_path / "measured.csv"
-    csv.write_text("t,theta\n" + "".join(f"{t:.17g},{x:.17g}\n" for t, x in zip(r.t, r.theta)))
-    page.locator(".fd-measured-upload input[type=file]").set_input_files(str(csv))
-    expect(page.locator(".fd-measured-zeta")).to_contain_text("0.03", timeout=20000)
-    page.wait_for_function(
-        "() => window.Bokeh.documents[0].get_model_by_name('fd-src-measured').data.t.length === 4001",
-        timeout=10000)
-
-
 def _x_range(page, fig="fd-u-theta-fig"):
     return page.evaluate(
         "(f) => { const p = window.Bokeh.documents[0].get_model_by_name(f);"
         " return [p.x_range.start, p.x_range.end]; }", fig)
 
 
-def test_views_follow_the_data_and_keep_the_users_zoom_until_reset(page, server):
-    open_app(page, server["url"], "?preset=custom&model=linear")
-    r0 = _x_range(page)
-    step_impact(page)  # linear springs: θ̇0 1.0 -> 1.1 scales the θ range by 1.1
-    r1 = _x_range(page)
-    assert (r1[1] - r1[0]) / (r0[1] - r0[0]) == pytest.approx(1.1, rel=1e-3)
-    # the user pans the u–θ plane
-    box = stable_box(page.locator(".fd-u-theta canvas").first)
-    cx, cy = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
-    page.mouse.move(cx, cy)
-    page.mouse.down()
-    page.mouse.move(cx + 80, cy + 40, steps=5)
-    page.mouse.up()
-    panned = _x_range(page)
-    assert panned != r1
-    let_the_server_take_the_values(page)  # the pan reaches the server
-    step_impact(page)
-    assert _x_range(page) == panned  # kept: the new data did not move the view
-    # reset: the view of the current data, and from then on it follows again
-    page.locator(".fd-u-theta .bk-tool-icon-reset").first.click()
-    r2 = until(page, lambda: _x_range(page), lambda r: r != panned)
-    assert (r2[1] - r2[0]) / (r0[1] - r0[0]) == pytest.approx(1.2, rel=1e-3)
-    step_impact(page)
-    r3 = _x_range(page)
-    assert (r3[1] - r3[0]) / (r0[1] - r0[0]) == pytest.approx(1.3, rel=1e-3)
-
-
-def test_a_legend_click_hides_its_curve(page, server):
-    open_app(page, server["url"])
-    visible = ("() => { const p = window.Bokeh.documents[0].get_model_by_name('fd-time-displacement');"
-               " return p.renderers.filter(r => r.data_source && r.data_source.name === 'fd-src-time')"
-               ".map(r => [r.glyph.y.field, r.visible]); }")
-    assert page.evaluate(visible) == [["u", True], ["Ltheta", True]]
-    page.locator(".fd-time").get_by_text("L·θ [mm]", exact=True).first.click()
-    page.wait_for_function(f"() => ({visible})()[1][1] === false")
-    assert page.evaluate(visible) == [["u", True], ["Ltheta", False]]

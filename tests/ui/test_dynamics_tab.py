@@ -80,7 +80,10 @@ def open_dynamics(page, server, query="?preset=fig22"):
     expect(page.locator(".fd-dyn-progress").first).to_be_hidden(timeout=60000)
 
 
-def test_dynamics_tab_renders_its_four_views_for_fig22(page, server, console_errors):
+def test_dynamics_tab_renders_downloads_loads_and_refuses(page, server, console_errors):
+    """fig22's four views, each the library's; a view as PNG and SVG; a click on
+    the backbone loads that impact; a duration over the page's budget is refused
+    with a message and nothing to download for it."""
     open_dynamics(page, server)
     p = PRESETS["fig22"]
     system, initial = p.system(), p.initial()
@@ -114,23 +117,7 @@ def test_dynamics_tab_renders_its_four_views_for_fig22(page, server, console_err
     np.testing.assert_allclose(marked, natural, rtol=1e-9)
     assert page.locator(".fd-dynamics canvas").count() >= 4
     assert console_errors == []
-
-
-def test_a_click_on_the_backbone_loads_that_impact(page, server):
-    open_dynamics(page, server)
-    energy = column(page, "fd-dyn-backbone", "energy_J")
-    impacts = column(page, "fd-dyn-backbone", "theta_dot0")
-    f = column(page, "fd-dyn-backbone", "f_hz")
-    i = 17
-    g = frame(page, "fd-dyn-backbone")
-    page.mouse.click(*to_screen(g, energy[i], f[i]))
-    entry = page.locator(".fd-theta_dot0-entry input")
-    expect(entry).to_have_value(re.compile("^" + re.escape(f"{impacts[i]:.5g}")), timeout=15000)
-    assert float(entry.input_value()) == pytest.approx(impacts[i], rel=1e-9)
-
-
-def test_a_view_downloads_as_png_and_svg(page, server):
-    open_dynamics(page, server)
+    # downloads
     with page.expect_download() as dl:
         page.locator(".fd-dyn-download button").click()
     assert open(dl.value.path(), "rb").read(8) == b"\x89PNG\r\n\x1a\n"
@@ -141,10 +128,20 @@ def test_a_view_downloads_as_png_and_svg(page, server):
         page.locator(".fd-dyn-download button").click()
     assert dl.value.suggested_filename == "flangedyn-spectrum.svg"
     assert b"<svg" in open(dl.value.path(), "rb").read(2000)
-
-
-def test_a_computation_over_the_page_budget_is_refused_with_a_message(page, server):
-    open_dynamics(page, server)
+    # a click on the backbone
+    energy = column(page, "fd-dyn-backbone", "energy_J")
+    impacts = column(page, "fd-dyn-backbone", "theta_dot0")
+    f = column(page, "fd-dyn-backbone", "f_hz")
+    i = 17
+    g = frame(page, "fd-dyn-backbone")
+    page.mouse.click(*to_screen(g, energy[i], f[i]))
+    entry = page.locator(".fd-theta_dot0-entry input")
+    expect(entry).to_have_value(re.compile("^" + re.escape(f"{impacts[i]:.5g}")), timeout=15000)
+    assert float(entry.input_value()) == pytest.approx(impacts[i], rel=1e-9)
+    # over the budget (the section's view to download again, as PNG)
+    open_tab(page, "Dynamics")
+    page.locator(".fd-dyn-export-kind select").select_option("section")
+    page.locator(".fd-dyn-export-fmt select").select_option("png")
     box = page.locator(".fd-dyn-t input")
     box.fill("50000")
     box.press("Enter")
@@ -213,8 +210,9 @@ def _image_columns(page, fig="fd-study-bifurcation"):
     return out
 
 
-def test_linked_selection_selects_the_same_runs_in_every_study_view(page, server,
-                                                                    console_errors):
+def test_linked_selection_and_a_click_on_the_bifurcation_diagram(page, server, console_errors):
+    """A box on one study view selects the same runs in every view (the diagram
+    re-rasterized); a click on the bifurcation diagram loads that run."""
     _run_study(page, server)
     xs = column(page, "fd-study-curves", "x")
     assert xs.size == 10
@@ -253,10 +251,6 @@ def test_linked_selection_selects_the_same_runs_in_every_study_view(page, server
     assert {int(np.argmin(np.abs(xs - c))) for c in everything} == set(range(10))
     assert all(np.min(np.abs(xs - c)) < step / 2 for c in selected)
     assert console_errors == []
-
-
-def test_a_click_on_the_bifurcation_diagram_loads_that_run(page, server):
-    _run_study(page, server, returns=50)
     xs = column(page, "fd-study-curves", "x")
     g = frame(page, "fd-study-bifurcation")
     page.mouse.click(*to_screen(g, xs[6] + 0.02, 0.5 * (g["y"][0] + g["y"][1])))

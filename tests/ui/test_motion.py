@@ -17,7 +17,7 @@ from flangedyn_app.mechanism import body_outline, spring_ends
 from flangedyn.presets import PRESETS
 from flangedyn.system import ZONE_SPRINGS
 from conftest import (DRAWN_FIGURES, generation, open_app, open_tab, settled, source,
-                      stable_box, wait_generation_above)
+                      stable_box, until, wait_generation_above)
 
 pytestmark = pytest.mark.ui
 
@@ -65,7 +65,16 @@ def wait_player(page):
     page.wait_for_function("() => window.fdPlayer && window.fdPlayer.frames > 0", timeout=15000)
 
 
-def test_the_mechanism_moves_as_the_result_says_while_playing(page, server, console_errors):
+def test_the_mechanism_moves_as_the_result_says_while_playing_and_says_nothing(
+        page, server, console_errors):
+    """The mechanism drawn while playing is the result's (u, θ) at the player's
+    instant; and playing sends no websocket message, nor receives one."""
+    frames = []
+
+    def on_ws(ws):
+        ws.on("framesent", lambda _: frames.append(("sent", time.monotonic())))
+        ws.on("framereceived", lambda _: frames.append(("received", time.monotonic())))
+    page.on("websocket", on_ws)
     open_app(page, server["url"], "?preset=fig22")
     wait_player(page)
     res = library_run()
@@ -105,9 +114,22 @@ def test_the_mechanism_moves_as_the_result_says_while_playing(page, server, cons
     page.locator(".fd-play").click()  # pause
     expect(page.locator(".fd-play")).to_contain_text("Play")
     assert console_errors == []
+    page.locator(".fd-play").click()  # one message: the play button's state...
+    # ...and the server's answer: none for a second (a loaded server answers late)
+    settled(page, lambda: len(frames) if frames and frames[-1][0] == "received" else None,
+            "the websocket", timeout=20, still=9)
+    n0, drawn0 = len(frames), frame(page)["frames"]
+    page.wait_for_timeout(2500)  # measuring window: 2.5 s of playing, frames counted
+    drawn = frame(page)["frames"] - drawn0
+    assert drawn > 20, drawn  # it was drawing...
+    assert frames[n0:] == []  # ...and said nothing to the server, nor heard from it
 
 
-def test_one_instant_is_marked_in_every_plot(page, server):
+def test_one_instant_is_marked_in_every_plot_and_no_request_leaves_the_server(page, server):
+    """A scrubbed instant is shown in every view; then playing, the typeset
+    equations, the Notes and the Compare tabs ask nothing of another host."""
+    requests = []
+    page.on("request", lambda r: requests.append(r.url))
     open_app(page, server["url"], "?preset=fig22")
     wait_player(page)
     res = library_run()
@@ -135,26 +157,20 @@ def test_one_instant_is_marked_in_every_plot(page, server):
     for top, col in zip(f["bars"], ("T", "V1", "V2", "E")):
         assert top == pytest.approx(at(res, t, e[col]), abs=1e-5 * scale), col
     expect(page.locator(".fd-time-readout")).to_contain_text("t = 0.31")
-
-
-def test_no_websocket_message_while_playing(page, server):
-    frames = []
-
-    def on_ws(ws):
-        ws.on("framesent", lambda _: frames.append(("sent", time.monotonic())))
-        ws.on("framereceived", lambda _: frames.append(("received", time.monotonic())))
-    page.on("websocket", on_ws)
-    open_app(page, server["url"], "?preset=fig22")
-    wait_player(page)
-    page.locator(".fd-play").click()  # one message: the play button's state...
-    # ...and the server's answer: none for a second (a loaded server answers late)
-    settled(page, lambda: len(frames) if frames and frames[-1][0] == "received" else None,
-            "the websocket", timeout=20, still=9)
-    n0, drawn0 = len(frames), frame(page)["frames"]
-    page.wait_for_timeout(2500)  # measuring window: 2.5 s of playing, frames counted
-    drawn = frame(page)["frames"] - drawn0
-    assert drawn > 20, drawn  # it was drawing...
-    assert frames[n0:] == []  # ...and said nothing to the server, nor heard from it
+    drawn = frame(page)["frames"]
+    page.locator(".fd-play").click()
+    page.wait_for_function("(n) => window.fdPlayer.frames > n + 10", arg=drawn)  # playing
+    expect(page.locator(".fd-intro mjx-container").first).to_be_attached()  # equations typeset
+    open_tab(page, "Notes")
+    expect(page.locator(".fd-model-notes")).to_contain_text("The model, written out cleanly")
+    open_tab(page, "Compare")
+    # the Compare figures drawn: everything they load has been asked for
+    page.wait_for_function("() => (%s)(window.Bokeh.documents[0]).some("
+                           "(n) => n.startsWith('fd-compare'))" % DRAWN_FIGURES)
+    origin = server["url"].rsplit("/", 1)[0]
+    foreign = [u for u in requests
+               if not (u.startswith(origin) or u.startswith(("data:", "blob:")))]
+    assert requests and foreign == []
 
 
 def _page_point(page, fig, x, y):
@@ -167,7 +183,11 @@ def _page_point(page, fig, x, y):
                          [fig, x, y])
 
 
-def test_a_click_in_the_u_theta_plane_starts_the_motion_there(page, server, console_errors):
+def test_a_click_in_the_plane_starts_the_motion_there_and_no_value_has_float_noise(
+        page, server, console_errors):
+    """A click in the u–θ plane starts the motion there; twenty steps of the L
+    slider and the uncoupling button leave no float noise in the controls or the
+    URL."""
     open_app(page, server["url"], "?preset=fig22")
     wait_player(page)
     page.locator(".fd-u-theta").scroll_into_view_if_needed()
@@ -181,7 +201,11 @@ def test_a_click_in_the_u_theta_plane_starts_the_motion_there(page, server, cons
     # where the click was, to about a pixel; and no float noise in the URL
     assert u0 == pytest.approx(1.5e-3, abs=3e-5) and th0 == pytest.approx(3.0e-3, abs=6e-5)
     assert max(len(q["u0"]), len(q["theta0"])) <= 9, q
-    expect(page.locator(".fd-u0 input")).to_have_value(q["u0"])
+    # the fields in mm and mrad, as the plots (the URL stays SI)
+    for css, v in ((".fd-u0 input", u0), (".fd-theta0 input", th0)):
+        field = page.locator(css)
+        until(page, field.input_value, lambda x, v=v: x and float(x) == pytest.approx(1e3 * v))
+        assert float(field.input_value()) == pytest.approx(1e3 * v, rel=1e-9), css
     # the run starts there, and the player plays it from its start
     data = source(page, "fd-src-time")["data"]
     assert data["u"][0] == pytest.approx(u0, rel=1e-6)
@@ -193,6 +217,33 @@ def test_a_click_in_the_u_theta_plane_starts_the_motion_there(page, server, cons
     page.wait_for_function("() => window.fdPlayer.playing")
     assert frame(page)["t"] < 0.2
     assert console_errors == []
+    handle = page.locator(".fd-L .noUi-handle")
+    handle.focus()
+    for _ in range(20):  # 1 + 20 × 0.01 in floating point is 1.2000000000000002
+        now = handle.get_attribute("aria-valuetext")  # (aria-valuenow has one decimal)
+        # one key, one step: the slider has moved before the next key. The server's
+        # answer to the step before may take the focus (the key is then lost: the
+        # slider has not moved): the key is pressed again, at most three times
+        for attempt in range(3):
+            handle.focus()
+            handle.press("ArrowRight")
+            moved = until(page, lambda: handle.get_attribute("aria-valuetext"),
+                          lambda v, now=now: v != now, timeout=5)
+            if moved != now:
+                break
+        assert moved != now, (now, moved)
+    page.wait_for_function("() => /[?&]L=1\\.[12]/.test(location.search)")
+    L = query(page)["L"]
+    assert re.fullmatch(r"1\.[12]\d?", L), L  # 1.19 or 1.2, never 1.2000000000000002
+    expect(page.locator(".fd-L-entry input")).to_have_value(L)
+    page.locator(".fd-uncouple button").click()
+    # (J is in the address from the start: every synced control is)
+    expect(page.locator(".fd-coupling")).to_contain_text("uncoupled")
+    J = query(page)["J"]
+    # 1440 (or 1440.0), not 1440.0000000000005
+    assert float(J) == float(f"{1000 * float(L) ** 2:.12g}") and len(J) <= 7, J
+    expect(page.locator(".fd-J-entry input")).to_have_value(re.compile(r"^\d+(\.\d{1,2})?$"))
+    expect(page.locator(".fd-coupling")).to_contain_text("uncoupled")
 
 
 def test_presentation_mode_fits_a_1280x720_screen(page, server):
@@ -277,27 +328,6 @@ def test_phone_layout_has_no_horizontal_overflow(page, server):
     assert settled(page, lambda: page_width(page), "the Flange tab's width") <= 390
 
 
-def test_no_request_leaves_the_server(page, server):
-    requests = []
-    page.on("request", lambda r: requests.append(r.url))
-    open_app(page, server["url"], "?preset=fig22")
-    wait_player(page)
-    drawn = frame(page)["frames"]
-    page.locator(".fd-play").click()
-    page.wait_for_function("(n) => window.fdPlayer.frames > n + 10", arg=drawn)  # playing
-    expect(page.locator(".fd-intro mjx-container").first).to_be_attached()  # equations typeset
-    open_tab(page, "Notes")
-    expect(page.locator(".fd-model-notes")).to_contain_text("The model, written out cleanly")
-    open_tab(page, "Compare")
-    # the Compare figures drawn: everything they load has been asked for
-    page.wait_for_function("() => (%s)(window.Bokeh.documents[0]).some("
-                           "(n) => n.startsWith('fd-compare'))" % DRAWN_FIGURES)
-    origin = server["url"].rsplit("/", 1)[0]
-    foreign = [u for u in requests
-               if not (u.startswith(origin) or u.startswith(("data:", "blob:")))]
-    assert requests and foreign == []
-
-
 def test_the_introduction_on_a_first_visit_and_remembered_when_hidden(page, server):
     open_app(page, server["url"])
     intro = page.locator(".fd-intro")
@@ -346,25 +376,3 @@ def query(page) -> dict:
     return {k: v[0] for k, v in urllib.parse.parse_qs(urllib.parse.urlparse(url).query).items()}
 
 
-def test_slider_values_and_the_url_carry_no_float_noise(page, server):
-    open_app(page, server["url"], "?preset=fig22")
-    handle = page.locator(".fd-L .noUi-handle")
-    handle.focus()
-    for _ in range(20):  # 1 + 20 × 0.01 in floating point is 1.2000000000000002
-        now = handle.get_attribute("aria-valuetext")  # (aria-valuenow has one decimal)
-        handle.focus()  # (the answer to the step before may have taken the focus)
-        handle.press("ArrowRight")
-        # one key, one step: the slider has moved before the next key
-        expect(handle).not_to_have_attribute("aria-valuetext", now)
-    page.wait_for_function("() => /[?&]L=1\\.[12]/.test(location.search)")
-    L = query(page)["L"]
-    assert re.fullmatch(r"1\.[12]\d?", L), L  # 1.19 or 1.2, never 1.2000000000000002
-    expect(page.locator(".fd-L-entry input")).to_have_value(L)
-    page.locator(".fd-uncouple button").click()
-    # (J is in the address from the start: every synced control is)
-    expect(page.locator(".fd-coupling")).to_contain_text("uncoupled")
-    J = query(page)["J"]
-    # 1440 (or 1440.0), not 1440.0000000000005
-    assert float(J) == float(f"{1000 * float(L) ** 2:.12g}") and len(J) <= 7, J
-    expect(page.locator(".fd-J-entry input")).to_have_value(re.compile(r"^\d+(\.\d{1,2})?$"))
-    expect(page.locator(".fd-coupling")).to_contain_text("uncoupled")

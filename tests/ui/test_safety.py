@@ -179,50 +179,54 @@ def test_a_refused_url_is_said_in_the_page_and_marked_stale(page, server, consol
     assert our_tracebacks(server["log"].read_text()) == []
 
 
-@pytest.mark.parametrize("value", ["-2500", "1e-300", "1e300"])
-def test_a_bad_value_marks_the_figures_stale_and_no_derived_value(page, server, value):
+def test_a_bad_value_marks_the_figures_stale_and_no_derived_value(page, server):
+    """A negative, a vanishing and a huge J in turn (one page: each is put back
+    before the next)."""
     open_app(page, server["url"], "?preset=fig22")
     expect(page.locator(".fd-coupling")).to_contain_text("mL²/J = 0.4")
     box = page.locator(".fd-J-entry input")
-    box.fill(value)
-    box.press("Enter")
-    expect(page.locator(".fd-message")).to_contain_text("J must")
-    expect(page.locator(".fd-message")).not_to_contain_text("internal error")
-    expect(page.locator(".fd-summary .fd-status")).to_have_text("stale: not run")
-    expect(page.locator(".fd-freshness")).to_contain_text("stale")
-    # no mL²/J = −0.4 (or 4e+302) from a value that was refused
-    expect(page.locator(".fd-coupling")).to_contain_text("undefined")
-    box.fill("2500")
-    box.press("Enter")
-    expect(page.locator(".fd-summary .fd-status")).to_have_text("ok")
-    expect(page.locator(".fd-coupling")).to_contain_text("mL²/J = 0.4")
+    for value in ("-2500", "1e-300", "1e300"):
+        box.fill(value)
+        box.press("Enter")
+        expect(page.locator(".fd-message")).to_contain_text("J must")
+        expect(page.locator(".fd-message")).not_to_contain_text("internal error")
+        expect(page.locator(".fd-summary .fd-status")).to_have_text("stale: not run")
+        expect(page.locator(".fd-freshness")).to_contain_text("stale")
+        # no mL²/J = −0.4 (or 4e+302) from a value that was refused
+        expect(page.locator(".fd-coupling")).to_contain_text("undefined")
+        box.fill("2500")
+        box.press("Enter")
+        expect(page.locator(".fd-summary .fd-status")).to_have_text("ok")
+        expect(page.locator(".fd-coupling")).to_contain_text("mL²/J = 0.4")
+        expect(page.locator(".fd-message")).to_be_hidden()
 
 
 BINARY = b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR" + b"FDSECRET" * 64 + os.urandom(4000)
 
 
-@pytest.mark.parametrize("where, css, info", [
-    ("Response", ".fd-measured-upload", ".fd-measured-info"),
-    ("Flange", ".fd-flange-upload", ".fd-flange-info")])
 def test_an_upload_that_is_no_csv_is_one_message_and_nothing_in_the_log(
-        page, server, tmp_path, where, css, info):
+        page, server, tmp_path):
+    """The measured-record upload (Response) and the load-curve upload (Flange), in
+    one page."""
     open_app(page, server["url"])
-    if where != "Response":
-        open_tab(page, where)
     bad = tmp_path / "photo.csv"
     bad.write_bytes(BINARY)
-    page.locator(f"{css} input[type=file]").set_input_files(str(bad))
-    expect(page.locator(info)).to_contain_text("upload: the file is not a CSV text file",
-                                               timeout=20000)
     # a huge file never leaves the browser: refused there, the session goes on
     huge = tmp_path / "huge.csv"
     with open(huge, "wb") as f:
         f.write(b"t,u\n" + b"0.001,0.002\n" * (26_000_000 // 12))
-    page.locator(f"{css} input[type=file]").set_input_files(str(huge))
-    expect(page.locator(css)).to_contain_text("too large", timeout=20000)
-    if where != "Response":
-        open_tab(page, "Response")
-    step_impact(page, timeout=15000)
+    for where, css, info in (("Response", ".fd-measured-upload", ".fd-measured-info"),
+                             ("Flange", ".fd-flange-upload", ".fd-flange-info")):
+        if where != "Response":
+            open_tab(page, where)
+        page.locator(f"{css} input[type=file]").set_input_files(str(bad))
+        expect(page.locator(info)).to_contain_text("upload: the file is not a CSV text file",
+                                                   timeout=20000)
+        page.locator(f"{css} input[type=file]").set_input_files(str(huge))
+        expect(page.locator(css)).to_contain_text("too large", timeout=20000)
+        if where != "Response":
+            open_tab(page, "Response")
+        step_impact(page, timeout=15000)
     log = server["log"].read_text(errors="replace")
     assert our_tracebacks(log) == [] and "_csv.Error" not in log
     assert "FDSECRET" not in log  # no upload's bytes in the log

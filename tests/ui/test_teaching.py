@@ -36,11 +36,27 @@ def wait_compare(page):
     expect(page.locator(".fd-compare-table")).to_be_visible(timeout=30000)
 
 
+#: the view BokehJS draws the figure ``name`` with, kept on the window as ``key``, or
+#: whether the one drawn now is that same view (and is on the screen)
+JS_VIEW = """([name, key, keep]) => {
+  const m = window.Bokeh.documents[0].get_model_by_name(name);
+  const v = Object.values(window.Bokeh.index).map((r) => r.owner.find_one(m)).find((x) => x);
+  if (keep) { window[key] = v; return !!v; }
+  return v === window[key] && v.has_finished() && v.el.getBoundingClientRect().width > 0; }"""
+
+
 def test_compare_reads_in_mm_and_mrad_with_two_laws_first(page, server, console_errors):
+    """Compare at 1600×1000: its table in mm and mrad, two laws first, its figures
+    tall enough; and coming back to Response (or to Compare from Response) shows
+    the figures the browser drew before: the same views, not views built anew from
+    the tab's models sent again (1.2-1.5 s; benchmarks/bench_dashboard.py times the
+    return)."""
     page.set_viewport_size({"width": 1600, "height": 1000})
     open_app(page, server["url"], "?preset=fig22")
+    assert page.evaluate(JS_VIEW, ["fd-u-theta-fig", "__fdResponse", True])
     open_tab(page, "Compare")
     wait_compare(page)
+    assert page.evaluate(JS_VIEW, ["fd-compare-u", "__fdCompare", True])
     table = page.locator(".fd-compare-table")
     headers = table.locator("th").all_inner_texts()
     assert [h.replace("\n", " ") for h in headers] == [
@@ -73,10 +89,27 @@ def test_compare_reads_in_mm_and_mrad_with_two_laws_first(page, server, console_
       .get_model_by_name('fd-compare-u'); return m.renderers.filter((r) => r.visible
       && r.data_source.name === 'fd-src-compare').length === 3; }""")
     assert console_errors == []
+    for tab, name, key in (("Response", "fd-u-theta-fig", "__fdResponse"),
+                           ("Compare", "fd-compare-u", "__fdCompare"),
+                           ("Response", "fd-u-theta-fig", "__fdResponse")):
+        open_tab(page, tab)
+        page.wait_for_function(JS_VIEW, arg=[name, key, False], timeout=15000)
 
 
-def test_no_float_noise_after_a_fit_is_used(page, server, console_errors):
+def test_the_labels_read_at_1x_and_a_fit_used_has_no_float_noise(page, server, console_errors):
+    """The impact's label and the Studies' controls read as what they are; then a
+    fit used from the Flange tab puts no float noise in the sidebar or the URL."""
     open_app(page, server["url"], "?preset=fig22")
+    expect(page.locator(".fd-theta_dot0").first).to_contain_text("dθ/dt at t = 0")
+    expect(page.locator(".fd-theta_dot0").first).not_to_contain_text("θ̇0")
+    open_tab(page, "Studies")
+    for css, text in ((".fd-study-p1", "first parameter"), (".fd-study-start1", "from [m]"),
+                      (".fd-study-stop1", "to [m]"), (".fd-study-count1", "runs")):
+        expect(page.locator(f"{css} label").first).to_have_text(text)
+    # the metric's whole label in view: the select is as wide as its text
+    fits = page.locator(".fd-study-metric select").evaluate(
+        "(s) => s.scrollWidth <= s.clientWidth + 1")
+    assert fits
     open_tab(page, "Flange")
     expect(page.locator(".fd-fit-bilinear")).to_be_visible(timeout=30000)
     page.locator(".fd-flange-model select").select_option("bilinear")
@@ -92,20 +125,6 @@ def test_no_float_noise_after_a_fit_is_used(page, server, console_errors):
     label = page.locator(".fd-a label").inner_text()
     assert re.search(r": \d+(\.\d+)? [MG]N/m$", label), label
     assert console_errors == []
-
-
-def test_the_impact_label_reads_at_1x_and_studies_name_their_controls(page, server):
-    open_app(page, server["url"], "?preset=fig22")
-    expect(page.locator(".fd-theta_dot0").first).to_contain_text("dθ/dt at t = 0")
-    expect(page.locator(".fd-theta_dot0").first).not_to_contain_text("θ̇0")
-    open_tab(page, "Studies")
-    for css, text in ((".fd-study-p1", "first parameter"), (".fd-study-start1", "from [m]"),
-                      (".fd-study-stop1", "to [m]"), (".fd-study-count1", "runs")):
-        expect(page.locator(f"{css} label").first).to_have_text(text)
-    # the metric's whole label in view: the select is as wide as its text
-    fits = page.locator(".fd-study-metric select").evaluate(
-        "(s) => s.scrollWidth <= s.clientWidth + 1")
-    assert fits
 
 
 def test_presentation_mode_enlarges_compare_and_studies(page, server):
@@ -153,30 +172,3 @@ def test_phone_upload_box_holds_its_words(page, server):
     assert inner["sw"] <= inner["cw"] + 1, inner  # its words do not run out of it
     assert outer["x"] - 1 <= inner["x"] and inner["x"] + inner["width"] <= \
         outer["x"] + outer["width"] + 1, (outer, inner)
-
-
-#: the view BokehJS draws the figure ``name`` with, kept on the window as ``key``, or
-#: whether the one drawn now is that same view (and is on the screen)
-JS_VIEW = """([name, key, keep]) => {
-  const m = window.Bokeh.documents[0].get_model_by_name(name);
-  const v = Object.values(window.Bokeh.index).map((r) => r.owner.find_one(m)).find((x) => x);
-  if (keep) { window[key] = v; return !!v; }
-  return v === window[key] && v.has_finished() && v.el.getBoundingClientRect().width > 0; }"""
-
-
-def test_a_tab_seen_before_is_shown_again_not_drawn_again(page, server):
-    """Coming back to Response from Compare (or to Compare from Response) shows the
-    figures the browser drew before: the same views, not views built anew from the
-    tab's models sent again (1.2-1.5 s at 1600×1000; benchmarks/bench_dashboard.py
-    times the return)."""
-    page.set_viewport_size({"width": 1600, "height": 1000})
-    open_app(page, server["url"], "?preset=fig22")
-    assert page.evaluate(JS_VIEW, ["fd-u-theta-fig", "__fdResponse", True])
-    open_tab(page, "Compare")
-    wait_compare(page)
-    assert page.evaluate(JS_VIEW, ["fd-compare-u", "__fdCompare", True])
-    for tab, name, key in (("Response", "fd-u-theta-fig", "__fdResponse"),
-                           ("Compare", "fd-compare-u", "__fdCompare"),
-                           ("Response", "fd-u-theta-fig", "__fdResponse")):
-        open_tab(page, tab)
-        page.wait_for_function(JS_VIEW, arg=[name, key, False], timeout=15000)
