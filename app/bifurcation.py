@@ -22,7 +22,7 @@ import numpy as np
 from flangedyn.sweep import swept_label
 
 # the plotting helpers only: holoviews itself is imported by `holoviews()`, on first use
-from .dynamics_view import _house, holoviews, tap_layer
+from .dynamics_view import _house, holoviews, page_theme, tap_layer
 
 # ---- the linked views (HoloViews) ------------------------------------------------
 
@@ -255,7 +255,7 @@ class StudyPlots:
                                                      **legend))
             self.views[name], self.taps[name] = obj, tap
             panes.append(pn.pane.HoloViews(obj, backend="bokeh", sizing_mode="stretch_width",
-                                           height=HEIGHTS[name] + 10,
+                                           height=HEIGHTS[name] + 10, theme=page_theme(),
                                            css_classes=[f"fd-study-{name}"]))
         self.layout.objects = panes
 

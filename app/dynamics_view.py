@@ -170,6 +170,15 @@ def _opts(obj, backend, name=None, xscale=1.0, yscale=1.0, **kw):
     return obj.opts(backend="matplotlib", **out)
 
 
+def page_theme():
+    """The theme of the page being built, for its HoloViews panes: given it, HoloViews
+    leaves the page's theme as it is. Without, its renderer sets a theme of its own on
+    the page's document at its first plot, and Bokeh applies it to every model: every
+    title of the page restyled and sent to the browser again."""
+    doc = pn.state.curdoc
+    return doc.theme if doc is not None else None
+
+
 def tap_layer(hv, kdims):
     """An empty layer to put a `Tap` stream on (`hv.streams.Tap(source=layer)`): overlaid
     on a DynamicMap whose callback returns an Overlay, where a stream on the map
@@ -632,7 +641,7 @@ class DynamicsView(pn.viewable.Viewer):
                     legend_position="bottom_right", hooks=[_house("fd-dyn-backbone")],
                     show_grid=True))
             panes[k] = pn.pane.HoloViews(obj, backend="bokeh", sizing_mode="stretch_width",
-                                         height=HEIGHT + 10)
+                                         height=HEIGHT + 10, theme=page_theme())
         return pipes, panes
 
     def _plotted(self, kind, d=None):

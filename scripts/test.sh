@@ -32,17 +32,20 @@ export FLANGEDYN_IMAGE_BUILD=$(mktemp -d /tmp/flangedyn-image.XXXXXX)
 # the versions the suite last passed with (constraints.txt); pip check: nothing
 # installed conflicts with what another package declares
 [ -x .venv/bin/python ] || python3 -m venv .venv
-.venv/bin/python -m pip install -q -c constraints.txt ".[test]"
+# (--no-compile: no bytecode for the modules nothing imports; what is imported is
+# compiled then, once. It took the install from 85 s to 29 s on this machine)
+.venv/bin/python -m pip install -q --no-compile -c constraints.txt ".[test]"
 .venv/bin/python -m pip check
 # numba's on-disk cache filled now, once per install: no test (and no server's
 # warm-up) waits for the kernels to compile
 .venv/bin/python -P -c "import flangedyn; print('JIT warm-up', round(flangedyn.warmup(), 2), 's')"
 
-# three workers on 2 cores: the browser tests spend much of their time waiting (a
+# three workers on 2 cores: the browser tests spend part of their time waiting (a
 # page drawn, a server started, a study queued), so a third file overlaps those
 # waits (measured on a clean clone: 2 workers 764 s, 3 workers 611 s, 4 workers
-# 756 s: the two cores are then the limit, and load-bound asserts fail); a file stays on one worker (its module fixtures: one server, one image),
-# the dearest files first (tests/conftest.py, FILE_COST).
+# 756 s: both cores are then busy from the first test to the last, and load-bound
+# asserts fail); a file stays on one worker (its module fixtures: one server, one
+# image), the dearest files first (tests/conftest.py, FILE_COST).
 # PYTHONSAFEPATH (python -P, for the workers and every server a test starts too): the
 # checkout is not on the import path; the tests import the installed package
 export PYTHONSAFEPATH=1

@@ -9,16 +9,17 @@ sys.path.insert(0, os.path.dirname(__file__))
 #: clean-clone run: files are handed to the xdist workers in this order, the
 #: dearest first (the longest-processing-time rule), so no long file starts last
 #: and keeps one worker busy while the others idle. The image test comes after the
-#: first files: the image is built in the background from the start of
-#: scripts/test.sh, and a fresh machine needs ~5 min for it.
+#: first files (it costs 117 s, listed lower): the image is built in the background
+#: from the start of scripts/test.sh, and a fresh machine needs ~5 min for it.
 FILE_COST = {
-    "ui/test_dashboard.py": 272, "ui/test_safety.py": 195, "ui/test_dynamics_tab.py": 183,
-    "ui/test_motion.py": 163, "ui/test_cluster.py": 121, "ui/test_docker.py": 85,
-    "ui/test_teaching.py": 100, "ui/test_sessions.py": 130, "ui/test_offline.py": 120,
-    "ui/test_memory.py": 72, "ui/test_serving.py": 64, "ui/test_hostile.py": 51,
-    "test_solvers.py": 35, "test_page_document.py": 24, "test_install.py": 20,
-    "test_sweep.py": 19, "ui/test_stopping.py": 18, "test_reproduce.py": 18,
-    "test_dynamics_view.py": 18, "test_spare.py": 17,
+    "ui/test_dashboard.py": 285, "ui/test_safety.py": 215, "ui/test_motion.py": 185,
+    "ui/test_docker.py": 76, "ui/test_offline.py": 116, "ui/test_cluster.py": 110,
+    "ui/test_teaching.py": 78, "ui/test_serving.py": 77, "ui/test_dynamics_tab.py": 75,
+    "ui/test_sessions.py": 58, "ui/test_memory.py": 50, "ui/test_hostile.py": 45,
+    "test_solvers.py": 41, "ui/test_stopping.py": 28, "test_dynamics_view.py": 22,
+    "test_spare.py": 21, "test_app_state.py": 18, "test_reproduce.py": 17,
+    "test_sweep.py": 15, "test_page_document.py": 15, "test_install.py": 15,
+    "test_cli_limits.py": 14,
 }
 
 

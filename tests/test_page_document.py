@@ -105,3 +105,25 @@ def test_the_first_page_imports_neither_holoviews_nor_datashader():
                          text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     assert out.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_a_holoviews_view_leaves_the_pages_theme_and_its_titles_alone(page):
+    """A tab's HoloViews pane (Dynamics, a study's figures) is given the page's theme:
+    HoloViews' renderer otherwise sets its own on the document, and Bokeh restyles
+    every title of the page (12pt, black), sent to the browser as a patch of the
+    whole page."""
+    import holoviews as hv
+    import panel as pn
+    from flangedyn_app.dynamics_view import holoviews, page_theme
+    holoviews()  # the bokeh backend, as the tab loads it
+    doc, _ = page
+    theme = doc.theme
+    changed = []
+    doc.on_change(lambda e: changed.append((type(getattr(e, "model", None)).__name__,
+                                            getattr(e, "attr", None))))
+    with set_curdoc(doc):
+        pane = pn.pane.HoloViews(hv.Curve([1, 2, 3]).opts(title="x"), backend="bokeh",
+                                 theme=page_theme())
+        pane.get_root(doc)
+    assert doc.theme is theme
+    assert [c for c in changed if c[0] == "Title"] == [], changed
