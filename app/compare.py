@@ -250,7 +250,12 @@ class CompareView(pn.viewable.Viewer):
             self._failed(e)
             return
         try:
-            self._draw(cases)
+            # one message for the data, the ranges and the table, and in its turn: a
+            # change sent outside Panel's queue could reach the page before the
+            # models it refers to, still queued behind a busy websocket ("reference
+            # isn't known" in the browser, and the tab never drawn)
+            with pn.io.hold(pn.state.curdoc):
+                self._draw(cases)
         except Exception as e:
             self._failed(e)
 

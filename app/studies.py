@@ -430,7 +430,8 @@ class StudiesView(pn.viewable.Viewer):
 
     def _show_plots(self, table, fit):
         try:
-            self._draw_plots(table, fit)
+            with pn.io.hold(self._doc):  # one message, in its turn (app/compare.py)
+                self._draw_plots(table, fit)
         except Exception as e:
             log.exception("study: the figures could not be drawn")
             self._failed(f"the study's figures could not be drawn: {type(e).__name__}: {e}")
