@@ -472,13 +472,14 @@ class FlangeApp(pn.viewable.Viewer):
                              header_background=CARD_HEADER,
                              sizing_mode="stretch_width"),
             # how the result was computed and checked, folded under the summary
-            "details": pn.Card(summ.details, title="Details: the solver, the energy check, "
-                               "the switch instants", collapsed=True,
-                               css_classes=["fd-details-card"], header_background=CARD_HEADER,
-                               sizing_mode="stretch_width"),
+            "details": (details := pn.Card(
+                summ.details, title="Details: the solver, the energy check, the switch "
+                "instants", collapsed=True, css_classes=["fd-details-card"],
+                header_background=CARD_HEADER, sizing_mode="stretch_width")),
             "about": pn.Card(about, title="About the model", collapsed=True,
                              header_background=CARD_HEADER,
                              sizing_mode="stretch_width")}
+        details.param.watch(lambda e: setattr(summ, "details_shown", not e.new), "collapsed")
         # what is below the fold is drawn once the rest is
         response = self._response = ShownLater(
             later=[self.time_view, self.energy, self._parts["details"], self._parts["modes"],

@@ -347,6 +347,8 @@ class SummaryView(pn.viewable.Viewer):
     """Status, solver, zones, switches, frequencies, modes, energy, amplitudes."""
 
     state = param.ClassSelector(class_=FlangeState)
+    details_shown = param.Boolean(default=False, doc="the Details card is unfolded: its "
+                                  "text follows each result (folded, it is left as it was)")
     compact = param.Boolean(default=False, doc="presentation mode: the zones, frequencies and "
                             "amplitudes only; the solver details and the mode table folded away")
 
@@ -364,6 +366,7 @@ class SummaryView(pn.viewable.Viewer):
         self.details = LiveHTML("", css_classes=["fd-details"], sizing_mode="stretch_width")
         self._layout = pn.Column(self.pane, self.details, self.modes, sizing_mode="stretch_width")
         self._shown = None  # the (result, generation) on show
+        self._details = None  # the Details card's text of the last result
         # refused values: the status line says the result shown is stale (until a
         # new result is drawn). A pending request changes nothing here: the badge
         # above says "computing" if it takes long (app/dashboard.py)
@@ -427,7 +430,7 @@ class SummaryView(pn.viewable.Viewer):
 </div>"""
         freq_notes = "".join(f"<br>{label}: {html.escape(notes[k])}" for k, label in
                              (("u", "axial u"), ("theta", "transverse θ")) if notes.get(k))
-        self.details.object = f"""
+        self._details = f"""
 <div class="fd-details-body" style="font-size:14px">
 <p><b>Solver:</b> {html.escape(res.solver)}, solve time {res.solve_seconds * 1e3:.3f} ms —
  {html.escape(res.message)}<br>
@@ -436,12 +439,19 @@ class SummaryView(pn.viewable.Viewer):
 <b>Switches:</b> {sw_text or 'none'}<br>
 <b>Frequencies</b> (the dominant peak of each spectrum){freq_notes}</p>
 </div>"""
+        if self.details_shown:  # folded: sent when unfolded (a step changes one pane less)
+            self.details.object = self._details
         self.modes.object = f"""
 <table class="fd-modes" style="border-collapse:collapse;font-size:14px" border="1" cellpadding="4">
 <tr><th>zone</th><th>k1</th><th>k2</th><th>f1 [Hz]</th><th>f2 [Hz]</th>
 <th>mode shapes{lin}</th></tr>
 {''.join(rows)}
 </table>"""
+
+    @param.depends("details_shown", watch=True)
+    def _details_unfolded(self):
+        if self.details_shown and getattr(self, "_details", None) is not None:
+            self.details.object = self._details
 
     @param.depends("compact", watch=True)
     def _compact(self):

@@ -100,7 +100,8 @@ SHOWN_FIGURES = """() => {
   for (const m of d.all_models) {
     if (m.type !== 'Figure' || !m.name) continue;
     const v = roots.map((r) => r.owner.find_one(m)).find((x) => x);
-    if (v && v.has_finished() && v.el.isConnected && v.el.getBoundingClientRect().width > 0)
+    if (v && v.has_finished() && v.el.isConnected && v.el.getBoundingClientRect().width > 0
+        && v.el.checkVisibility({visibilityProperty: true}))
       out.push(m.name);
   }
   return out.sort();
@@ -108,9 +109,19 @@ SHOWN_FIGURES = """() => {
 
 #: a click on the tab header named ``name``, timed in the page
 CLICK_TAB = """(name) => {
-  for (const h of document.querySelectorAll('.fd-tabs .bk-tab'))
-    if (h.textContent.trim() === name) { window.__tab_t0 = performance.now(); h.click(); return true; }
-  return false;
+  // the headers are in the Tabs view's shadow root: looked for in every shadow root
+  const find = (root) => {
+    for (const h of root.querySelectorAll('.bk-tab'))
+      if (h.textContent.trim() === name) return h;
+    for (const el of root.querySelectorAll('*'))
+      if (el.shadowRoot) { const h = find(el.shadowRoot); if (h) return h; }
+    return null;
+  };
+  const h = find(document);
+  if (!h) return false;
+  window.__tab_t0 = performance.now();
+  h.click();
+  return true;
 }"""
 
 

@@ -456,6 +456,8 @@ def test_the_summary_says_it_in_plain_words_and_folds_the_solver_away():
     st = FlangeState(preset="fig22")
     view = SummaryView(state=st)
     view.update(st.result, st.generation)
+    assert view.details.object == ""  # folded: not sent with each result
+    view.details_shown = True          # unfolded: the last result's details
     lead, details = view.pane.object, view.details.object
     drift = st.info["energy_drift"]
     assert 0 < drift < 1e-9
