@@ -253,7 +253,8 @@ class CompareView(pn.viewable.Viewer):
             # one message for the data, the ranges and the table, and in its turn: a
             # change sent outside Panel's queue could reach the page before the
             # models it refers to, still queued behind a busy websocket ("reference
-            # isn't known" in the browser, and the tab never drawn)
+            # isn't known" in the browser, and the tab never drawn;
+            # docs/upstream/panel-write-order.md)
             with pn.io.hold(pn.state.curdoc):
                 self._draw(cases)
         except Exception as e:
