@@ -245,12 +245,14 @@ DRAWN_FIGURES = """(d) => {
 
 
 def wait_app(page):
-    """`open_app`'s wait, for a page already asked for."""
+    """`open_app`'s wait, for a page already asked for (a minute: on CI's machine a
+    first page through the cluster's proxy, with both cores busy, once took over
+    30 s)."""
     page.wait_for_function("""() => {
       const d = window.Bokeh && window.Bokeh.documents[0];
       const m = d && d.get_model_by_name('fd-src-time');
       if (!m || !m.tags.length) return false;
-      return (%s)(d).includes('fd-time-energy'); }""" % DRAWN_FIGURES, timeout=30000)
+      return (%s)(d).includes('fd-time-energy'); }""" % DRAWN_FIGURES, timeout=60000)
     page.locator(".fd-summary-body").wait_for(timeout=30000)
     wait_settled(page)
 
