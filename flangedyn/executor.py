@@ -11,8 +11,11 @@ order, whichever way it ran:
   the kernels warm (`warm`) and, with ``nice``, at a lower priority;
 - on a Dask cluster (``client``: a ``dask.distributed.Client`` or a scheduler address).
 
-``cancel`` (a ``threading.Event``) stops it: pending chunks are dropped and their
-cases' results are None. ``progress(done, total)`` is called after each chunk.
+``cancel`` (a ``threading.Event``) stops it: pending chunks are dropped, the local
+workers still computing a chunk are stopped (not waited for: a niced worker on a
+busy machine took minutes to end a chunk nobody wanted, and held the server's
+workers from the next study in line), and the cases not done have None.
+``progress(done, total)`` is called after each chunk.
 """
 
 from __future__ import annotations
@@ -82,18 +85,34 @@ def run_chunks(fn: Callable, cases: Sequence, chunk_size: int, *args,
         with ProcessPoolExecutor(max_workers=workers, initializer=warm, initargs=(nice,),
                                  mp_context=multiprocessing.get_context("forkserver")) as ex:
             pending = {ex.submit(fn, [cases[i] for i in idx], *args): idx for idx in chunks}
+            cancelled = False
             try:
                 while pending:
                     finished, _ = wait(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
                     for f in finished:
                         record(pending.pop(f), f.result())
                     if cancel is not None and cancel.is_set():
+                        cancelled = True
                         for f in pending:
                             f.cancel()
                         break
             finally:
+                if cancelled:
+                    stop_workers(ex)
                 ex.shutdown(wait=True, cancel_futures=True)
     return out
+
+
+def stop_workers(ex: ProcessPoolExecutor) -> None:
+    """Stop ``ex``'s worker processes now, whatever chunk they are computing (the
+    executor's own ``terminate_workers`` from Python 3.14 on; before it, its process
+    table, the one way there is)."""
+    if hasattr(ex, "terminate_workers"):
+        ex.terminate_workers()
+        return
+    for proc in list(getattr(ex, "_processes", {}).values()):
+        if proc.is_alive():
+            proc.terminate()
 
 
 def _run_dask(client, fn, cases, chunks, args, record, cancel) -> None:

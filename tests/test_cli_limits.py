@@ -69,10 +69,19 @@ def test_fit_refuses_junk_in_one_line(tmp_path):
 
 
 def test_an_unreachable_scheduler_is_one_line_within_ten_seconds(tmp_path):
+    """Refused in one line after the scheduler timeout (5 s), not dask's own 30 s:
+    the time beyond what the same sweep takes without a scheduler (the command's own
+    start and runs, measured now: a loaded machine starts Python slowly) stays under
+    the 5 s and a margin."""
+    from flangedyn.executor import SCHEDULER_TIMEOUT
+    q, base = run("sweep", "--preset", "fig22", "--vary", "L=1,2", "--workers", "1",
+                  "--out", str(tmp_path / "b.csv"), timeout=60)
+    assert q.returncode == 0, q.stderr
     p, seconds = run("sweep", "--preset", "fig22", "--vary", "L=1,2", "--scheduler",
-                     "tcp://127.0.0.1:1", "--out", str(tmp_path / "s.csv"), timeout=30)
+                     "tcp://127.0.0.1:1", "--out", str(tmp_path / "s.csv"), timeout=60)
     assert p.returncode == 2 and "cannot reach the dask scheduler" in p.stderr
-    assert "Traceback" not in p.stderr and seconds < 10
+    assert "Traceback" not in p.stderr and p.stderr.count("\n") == 1, p.stderr
+    assert seconds - base < float(SCHEDULER_TIMEOUT.rstrip("s")) + 5, (seconds, base)
 
 
 def test_sweep_checks_its_output_before_running(tmp_path, capsys):

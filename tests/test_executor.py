@@ -100,3 +100,36 @@ def test_one_palette():
     assert plotting.ZONE_COLORS is palette.ZONE_COLORS
     assert (plotting.FIRST, plotting.SECOND, plotting.THIRD) == (
         palette.FIRST, palette.SECOND, palette.THIRD)
+
+
+def _slow_chunk(items, marker_dir):
+    """Say it started, compute "for a minute", then say it finished."""
+    import pathlib
+    import time
+    d = pathlib.Path(marker_dir)
+    (d / f"started-{os.getpid()}").write_text("")
+    time.sleep(60)
+    (d / f"finished-{os.getpid()}").write_text("")
+    return list(items)
+
+
+def test_a_cancelled_run_stops_its_workers_mid_chunk(tmp_path):
+    """Cancel stops the workers computing a chunk instead of waiting for it to end:
+    no chunk finishes, no worker is left running, and the cases not done are None."""
+    import time
+    cancel = threading.Event()
+
+    def cancel_once_a_chunk_started():
+        while not list(tmp_path.glob("started-*")):
+            time.sleep(0.05)
+        cancel.set()
+    threading.Thread(target=cancel_once_a_chunk_started, daemon=True).start()
+    out = executor.run_chunks(_slow_chunk, range(4), 2, str(tmp_path), workers=2,
+                              cancel=cancel)
+    assert cancel.is_set() and out == [None] * 4
+    assert list(tmp_path.glob("finished-*")) == []
+    pids = [int(m.name.split("-")[1]) for m in tmp_path.glob("started-*")]
+    assert pids
+    for pid in pids:  # gone (or a zombie nobody waits for)
+        assert not os.path.exists(f"/proc/{pid}") or \
+            open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0] == "Z", pid
