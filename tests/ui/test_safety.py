@@ -272,7 +272,9 @@ def test_studies_share_the_servers_workers_in_turn(browser, server):
     second.locator(".fd-study-run button").click()
     expect(second.locator(".fd-study-info")).to_contain_text("1. in line", timeout=20000)
     first.locator(".fd-study-cancel button").click()
-    expect(first.locator(".fd-study-info")).to_contain_text("cancelled", timeout=30000)
+    # a cancel takes effect once the study's pool has started: on a loaded machine the
+    # server's first fork server and its workers' warm-up took over 30 s (CI18)
+    expect(first.locator(".fd-study-info")).to_contain_text("cancelled", timeout=90000)
     expect(second.locator(".fd-study-info")).to_contain_text("running", timeout=30000)
     second.locator(".fd-study-cancel button").click()
     expect(second.locator(".fd-study-info")).to_contain_text("cancelled", timeout=30000)
