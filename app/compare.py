@@ -250,13 +250,7 @@ class CompareView(pn.viewable.Viewer):
             self._failed(e)
             return
         try:
-            # one message for the data, the ranges and the table, and in its turn: a
-            # change sent outside Panel's queue could reach the page before the
-            # models it refers to, still queued behind a busy websocket ("reference
-            # isn't known" in the browser, and the tab never drawn;
-            # docs/upstream/panel-write-order.md)
-            with pn.io.hold(pn.state.curdoc):
-                self._draw(cases)
+            self._draw(cases)  # held: one message (app/work.py, on_the_loop)
         except Exception as e:
             self._failed(e)
 

@@ -615,10 +615,8 @@ class DynamicsView(pn.viewable.Viewer):
             return
         self.pipes.update(pipes)
         self.panes.update(panes)
-        # one message to the page for the four (the browser lays the tab out once)
-        with pn.io.hold(self._doc):
-            for k in VIEWS:
-                self.holders[k].objects = [self.notes[k], self.panes[k]]
+        for k in VIEWS:  # one message for the four (held: app/work.py, on_the_loop)
+            self.holders[k].objects = [self.notes[k], self.panes[k]]
 
     def _make(self, mods):
         hv = mods["hv"]
@@ -654,10 +652,6 @@ class DynamicsView(pn.viewable.Viewer):
     def _apply(self, token, kind, data, seconds):
         if token != self._token:
             return
-        with pn.io.hold(self._doc):  # the view, its note and the downloads: one message
-            self._show(token, kind, data)
-
-    def _show(self, token, kind, data):
         try:
             note = self._note(kind, data)
             if kind in self.pipes:

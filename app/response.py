@@ -450,7 +450,7 @@ class SummaryView(pn.viewable.Viewer):
 
     @param.depends("details_shown", watch=True)
     def _details_unfolded(self):
-        if self.details_shown and getattr(self, "_details", None) is not None:
+        if self.details_shown and self._details is not None:
             self.details.object = self._details
 
     @param.depends("compact", watch=True)

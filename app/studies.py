@@ -430,8 +430,7 @@ class StudiesView(pn.viewable.Viewer):
 
     def _show_plots(self, table, fit):
         try:
-            with pn.io.hold(self._doc):  # one message, in its turn (app/compare.py)
-                self._draw_plots(table, fit)
+            self._draw_plots(table, fit)  # held: one message (app/work.py, on_the_loop)
         except Exception as e:
             log.exception("study: the figures could not be drawn")
             self._failed(f"the study's figures could not be drawn: {type(e).__name__}: {e}")

@@ -7,8 +7,11 @@ Outside a served session (tests, a notebook) the function simply runs now.
 
 from __future__ import annotations
 
+import inspect
 from concurrent.futures import Future
 from functools import partial
+
+import panel as pn
 
 from .state import SOLVE_POOL
 
@@ -52,7 +55,14 @@ def on_the_loop(doc, fn) -> None:
     the stranded writes of app/mends/stranded_writes.py. This is the safe way
     regardless.) Here the call is handed to the server's loop (tornado's
     ``add_callback``, which is thread-safe) and made there, between two of its
-    callbacks, outside any hold. Without a server loop it is made here."""
+    callbacks, outside any hold. Without a server loop it is made here.
+
+    ``fn`` runs under ``pn.io.hold(doc)``: whatever it changes goes to the page as one
+    message, through Panel's write queue and in its turn. A change made outside a
+    hold is written by Bokeh at once, and it can overtake the messages Panel still
+    holds for a busy websocket. The page then gets references to models it does not
+    have yet ("reference isn't known"), and a tab is never drawn
+    (docs/upstream/panel-write-order.md)."""
     try:
         loop = doc.session_context.server_context.application_context.io_loop
     except AttributeError:  # no served session
@@ -60,10 +70,16 @@ def on_the_loop(doc, fn) -> None:
 
     def add():
         try:
-            doc.add_next_tick_callback(fn)
+            doc.add_next_tick_callback(fn if inspect.iscoroutinefunction(fn)
+                                       else partial(_held, doc, fn))
         except Exception:  # the session was closed meanwhile: nothing to show it in
             pass
     if loop is None:
         add()
     else:
         loop.add_callback(add)
+
+
+def _held(doc, fn):
+    with pn.io.hold(doc):
+        return fn()
