@@ -30,7 +30,8 @@ from flangedyn_app.mends.debounce import debounce
 from flangedyn_app.mends.held_changes import hold_changes
 from flangedyn_app.mends.paint import BokehPaint  # noqa: F401  (its script, on every page)
 from flangedyn_app.numbers import INPUT_FORMAT, MM, MRAD, eng, significant
-from flangedyn_app.panes import LiveAlert, LiveHTML, ShownLater
+from flangedyn_app.mends.kept_stylesheets import LiveAlert, LiveHTML
+from flangedyn_app.mends.shown_later import ShownLater
 from flangedyn_app.plotting import keep_presented, present_document
 from flangedyn_app.player import PageMode, Player
 from flangedyn_app.serve import local_stylesheets, mend_the_server, page_query
@@ -600,7 +601,7 @@ def serve_app():
     return app.template()
 
 
-# filedropper: the uploads (app/upload.py), whose scripts the page loads from the start;
+# filedropper: the uploads (app/mends/upload.py), whose scripts the page loads from the start;
 # app/mends/static/bokeh-paint.js comes with every page through its component
 # (app/mends/paint.py)
 pn.extension("filedropper", "mathjax", notifications=False, sizing_mode="stretch_width")

@@ -15,7 +15,7 @@ import panel as pn
 import param
 from bokeh.models import BoxAnnotation, ColumnDataSource, FixedTicker, HoverTool, Range1d
 
-from .panes import LiveHTML
+from .mends.kept_stylesheets import LiveHTML
 from .plotting import (FIRST, SECOND, THIRD, T_FORMAT, FollowRange, cursor_span, lean, legend,
                        make_figure, set_fonts, set_ticks, ticks)
 from .state import FlangeState

@@ -24,7 +24,7 @@ from flangedyn.measured import csv_text
 from .numbers import INPUT_FORMAT, MM
 from .plotting import MODEL_COLORS, SECOND, following, legend, make_figure, set_ticks
 from .state import CUSTOM, FlangeState
-from .upload import Upload
+from .mends.upload import Upload
 from .work import beside_the_loop
 
 log = logging.getLogger("flangedyn.app")

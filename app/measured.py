@@ -20,7 +20,7 @@ from flangedyn.record import from_measured
 
 from .identify_view import IdentifyPanel
 from .plotting import FIRST, MEASURED, legend, make_figure, stand_in
-from .upload import Upload
+from .mends.upload import Upload
 from .work import beside_the_loop
 
 log = logging.getLogger("flangedyn.app")

@@ -27,7 +27,7 @@ from bokeh.models import Arrow, ColumnDataSource, DataRange1d, VeeHead
 from flangedyn.analysis import zone_modes
 from flangedyn.system import ZONE_NAMES, ZONE_SPRINGS
 
-from .panes import LiveHTML
+from .mends.kept_stylesheets import LiveHTML
 from .plotting import COMPRESSION, TENSION, ZONE_COLORS, make_figure
 from .response import MAX_PLOT_POINTS
 from .state import FlangeState

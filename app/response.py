@@ -21,7 +21,7 @@ from flangedyn.system import ZONE_NAMES, ZONE_SPRINGS
 
 from .measured import MeasuredOverlay
 from .numbers import angle, eng, fixed, frequency, length, order, ratio
-from .panes import LiveHTML
+from .mends.kept_stylesheets import LiveHTML
 from .plotting import (FIRST, MM, MRAD, SECOND, SWITCH_T_FORMAT, T_FORMAT, THIRD,
                        ZONE_COLORS, FollowRange, cursor_dot, cursor_span, following, lean, legend,
                        make_figure, nan_row, scaled_hover, set_fonts, set_ticks, swatch)

@@ -20,7 +20,7 @@ start with a Panel, Bokeh, param or HoloViews outside the ranges the package dec
 
 Bounded: a websocket message over `MAX_MESSAGE_BYTES` closes that connection only
 (uploads come in chunks well under it, and the browser refuses files over
-``flangedyn.limits.MAX_BYTES`` before sending anything: app/upload.py).
+``flangedyn.limits.MAX_BYTES`` before sending anything: app/mends/upload.py).
 
 Warm: before it accepts a connection the server compiles (or loads) every kernel,
 imports the dashboard and builds one throw-away page (``--setup`` app/warm.py), so
@@ -52,7 +52,7 @@ import sys
 #: the installed package's folder (app/ in a checkout)
 HERE = pathlib.Path(__file__).resolve().parent
 #: the largest websocket message the server takes (Bokeh's default is 20 MB): an
-#: upload chunk (1 MB, app/upload.py) with room to spare
+#: upload chunk (1 MB, app/mends/upload.py) with room to spare
 MAX_MESSAGE_BYTES = 4 * 1024 * 1024
 #: the interval of the server's websocket pings [ms]
 KEEP_ALIVE_MS = 5000

@@ -15,7 +15,7 @@ in a row (the first takes the page the server made ahead at its start; the next
 ones, opened within the server's quiet time, are built on request),
 to three instants: its document arrived (the response source's data in the page), it
 is drawn (BokehJS's document idle: every root rendered and painted) and all of it is
-drawn (the figures below the fold, drawn once the rest is, app.panes.ShownLater,
+drawn (the figures below the fold, drawn once the rest is, app/mends/shown_later.py,
 are there and the document idle again); the medians and the largest drawn are
 printed.
 

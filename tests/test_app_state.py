@@ -393,7 +393,7 @@ def test_a_study_whose_figures_or_diagram_fail_says_which(monkeypatch, caplog):
 def test_uploads_over_the_limit_are_dropped_and_never_kept():
     from types import SimpleNamespace
 
-    from flangedyn_app.upload import Upload
+    from flangedyn_app.mends.upload import Upload
     from flangedyn.limits import MAX_BYTES
     got, refused = [], []
     up = Upload(on_upload=lambda n, d: got.append((n, d)), on_refused=refused.append)

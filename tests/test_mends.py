@@ -22,8 +22,9 @@ from bokeh.server.protocol_handler import ProtocolHandler
 
 from flangedyn_app import mends
 from flangedyn_app.mends import (curdocs, debounce, decoding, discard, held_changes,
-                                 local_styles, nodelay, page_css, pages_ahead, paint, pull,
-                                 refusals, same_models, stranded_writes)
+                                 kept_stylesheets, local_styles, nodelay, page_css,
+                                 pages_ahead, paint, pull, refusals, same_models,
+                                 shown_later, stranded_writes, upload)
 
 
 @pytest.fixture
@@ -701,17 +702,104 @@ def test_every_page_lists_the_paint_script_from_the_package():
         paint.SCRIPT.relative_to(paint.SCRIPT.parents[1]).as_posix()]
 
 
+# ---- classes of ours over Panel's private methods -------------------------------------
+
+def _updates(model, monkeypatch):
+    """The keyword names of every ``model.update`` call from now on."""
+    seen = []
+    cls = type(model)
+    update = cls.update
+
+    def record(self, **kw):
+        if self is model:
+            seen.append(set(kw))
+        return update(self, **kw)
+    monkeypatch.setattr(cls, "update", record)
+    return seen
+
+
+def test_panel_still_resends_an_html_panes_stylesheets_through_update(monkeypatch):
+    import panel as pn
+    from bokeh.document import Document
+
+    assert list(inspect.signature(pn.pane.HTML._update).parameters) == ["self", "ref", "model"]
+    pane = pn.pane.HTML("a", stylesheets=[":host { color: red }"])
+    model = pane.get_root(Document())
+    seen = _updates(model, monkeypatch)
+    pane.object = "b"
+    assert seen and "stylesheets" in set().union(*seen) and model.text.endswith("b")
+
+
+def test_a_live_pane_sends_its_text_without_its_stylesheets(monkeypatch):
+    from bokeh.document import Document
+
+    for cls in (kept_stylesheets.LiveHTML, kept_stylesheets.LiveAlert):
+        pane = cls("a", stylesheets=[":host { color: red }"])
+        model = pane.get_root(Document())
+        sheets = list(model.stylesheets)
+        seen = _updates(model, monkeypatch)
+        pane.object = "b"
+        assert seen and "stylesheets" not in set().union(*seen), cls
+        assert "b" in model.text and "a" not in model.text, cls
+        assert list(model.stylesheets) == sheets, cls
+
+
+def test_panel_still_builds_a_columns_children_in_get_model():
+    import panel as pn
+    from panel.layout.base import ListLike, Panel
+
+    assert list(inspect.signature(Panel._get_model).parameters) == [
+        "self", "doc", "root", "parent", "comm"]
+    assert list(inspect.signature(Panel._update_model).parameters) == [
+        "self", "events", "msg", "root", "model", "doc", "comm"]
+    assert issubclass(pn.Column, ListLike)
+    assert "_get_model" in vars(Panel) and "_update_model" in vars(Panel)
+    # the held-back children's models are those the plain column builds, in order
+    col = pn.Column(pn.pane.HTML("a"), pn.pane.HTML("b"))
+    root = col.get_root()
+    assert [m.text for m in root.children] == [o._models[root.ref["id"]][0].text
+                                                for o in col.objects]
+
+
+def test_a_shown_later_column_is_an_ordinary_one_outside_a_served_page():
+    """(Served, its later children are held back until the page is drawn: the browser
+    test tests/ui/test_dashboard.py::test_the_figures_below_the_fold_are_drawn_once_the_page_is.)"""
+    import panel as pn
+
+    a, b = pn.pane.HTML("a"), pn.pane.HTML("b")
+    col = shown_later.ShownLater(a, b, later=[b])
+    root = col.get_root()
+    assert len(root.children) == 2 and root.tags == []
+
+
+def test_panel_still_takes_upload_chunks_through_process_event():
+    from types import SimpleNamespace
+
+    import panel as pn
+
+    assert "_process_event" in vars(pn.widgets.FileDropper)
+    fd = pn.widgets.FileDropper()
+    for i, part in enumerate((b"t,u\n", b"0,1\n"), 1):
+        fd._process_event(SimpleNamespace(event_name="upload_event", data=dict(
+            name="a.csv", chunk=i, total_chunks=2, data=part, type="text/csv")))
+        if i == 1:  # the chunks so far, in the buffer the mend drops on a refusal
+            assert list(fd._file_buffer) == ["a.csv"]
+    assert fd.value == {"a.csv": "t,u\n0,1\n"}
+    assert issubclass(upload.Upload, pn.widgets.FileDropper)
+
+
 # ---- every mend, and nothing outside them --------------------------------------------
 
 def test_every_mend_module_is_listed_and_says_what_why_versions_and_upstream():
     import pathlib
     import pkgutil
 
-    listed = {mends.name(m) for m in mends.MENDS + mends.SERVER_MENDS + mends.PER_OBJECT}
+    every = mends.MENDS + mends.SERVER_MENDS + mends.PER_OBJECT + mends.SUBCLASSES
+    listed = {mends.name(m) for m in every}
     found = {m.name for m in pkgutil.iter_modules(mends.__path__)}
     assert listed == found
     docs = pathlib.Path(__file__).resolve().parents[1] / "docs" / "upstream"
-    for m in mends.MENDS + mends.SERVER_MENDS + mends.PER_OBJECT:
+    for m in every:
         doc = m.__doc__
         assert "What it changes" in doc and "Why" in doc and "verified" in doc, m
         [report] = {w.strip(".,()") for w in doc.split() if w.startswith("docs/upstream/")}

@@ -73,3 +73,73 @@ def test_the_private_names_check_finds_what_it_looks_for(tmp_path):
     assert sorted(ln.split(": ", 1)[1] for ln in private_names(tmp_path)) == [
         "doc._template_variables", "from panel.io.document import _destroy_document",
         "pdoc._dispatch_msgs", "w._debounce"]
+
+
+#: names that Panel's documentation tells a component of ours to define (custom
+#: components: ``_esm``, ``_stylesheets``, ``_importmap``; ``_rename`` for
+#: parameters that are not properties of the browser's model), and those param and
+#: Panel make for every class (``_param__*``, ``_all_slots_``, ``_data_model*``)
+DOCUMENTED = {"_esm", "_stylesheets", "_importmap", "_rename", "_template", "_scripts",
+              "_child_config", "_extension_name", "_all_slots_"}
+LIBRARIES = ("panel", "bokeh", "tornado", "param")
+
+
+def overrides(modules) -> list[str]:
+    """``module.Class._name (Base)`` for every ``_``-name a class of ``modules`` defines
+    (itself or through a mixin of ours) that a Panel, Bokeh, Tornado or param class
+    after it in the class's order also defines: an override of a private method."""
+    import inspect
+
+    out = []
+    for mod in modules:
+        for cls in vars(mod).values():
+            if not inspect.isclass(cls) or cls.__module__ != mod.__name__:
+                continue
+            mro = cls.__mro__
+            for i, own in enumerate(mro):
+                if own.__module__.split(".")[0] in LIBRARIES:
+                    continue
+                for attr in vars(own):
+                    if (not attr.startswith("_") or attr.startswith("__") or attr in DOCUMENTED
+                            or attr.startswith(("_param__", "_data_model"))):
+                        continue
+                    base = next((b for b in mro[i + 1:] if b.__module__.split(".")[0]
+                                 in LIBRARIES and attr in vars(b)), None)
+                    if base is not None:
+                        out.append(f"{mod.__name__}.{cls.__name__}.{attr} ({base.__name__})")
+    return sorted(set(out))
+
+
+def test_no_class_outside_the_mends_overrides_a_private_method():
+    """A class of the app that overrides a private method of Panel's (or Bokeh's...)
+    is a mend of app/mends/ (`mends.SUBCLASSES`), with its canary and report."""
+    import importlib
+    import pkgutil
+
+    import flangedyn_app
+
+    names = [m.name for m in pkgutil.walk_packages(flangedyn_app.__path__, "flangedyn_app.")
+             if ".mends" not in m.name and m.name != "flangedyn_app.dashboard"]
+    assert overrides([importlib.import_module(n) for n in names]) == []
+
+
+def test_the_override_check_finds_an_override_through_a_mixin():
+    import types
+
+    import panel as pn
+
+    mod = types.ModuleType("m")
+
+    class Mixin:
+        def _update(self, ref, model):  # HTMLBasePane's
+            pass
+
+    class Pane(Mixin, pn.pane.HTML):
+        _rename = {}  # documented: not an override
+
+        def _mine(self):  # no library defines it
+            pass
+    for c in (Mixin, Pane):
+        c.__module__ = "m"
+        setattr(mod, c.__name__, c)
+    assert overrides([mod]) == ["m.Pane._update (HTMLBasePane)"]

@@ -77,7 +77,7 @@ def test_command_caps_websocket_messages_and_warms_before_serving():
     cmd = serve.command([], {})
     size = int(cmd[cmd.index("--websocket-max-message-size") + 1])
     from flangedyn.limits import MAX_BYTES
-    # an upload chunk fits (app/upload.py), a whole file over the limit never does
+    # an upload chunk fits (app/mends/upload.py), a whole file over the limit never does
     assert 1_000_000 < size < MAX_BYTES
     assert cmd[cmd.index("--setup") + 1] == str(serve.HERE / "warm.py")
 

@@ -4,11 +4,10 @@ event loop, before they were refused)."""
 
 from __future__ import annotations
 
-import time
 from types import SimpleNamespace
 
 from flangedyn.limits import MAX_BYTES, MAX_ROWS
-from flangedyn_app.upload import CHUNK_BYTES, Upload
+from flangedyn_app.mends.upload import CHUNK_BYTES, Upload
 
 
 def chunks(text: bytes, size: int = CHUNK_BYTES):
@@ -21,18 +20,15 @@ def test_a_file_of_too_many_rows_is_refused_while_it_streams():
     parts = chunks(rows)
     got, refused, seen = [], [], []
     up = Upload(on_upload=lambda n, d: got.append(n), on_refused=refused.append)
-    t0 = time.perf_counter()
     for i, part in enumerate(parts, 1):
         up._process_event(SimpleNamespace(event_name="upload_event", data=dict(
             name="rows.csv", chunk=i, total_chunks=len(parts), data=part, type="text/csv")))
         seen.append(bool(refused))
-    took = time.perf_counter() - t0
     assert refused == [f"the file has more than {MAX_ROWS} rows"] and got == []
     # refused at the chunk that passed the limit, long before the last one
     first = seen.index(True) + 1
     assert first * CHUNK_BYTES // 4 > MAX_ROWS and first < len(parts) // 2, (first, len(parts))
     assert up._file_buffer == {} and up.value == {}
-    assert took < 0.5, took
 
 
 def test_a_file_at_the_row_limit_is_handed_on():

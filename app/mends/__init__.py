@@ -16,13 +16,17 @@ Two kinds:
   warm-up only (app/warm.py), which logs every mend installed, by name;
 - mends of one object, a function that changes that object only and nothing else:
   `PER_OBJECT` (a widget's debounce and held changes, a change without Bokeh's walk
-  of the document, freeing a page built outside a session, BokehJS's paint script).
+  of the document, freeing a page built outside a session, BokehJS's paint script);
+- classes of ours that override a private method of a Panel class: `SUBCLASSES`
+  (live HTML panes that keep their stylesheets, a column drawn in two steps, the
+  upload bounded while it streams).
 """
 
 from __future__ import annotations
 
-from . import (curdocs, debounce, decoding, discard, held_changes, local_styles, nodelay,
-               page_css, pages_ahead, paint, pull, refusals, same_models, stranded_writes)
+from . import (curdocs, debounce, decoding, discard, held_changes, kept_stylesheets,
+               local_styles, nodelay, page_css, pages_ahead, paint, pull, refusals,
+               same_models, shown_later, stranded_writes, upload)
 
 #: process-wide mends every served page needs, in the order installed
 MENDS = (decoding, refusals, nodelay, stranded_writes, local_styles, page_css)
@@ -30,6 +34,8 @@ MENDS = (decoding, refusals, nodelay, stranded_writes, local_styles, page_css)
 SERVER_MENDS = (curdocs, pull, pages_ahead)
 #: mends applied to one object at a time
 PER_OBJECT = (debounce, held_changes, same_models, discard, paint)
+#: classes of ours that override a method of Panel's (their objects are mended)
+SUBCLASSES = (kept_stylesheets, shown_later, upload)
 
 
 def name(mend) -> str:
@@ -55,6 +61,8 @@ def uninstall_all() -> None:
 
 
 def summary() -> str:
-    """The start-up log's line: the process-wide mends installed, the per-object ones."""
+    """The start-up log's line: the process-wide mends installed, the per-object ones
+    and the mended classes."""
     return (f"mends installed: {', '.join(installed()) or 'none'}; "
-            f"per object: {', '.join(name(m) for m in PER_OBJECT)}")
+            f"per object: {', '.join(name(m) for m in PER_OBJECT)}; "
+            f"classes: {', '.join(name(m) for m in SUBCLASSES)}")

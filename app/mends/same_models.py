@@ -7,7 +7,7 @@ that ``invalidate()`` (called at each model that gains references) does not
 ``recompute()``; and, unlike the public ``doc.models.freeze()``, the count is let
 down without a recompute at the end.
 
-Why: a column given back children it held in its tags (app/panes.py's ShownLater)
+Why: a column given back children it held in its tags (shown_later.py's ShownLater)
 changes no set of models, yet Bokeh walked the dashboard's whole document (some 670
 models) on the server's loop at each such change, to find nothing new. Only for
 changes that add or drop no model: one that did would leave the document's set of

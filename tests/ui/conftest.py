@@ -226,7 +226,7 @@ def open_app(page, url, query=""):
     """Open the page and wait until it shows the result of its controls (a query's
     values are computed after the page is built: until then it says computing), and
     until its figures below the fold are drawn too (they are drawn once the rest is,
-    app.panes.ShownLater; the energy's time plot is one of them)."""
+    app/mends/shown_later.py; the energy's time plot is one of them)."""
     page.goto(url + query)
     wait_app(page)
 

@@ -1,41 +1,27 @@
-"""Panes that the page updates with every result (the summary, the badges, notes).
+"""Shown later: a column whose children below the fold are drawn once the page is.
 
-A Panel HTML pane sends every one of its properties at each update, its stylesheets
-among them. A component made before the page's template was rendered was given one
-set of stylesheet models; its first update brings another (the page design's,
-new models with the same addresses): Bokeh then walks the session's whole document
-again (0.1-0.2 s on the event loop, once for each such pane of each new session)
-and the browser restyles the pane. These panes keep the stylesheets they were
-rendered with, as every other component of the page does; everything else they send
-as before.
+What it changes (panel 1.9.6, verified; bokeh 3.9.2), per class of ours: `ShownLater`
+(a ``pn.Column``) overrides ``layout.base.Panel._get_model`` to leave the children listed as
+``later`` out of the column's first ``children`` (their models go to the page in the
+column's ``tags``, so they are in the document but no view is built for them) and, on
+Panel's ``onload``, gives the column all its children in one change made without
+Bokeh's walk of the document (`same_models`); and ``Panel._update_model`` so that a
+new list of objects given before then drops what it held back.
+
+Why: a page's first render is what its visitor waits for, and BokehJS builds and lays
+out a view for every model the layout shows before it draws any; the dashboard's
+Response tab holds eight figures, four of them below the fold. Panel has no way to
+draw part of a layout after the rest (its Tabs' ``dynamic`` sends a tab's models anew
+at every visit). Outside a served page not yet drawn the column is an ordinary one.
+
+Upstream: docs/upstream/panel-layout-shown-later.md.
 """
 
 from __future__ import annotations
 
 import panel as pn
 
-from flangedyn_app.mends.same_models import same_models
-
-
-class _KeepStylesheets:
-    # HTMLBasePane._update without its "stylesheets" (and without its streaming of
-    # text, which these panes do not use: enable_streaming stays False)
-    def _update(self, ref, model):
-        # called when the pane's object changed: only the text it makes can differ
-        # (the other parameters are sent by their own watchers); the design's
-        # stylesheets are not looked up again
-        assert not self.enable_streaming, "a live pane sends its whole text"
-        props = self._process_param_change({"object": self.object})
-        props.pop("stylesheets", None)
-        model.update(**props)
-
-
-class LiveHTML(_KeepStylesheets, pn.pane.HTML):
-    """`pn.pane.HTML` whose updates leave its stylesheets as rendered."""
-
-
-class LiveAlert(_KeepStylesheets, pn.pane.Alert):
-    """`pn.pane.Alert` whose updates leave its stylesheets as rendered."""
+from .same_models import same_models
 
 
 class ShownLater(pn.Column):

@@ -1,14 +1,23 @@
-"""The one upload control of the dashboard (a measured response, a load curve).
+"""Bounded upload: the one upload control of the dashboard (a measured response, a
+load curve), refused while it streams past the size or row limit.
 
-Bounded before anything is parsed: the browser refuses a file over
-`flangedyn.limits.MAX_BYTES` (FilePond's size check, with its own message in the
-widget) and sends the others in 1 MB chunks, well under the server's websocket
-message limit (app/serve.py); the server drops an upload whose chunks add up to
-more than the limit all the same (a client that skips the browser's check), and one
-whose lines pass `flangedyn.limits.MAX_ROWS` as soon as they do, while it streams,
-not after the whole file is parsed (a million short rows fit in the byte limit and
-took the event loop 0.9 s to parse before they were refused). The content is handed
-to ``on_upload(name, data)``, never logged.
+What it changes (panel 1.9.6, verified; bokeh 3.9.2), per class of ours: `Upload` (a
+``pn.widgets.FileDropper``) overrides ``FileDropper._process_event``, the method that
+takes each ``upload_event`` chunk (a dict of ``name``, ``chunk``, ``total_chunks``,
+``data``), to count the bytes and line ends of each file as its chunks come; past
+`flangedyn.limits.MAX_BYTES` or `flangedyn.limits.MAX_ROWS` it drops what Panel
+buffered of the file (``FileDropper._file_buffer``) and hands on nothing. The last
+chunk of a file within the limits is processed by Panel, then the content is handed
+to ``on_upload(name, data)``, never logged nor kept in the widget's ``value``.
+
+Why: the browser refuses a file over the byte limit (FilePond's size check) and sends
+the others in 1 MB chunks, well under the server's websocket message limit
+(app/serve.py); a client that skips the browser's check is only stopped on the
+server, and a million short rows fit in the byte limit and took the event loop 0.9 s
+to parse before they were refused. Panel's FileDropper has a per-file size for the
+browser, no bound on what the server buffers.
+
+Upstream: docs/upstream/panel-filedropper-server-bound.md.
 """
 
 from __future__ import annotations
