@@ -126,9 +126,13 @@ def _wait(cond, seconds=60.0):
 def test_the_tab_computes_only_while_shown_and_refuses_over_the_page_budget():
     st = FlangeState(preset="fig22")
     view = dv.DynamicsView(state=st)
-    time.sleep(0.2)
-    assert all(v is None for v in view.data.values())  # not shown: nothing computed
+    # not shown: no run started (a run starts only in `refresh`, at once: its token
+    # counted, its progress bar shown), none after a new result either
+    st.theta_dot0 = 1.1 * st.theta_dot0
+    assert view._token == 0 and not view.progress.visible
+    assert all(v is None for v in view.data.values())
     view.active = True
+    assert view._token == 1 and view.progress.visible
     _wait(lambda: not view.progress.visible)
     sec = view.data["section"]
     np.testing.assert_array_equal(sec.delta1, poincare(*st.build(), 20.0).delta1)
