@@ -21,7 +21,7 @@ from flangedyn.fit import fit_spring, parse_curve_csv
 from flangedyn.flange import PARAMETERS, RECONSTRUCTION_NOTE, Flange
 from flangedyn.measured import csv_text
 
-from .numbers import INPUT_FORMAT, MM
+from .numbers import INPUT_FORMAT, MM, significant
 from .plotting import MODEL_COLORS, SECOND, following, legend, make_figure, set_ticks
 from .state import CUSTOM, FlangeState
 from .mends.upload import Upload
@@ -32,6 +32,10 @@ log = logging.getLogger("flangedyn.app")
 #: a fit is of the load curve F(δ): simulating it with f = F(δ) simulates that law
 #: (the paper formulation, ½·k(δ)·δ², would simulate a different one)
 FIT_FORMULATION = "load-curve"
+#: how a flange input is shown: its SI unit -> (the unit shown, the factor to it), as
+#: the article and a datasheet give them (206 GPa, 84 mm², 20 mm); the model and the
+#: files stay SI
+SHOWN_UNITS = {"Pa": ("GPa", 1e-9), "m": ("mm", 1e3), "m²": ("mm²", 1e6), "N": ("kN", 1e-3)}
 USE_NOTE = (f"Simulated with the <b>{FIT_FORMULATION}</b> formulation, f = F(δ): the fit "
             "is of the load curve F(δ), and the paper formulation (½·k(δ)·δ²) would "
             "simulate a different law.")
@@ -51,7 +55,9 @@ class FlangeView(pn.viewable.Viewer):
         d = Flange()
         self.inputs = {}
         for k, (unit, meaning) in PARAMETERS.items():
-            w = pn.widgets.FloatInput(name=f"{k} — {meaning} [{unit}]", value=getattr(d, k),
+            shown, factor = SHOWN_UNITS.get(unit, (unit, 1.0))
+            w = pn.widgets.FloatInput(name=f"{k} — {meaning} [{shown}]",
+                                      value=significant(getattr(d, k) * factor),
                                       format=INPUT_FORMAT, css_classes=[f"fd-flange-{k}"],
                                       sizing_mode="stretch_width", start=None, end=None)
             w.param.watch(self._recompute, "value")
@@ -108,9 +114,14 @@ class FlangeView(pn.viewable.Viewer):
         self._recompute()
 
     # ---- data ---------------------------------------------------------------
+    def flange_values(self) -> dict:
+        """The inputs in SI, as `flangedyn.flange.Flange` takes them."""
+        return {k: significant(w.value / SHOWN_UNITS.get(PARAMETERS[k][0], ("", 1.0))[1])
+                for k, w in self.inputs.items()}
+
     def _recompute(self, *_):
         try:
-            fl = Flange(**{k: w.value for k, w in self.inputs.items()})
+            fl = Flange(**self.flange_values())
             curve = fl.load_curve(F_max=self.F_max, n=201)
             kt, kc = fl.stiffness(self.F_max)
             k0, _ = fl.stiffness(1e-3 * self.F_max)

@@ -8,9 +8,13 @@ show fig22 at t = 0.3 s (the mechanism turned, the cursors on), save
 * docs/images/bifurcation.png        a Studies bifurcation diagram (fig22, k−/k+ from 1 to 40,
                                 200 values × 500 returns), 1600×1250
 
-as palette PNGs (small enough for a repository).
+as palette PNGs (small enough for a repository). With ``--every-tab``: every tab at
+1600×1000 (desk), in presentation mode at 1280×720 (present) and on a 390 px phone,
+as assets/screenshots/{desk,present,phone}-<tab>.png (a Studies run, the Dynamics
+views and the Article verdicts computed first; the phone's page scrolled to the tab).
 
 Run: python scripts/screenshot.py [--url URL] [--only desktop|present|phone|dynamics|bifurcation]
+     python scripts/screenshot.py --every-tab [--url URL]
 """
 
 from __future__ import annotations
@@ -116,10 +120,49 @@ def shoot_tab(browser, url, name):
     print(out, f"{out.stat().st_size / 1024:.0f} KB")
 
 
+#: the tabs in order, and what each shows once it is ready
+EVERY_TAB = {"response": ("Response", ".fd-summary-body"),
+             "studies": ("Studies", ".fd-study-run"),
+             "compare": ("Compare", ".fd-compare-info table"),
+             "flange": ("Flange", ".fd-flange-info"),
+             "dynamics": ("Dynamics", ".fd-dyn-backbone-note"),
+             "article": ("Article", ".fd-claim"),
+             "notes": ("Notes", ".fd-model-notes")}
+#: the three ways of looking at the page: name -> (viewport, query)
+LOOKS = {"desk": ((1600, 1000), "?preset=fig22"),
+         "present": ((1280, 720), "?preset=fig22&present=1"),
+         "phone": ((390, 844), "?preset=fig22")}
+
+
+def shoot_every_tab(browser, url, out_dir):
+    out_dir.mkdir(parents=True, exist_ok=True)
+    for look, ((w, h), query) in LOOKS.items():
+        ctx = browser.new_context(viewport={"width": w, "height": h})
+        ctx.add_init_script("localStorage.setItem('fd-intro-dismissed', '1')")
+        page = ctx.new_page()
+        page.goto(url + query)
+        page.wait_for_selector(".fd-summary-body", timeout=60000)
+        for tab, (header, ready) in EVERY_TAB.items():
+            page.locator(".bk-tab").filter(has_text=header).first.click()
+            page.locator(ready).first.wait_for(timeout=180000)
+            if tab == "studies":  # a study run, so that its figures are there
+                page.locator(".fd-study-run button").click()
+                page.locator(".fd-study-progress").first.wait_for(state="hidden", timeout=180000)
+            page.wait_for_timeout(2000)  # the last figures painted (a picture, not a test)
+            page.locator(".bk-tab").filter(has_text=header).first.scroll_into_view_if_needed()
+            out = out_dir / f"{look}-{tab}.png"
+            page.screenshot(path=str(out), full_page=False)
+            small_png(out)
+            print(out, f"{out.stat().st_size / 1024:.0f} KB")
+        ctx.close()
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--url")
     ap.add_argument("--only", choices=[*SHOTS, *TABS])
+    ap.add_argument("--every-tab", action="store_true",
+                    help="every tab, desk, presentation and phone, into assets/screenshots/")
     args = ap.parse_args()
     proc = None
     url = args.url
@@ -131,7 +174,9 @@ def main():
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=shutil.which("chromium"),
                                          args=CHROMIUM_ARGS)
-            for name in ([args.only] if args.only else [*SHOTS, *TABS]):
+            if args.every_tab:
+                shoot_every_tab(browser, url, ROOT / "assets" / "screenshots")
+            for name in ([] if args.every_tab else [args.only] if args.only else [*SHOTS, *TABS]):
                 shoot(browser, url, name)
             browser.close()
     finally:

@@ -438,6 +438,22 @@ def test_a_bad_load_curve_is_one_message():
     assert "uploaded ok.csv: 5 points" in view.info.object
 
 
+def test_flange_inputs_read_as_a_datasheet_and_reach_the_model_in_si():
+    from flangedyn.flange import Flange
+    from flangedyn_app.flange_view import FlangeView
+    d = Flange()
+    view = FlangeView(state=FlangeState())
+    e, a, w, f = (view.inputs[k] for k in ("E_FL", "A_B", "W_f", "F_B0"))
+    assert e.name.endswith("[GPa]") and e.value == d.E_FL / 1e9
+    assert a.name.endswith("[mm²]") and a.value == round(d.A_B * 1e6, 9)
+    assert w.name.endswith("[mm]") and f.name.endswith("[kN]")
+    assert view.flange_values() == {k: getattr(d, k) for k in view.inputs}
+    before = view.curve_src.data["x"].copy()
+    w.value = 2 * w.value  # a wider segment is stiffer: less displacement at F_max
+    assert view.flange_values()["W_f"] == 2 * d.W_f
+    assert abs(view.curve_src.data["x"]).max() < abs(before).max()
+
+
 def test_compare_is_refused_over_the_budget_and_draws_only_the_latest():
     from flangedyn_app.compare import CompareView
     st = FlangeState()

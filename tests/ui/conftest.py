@@ -183,7 +183,7 @@ def pytest_runtest_makereport(item, call):
     if seen["log"] is not None and seen["log"].exists():
         with open(seen["log"], errors="replace") as f:
             f.seek(seen["log_from"])
-            lines = [ln for ln in f.read().splitlines() if "W-1005" not in ln]
+            lines = f.read().splitlines()
         report.sections.append(("server log during the test", "\n".join(lines[-80:])))
 
 
