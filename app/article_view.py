@@ -25,6 +25,7 @@ from flangedyn import reproduce
 from flangedyn.presets import PRESETS
 
 from .state import FlangeState
+from .layout import wrapping_row
 from .work import later
 
 log = logging.getLogger("flangedyn.app")
@@ -114,7 +115,7 @@ class ArticleView(pn.viewable.Viewer):
         self.status = pn.pane.Markdown("", css_classes=["fd-article-status"])
         self.rows = pn.pane.HTML("", sizing_mode="stretch_width", margin=0,
                                  stylesheets=[CSS], css_classes=["fd-claims"])
-        self.case = pn.widgets.Select(label="A claim's case", options={}, width=420,
+        self.case = pn.widgets.Select(label="A claim's case", options={}, max_width=420,
                                       css_classes=["fd-claim-case-select"])
         self.load_btn = pn.widgets.Button(label="Load this case", button_type="primary",
                                           css_classes=["fd-claim-load"], align="end",
@@ -128,7 +129,7 @@ class ArticleView(pn.viewable.Viewer):
                 "names its case: choose it below and *Load this case* shows it in the "
                 "Response tab.",
                 stylesheets=[":host-context(body.fd-present) p { font-size: 18px; }"]),
-            self.progress, self.status, pn.Row(self.case, self.load_btn), self.rows,
+            self.progress, self.status, wrapping_row(self.case, self.load_btn), self.rows,
             css_classes=["fd-article"], sizing_mode="stretch_width")
         self._start()
 

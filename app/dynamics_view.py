@@ -44,6 +44,7 @@ from flangedyn.system import State
 
 from .plotting import FIRST, MM, SECOND, THIRD, ZONE_COLORS, presented, set_fonts, ticks
 from .state import SOLVE_POOL, FlangeState
+from .layout import wrapping_row
 from .work import later
 
 log = logging.getLogger("flangedyn.app")
@@ -431,15 +432,15 @@ class DynamicsView(pn.viewable.Viewer):
         self.holders = {k: pn.Column(self.notes[k], css_classes=[f"fd-dyn-{k}"],
                                      sizing_mode="stretch_width") for k in VIEWS}
         self.w_t = pn.widgets.FloatInput.from_param(
-            self.param.t_section, name="Section and exponent over [s]", width=220,
+            self.param.t_section, name="Section and exponent over [s]", max_width=240,
             css_classes=["fd-dyn-t"], start=None, end=None)
         self.w_kind = pn.widgets.Select(label="View", options=list(VIEWS), value="section",
-                                        width=140, css_classes=["fd-dyn-export-kind"])
+                                        max_width=180, css_classes=["fd-dyn-export-kind"])
         self.w_fmt = pn.widgets.Select(label="Format", options=["png", "svg"], value="png",
-                                       width=90, css_classes=["fd-dyn-export-fmt"])
+                                       max_width=150, css_classes=["fd-dyn-export-fmt"])
         self.download = pn.widgets.FileDownload(
             callback=self._export, filename="flangedyn-section.png", label="Download view",
-            css_classes=["fd-dyn-download"], width=240, margin=(22, 10, 5, 10))
+            css_classes=["fd-dyn-download"], max_width=240, margin=(22, 10, 5, 10))
         #: why the last download sent nothing ("" once one is sent or the choice changes)
         self.export_note = pn.pane.Markdown("", css_classes=["fd-dyn-export-note"],
                                             margin=(28, 10, 0, 10))
@@ -455,8 +456,7 @@ class DynamicsView(pn.viewable.Viewer):
                 "its frequencies move with the impact energy, and its spectrum. Computed "
                 "while this tab is shown; each computation is refused beforehand if it "
                 f"would need more than {DYNAMICS_SECONDS:g} s."),
-            pn.Row(self.w_t, self.w_kind, self.w_fmt, self.download, self.export_note,
-                   sizing_mode="stretch_width"),
+            wrapping_row(self.w_t, self.w_kind, self.w_fmt, self.download, self.export_note),
             self.progress, self.status,
             pn.FlexBox(*[pn.Column(self.holders[k], **tile)
                          for k in ("section", "lyapunov", "backbone", "spectrum")],

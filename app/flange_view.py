@@ -21,7 +21,7 @@ from flangedyn.fit import fit_spring, parse_curve_csv
 from flangedyn.flange import PARAMETERS, RECONSTRUCTION_NOTE, Flange
 from flangedyn.measured import csv_text
 
-from .numbers import INPUT_FORMAT, MM, significant
+from .numbers import INPUT_FORMAT, MM, eng, significant
 from .plotting import MODEL_COLORS, SECOND, following, legend, make_figure, set_ticks
 from .state import CUSTOM, FlangeState
 from .mends.upload import Upload
@@ -140,9 +140,9 @@ class FlangeView(pn.viewable.Viewer):
                         upload=False)
             return
         self.source_label = "static model"
-        self._shown(d, f, f"static model: tension F/δ0 = {k0:.4g} N/m at small load, "
-                          f"{kt:.4g} N/m at {self.F_max:g} N; compression (springs in "
-                          f"series) {kc:.4g} N/m", lambda: fit_laws(d, f), upload=False)
+        self._shown(d, f, f"static model: tension F/δ0 = {eng(k0, 'N/m')} at small load, "
+                          f"{eng(kt, 'N/m')} at {eng(self.F_max, 'N')}; compression (springs "
+                          f"in series) {eng(kc, 'N/m')}", lambda: fit_laws(d, f), upload=False)
 
     def _uploaded(self, name, data):
         # read and fitted on the solve threads: a large file holds up no page
@@ -199,17 +199,18 @@ class FlangeView(pn.viewable.Viewer):
             self.fits[m] = fit
             fits_data[m] = fit.predict(x)
             self.legend_items[m].label = value(f"{m} (R² = {fit.r2:.4f})")
-            coeffs = ", ".join(f"{k} = {v:.4g}" for k, v in fit.coefficients.items())
+            units = SPRING_MODELS[m].coefficient_info
+            coeffs = ", ".join(f"{k} = {eng(v, units[k][0])}" for k, v in fit.coefficients.items())
             warn = "<br>".join(html.escape(w) for w in fit.warnings) or "—"
             rows.append(f"<tr class='fd-fit-{m}'><td>{m}</td><td>{coeffs}</td>"
-                        f"<td>{fit.r2:.4f}</td><td>{fit.max_residual_N:.4g}</td><td>{warn}</td></tr>")
+                        f"<td>{fit.r2:.4f}</td><td>{eng(fit.max_residual_N, 'N')}</td><td>{warn}</td></tr>")
         self.fit_src.data = fits_data
         self.x_follow.follow(d)
         self.y_follow.follow(f, *(fits_data[m] for m in self.fits))
         self.info.object = (
             f"<p>{html.escape(header)}</p><table class='fd-fit-table' border=1 cellpadding=3 "
-            "style='border-collapse:collapse'><tr><th>law</th><th>coefficients (SI; "
-            "bilinear a = tension, b = compression)</th><th>R²</th><th>max residual [N]</th>"
+            "style='border-collapse:collapse'><tr><th>law</th><th>coefficients (bilinear: "
+            "a = tension, b = compression)</th><th>R²</th><th>largest residual</th>"
             f"<th>warnings</th></tr>{''.join(rows)}</table>")
 
     # ---- to the simulation ----------------------------------------------------

@@ -39,6 +39,7 @@ from flangedyn.sweep import DERIVED, NUMERIC, UNITS, Vary, case, expand, relabel
 from . import shutdown
 from .dynamics_view import DownloadFailed
 from .state import FlangeState
+from .layout import wrapping_row
 from .work import on_the_loop
 
 log = logging.getLogger("flangedyn.app")
@@ -302,12 +303,12 @@ class StudiesView(pn.viewable.Viewer):
                                if self.study.table is not None else None, "metric")
         self._controls = pn.Column(
             pn.pane.Markdown("**Vary** (values from start to stop inclusive)"),
-            pn.Row(w["p1"], w["start1"], w["stop1"], w["count1"]),
-            pn.Row(w["p2"], w["start2"], w["stop2"], w["count2"]),
+            wrapping_row(w["p1"], w["start1"], w["stop1"], w["count1"]),
+            wrapping_row(w["p2"], w["start2"], w["stop2"], w["count2"]),
             # the buttons on a row of their own: the metric menu's whole label in
             # view cut the last button off when they shared one
-            pn.Row(w["workers"], w["metric"], w["returns"]),
-            pn.Row(self.run_btn, self.cancel_btn, self.download),
+            wrapping_row(w["workers"], w["metric"], w["returns"]),
+            wrapping_row(self.run_btn, self.cancel_btn, self.download),
             self.progress, self.info, sizing_mode="stretch_width")
         self._layout = pn.Column(self._controls, self._plots,
                                  css_classes=["fd-studies"], sizing_mode="stretch_width")

@@ -147,7 +147,7 @@ def shoot_every_tab(browser, url, out_dir):
             page.locator(ready).first.wait_for(timeout=180000)
             if tab == "studies":  # a study run, so that its figures are there
                 page.locator(".fd-study-run button").click()
-                page.locator(".fd-study-progress").first.wait_for(state="hidden", timeout=180000)
+                page.locator(".fd-study-info").filter(has_text="not ok").wait_for(timeout=180000)
             page.wait_for_timeout(2000)  # the last figures painted (a picture, not a test)
             page.locator(".bk-tab").filter(has_text=header).first.scroll_into_view_if_needed()
             out = out_dir / f"{look}-{tab}.png"

@@ -91,6 +91,8 @@ function zigzag([x0, y0], [x1, y1], L, g) {
 function fmtLength(m) {
   const mm = m * 1e3
   const s = Math.abs(mm) >= 100 ? mm.toFixed(0) : Math.abs(mm) >= 1 ? mm.toFixed(2) : mm.toPrecision(3)
+  // the sign says tension (+) or compression (−), as on the plots' axes; at rest, none
+  if (Number(s) === 0) return s.replace("-", "") + " mm"
   return (mm >= 0 ? "+" : "\u2212") + s.replace("-", "") + " mm"
 }
 
