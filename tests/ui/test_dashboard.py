@@ -433,6 +433,24 @@ def test_compare_view_overlays_every_law_and_the_damping_and_measured_overlay(
     page.wait_for_function(
         "() => window.Bokeh.documents[0].get_model_by_name('fd-src-measured').data.t.length === 4001",
         timeout=10000)
+    # the joint identified from that record, on the served page: the law as simulated
+    # (bilinear) fitted to a linear joint gives a = b = its stiffness, and the damping
+    page.locator(".fd-identify-go button").click()
+    expect(page.locator(".fd-identify-info")).to_contain_text("95 %", timeout=60000)
+    page.wait_for_function(
+        "() => { const d = window.Bokeh.documents[0].get_model_by_name('fd-src-identify');"
+        " return d && d.data.fit && d.data.fit.length === 4001; }", timeout=20000)
+    expect(page.locator(".fd-identify-load button")).to_be_visible()
+    page.locator(".fd-identify-load button").click()
+
+    def entry(css):
+        return float(page.locator(f"{css} input").input_value().replace(",", ""))
+    page.wait_for_function("() => new URLSearchParams(location.search).get('preset') === 'custom'",
+                           timeout=20000)
+    for css in (".fd-a", ".fd-b"):
+        got = until(page, lambda: entry(css), lambda v: abs(v / 2e7 - 1) < 0.02, timeout=20)
+        assert abs(got / 2e7 - 1) < 0.02, (css, got)
+    assert abs(entry(".fd-damping") / c - 1) < 0.1, (entry(".fd-damping"), c)
     assert console_errors == []
 
 
