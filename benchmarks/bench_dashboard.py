@@ -17,7 +17,8 @@ to three instants: its document arrived (the response source's data in the page)
 is drawn (BokehJS's document idle: every root rendered and painted) and all of it is
 drawn (the figures below the fold, drawn once the rest is, app/mends/shown_later.py,
 are there and the document idle again); the medians and the largest drawn are
-printed.
+printed, then the page made ahead and those built on request apart, each with the
+instant its request was answered (for a page built on request: its session's build).
 
 With ``--sessions 20 --duration 60`` it opens that many sessions at once, each
 stepping the slider for the duration, and reports errors, p95 against the
@@ -216,6 +217,10 @@ async def open_page(browser, url, names):
     # and drawn too (every data source timed below is one of the page's models)
     complete = await page.wait_for_function(ALL_DRAWN, arg=names, timeout=120000, polling=20)
     page.fd_complete_ms = await complete.json_value()
+    # when the server answered the page's request (its session built: the page made
+    # ahead is answered at once, one built on request once it is built)
+    page.fd_answered_ms = await page.evaluate(
+        "() => performance.getEntriesByType('navigation')[0].responseStart")
     await page.wait_for_timeout(300)
     await page.evaluate(HOOK, names)
     page.fd_handle = await page.locator(".fd-theta_dot0 .noUi-handle").element_handle()
@@ -282,12 +287,13 @@ async def main_async(args, base):
                                    ("dashboard", "/dashboard", DASH_SOURCES)):
             # first full render: three fresh sessions (each a new browser context,
             # nothing cached), the last one then stepped
-            firsts, drawns, completes = [], [], []
+            firsts, drawns, completes, answered = [], [], [], []
             for k in range(3):
                 page, errors, first_ms = await open_page(browser, base + path, names)
                 firsts.append(first_ms)
                 drawns.append(page.fd_drawn_ms)
                 completes.append(page.fd_complete_ms)
+                answered.append(page.fd_answered_ms)
                 if k < 2:
                     await page.context.close()
             # the steps from a settled server (the next visitor's page is made once
@@ -306,6 +312,7 @@ async def main_async(args, base):
                                   first=statistics.median(firsts), first_max=max(firsts),
                                   drawn=statistics.median(drawns), drawn_max=max(drawns),
                                   complete=statistics.median(completes),
+                                  drawns=drawns, answered=answered,
                                   errors=errors, cpu=cpu, scpu=scpu)
             await page.context.close()
         m, d = results["minimal"], results["dashboard"]
@@ -323,6 +330,15 @@ async def main_async(args, base):
               f"first page drawn {d['drawn'] / 1000:.2f} s, at most {d['drawn_max'] / 1000:.2f} s "
               f"= {d['drawn'] / m['drawn']:.2f}x the minimal app's {m['drawn'] / 1000:.2f} s "
               f"(goal <= 2)")
+        # the first of the three takes the page made ahead at the server's start, the
+        # next two are built on request (opened within the server's quiet time)
+        print(f"  first page made ahead: drawn {d['drawns'][0] / 1000:.2f} s = "
+              f"{d['drawns'][0] / m['drawns'][0]:.2f}x the minimal app's first "
+              f"{m['drawns'][0] / 1000:.2f} s (answered at {d['answered'][0]:.0f} ms); built on "
+              f"request: drawn {statistics.mean(d['drawns'][1:]) / 1000:.2f} s = "
+              f"{statistics.mean(d['drawns'][1:]) / statistics.mean(m['drawns'][1:]):.2f}x "
+              f"(answered at {statistics.mean(d['answered'][1:]):.0f} ms, the session's build; "
+              f"the minimal app's at {statistics.mean(m['answered'][1:]):.0f} ms)")
         r = d["returns"]
         print(f"  back to Response from another tab (Compare, Notes, Studies, Compare): "
               f"median {statistics.median(r):.0f} ms, max {max(r):.0f} ms (goal <= 500); "
