@@ -200,8 +200,11 @@ def test_no_value_of_any_control_is_an_internal_error(model, name):
             assert st.freshness == "stale" and st.message, (name, value)
 
 
-def test_the_attack_urls_are_refused_before_any_work():
-    import time
+def test_the_attack_urls_are_refused_before_any_work(monkeypatch):
+    import flangedyn_app.state as state_module
+
+    def no_run(*a, **k):
+        raise AssertionError("a refused case was simulated")
     for params, needle in (
             (dict(model="bilinear", a=1e15, b=1e15, t_end=120.0, n_points=200001),
              "n_points must be from 2 to 100000"),
@@ -210,9 +213,9 @@ def test_the_attack_urls_are_refused_before_any_work():
             (dict(model="cubic", a=1e15, b=1e12, c=1e12, t_end=120.0, n_points=100000),
              "over this limit of 1 s")):
         st = FlangeState(preset=CUSTOM)
-        t0 = time.perf_counter()
+        monkeypatch.setattr(state_module.fd, "simulate", no_run)
         st.param.update(**params)
-        assert time.perf_counter() - t0 < 0.5
+        monkeypatch.undo()
         assert needle in st.message and st.freshness == "stale", (params, st.message)
 
 

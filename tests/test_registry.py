@@ -1,6 +1,5 @@
 """The solver registry, the work budgets and the cost estimate."""
 
-import time
 
 import numpy as np
 import pytest
@@ -85,14 +84,21 @@ def test_budgets_must_be_positive_integers(bad):
         fd.simulate(article_system("cubic"), max_steps=bad)
 
 
+def _solves_nothing(*a, **k):
+    raise AssertionError("the cost estimate ran a solver")
+
+
 @pytest.mark.parametrize("name", list(PRESETS))
 @pytest.mark.parametrize("t_end", [0.2, 2.0])
-def test_the_cost_estimate_bounds_the_work_of_every_preset(name, t_end):
+def test_the_cost_estimate_bounds_the_work_of_every_preset(name, t_end, monkeypatch):
+    from flangedyn.solvers.base import SOLVERS
     p = PRESETS[name]
     s, st = p.system(), p.initial()
-    t0 = time.perf_counter()
+    # cheap enough to ask before every run: the estimate solves nothing
+    for solver in SOLVERS.values():
+        monkeypatch.setattr(solver, "solve", _solves_nothing)
     cost = fd.estimate_cost(s, t_end, 2001, st)
-    assert time.perf_counter() - t0 < 0.05   # cheap enough to ask before every run
+    monkeypatch.undo()
     r = fd.simulate(s, st, t_end=t_end, n_points=2001)
     assert cost.solver == r.solver
     # an upper estimate, and not a wild one

@@ -169,9 +169,11 @@ def test_the_servers_setup_warms_and_gives_the_loop_the_interpreter_back_quickly
     from flangedyn_app.warm import SWITCH_INTERVAL_S
     assert float(interval) == SWITCH_INTERVAL_S < 0.005 and beside == "True"
     assert "warm start:" in proc.stderr
-    # the log names every mend installed, and those applied to one object at a time
+    # the log names every mend installed, those applied to one object at a time and
+    # the mended classes
     from flangedyn_app import mends
     [line] = [ln for ln in proc.stderr.splitlines() if ln.startswith("mends installed:")]
     every = [mends.name(m) for m in mends.MENDS + mends.SERVER_MENDS]
     assert line == ("mends installed: " + ", ".join(every) + "; per object: "
-                    + ", ".join(mends.name(m) for m in mends.PER_OBJECT)), line
+                    + ", ".join(mends.name(m) for m in mends.PER_OBJECT) + "; classes: "
+                    + ", ".join(mends.name(m) for m in mends.SUBCLASSES)), line

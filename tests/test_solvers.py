@@ -49,15 +49,23 @@ def test_all_three_solvers_agree_on_linear_springs():
 
 
 # ---- accuracy against an independent integration -----------------------------
+#: how far each law's solution may be from scipy's DOP853 at rtol 1e-13 (relative):
+#: the bound is the reference's own accuracy. A bilinear motion of 87 zone switches
+#: is integrated by scipy in 87 pieces, and on fig22 the reference moves by 4e-12 to
+#: 2e-10 as its rtol goes from 5e-14 to 3e-12 (and by CPU: 1e-11 held on one machine,
+#: 4.5e-11 on an AMD EPYC). The exact solutions are checked to round-off elsewhere:
+#: the linear against its closed form (1e-15), the bilinear switch instants as
+#: roots (below) and both laws' energy (1e-13 here, against 1e-10 for an integration).
+REFERENCE_BOUND = {"linear": 1e-11, "bilinear": 3e-10, "quadratic": 1e-9, "cubic": 1e-9}
 @pytest.mark.parametrize("model, J", ALL_MODELS)
 @pytest.mark.parametrize("formulation", fd.FORMULATIONS)
 def test_accuracy_against_independent_reference(model, J, formulation):
     s = article_system(model, J=J, formulation=formulation)
     r = fd.simulate(s, theta_dot0=1.0, t_end=1.0, n_points=2001)
     err, _ = relative_error_vs_reference(r)
-    bound = 1e-11 if model in ("linear", "bilinear") else 1e-9
-    assert r.ok and err <= bound, err
-    assert r.energy_drift <= 1e-10
+    assert r.ok and err <= REFERENCE_BOUND[model], err
+    # the exact solutions keep the energy to round-off, an integration does not
+    assert r.energy_drift <= (1e-13 if model in ("linear", "bilinear") else 1e-10)
 
 
 @pytest.mark.parametrize("name", list(PRESETS))
@@ -65,8 +73,9 @@ def test_every_preset_is_accurate_and_conserves_energy(name):
     p = PRESETS[name]
     r = fd.simulate(p.system(), p.initial(), t_end=1.0, n_points=2001)
     err, _ = relative_error_vs_reference(r)
-    bound = 1e-11 if p.model in ("linear", "bilinear") else 1e-9
-    assert r.ok and err <= bound and r.energy_drift <= 1e-10, (err, r.energy_drift)
+    drift = 1e-13 if p.model in ("linear", "bilinear") else 1e-10
+    assert r.ok and err <= REFERENCE_BOUND[p.model] and r.energy_drift <= drift, (
+        err, r.energy_drift)
 
 
 def test_bilinear_switch_instants_match_event_location():

@@ -117,6 +117,13 @@ def test_dynamics_tab_renders_downloads_loads_and_refuses(page, server, console_
     np.testing.assert_allclose(marked, natural, rtol=1e-9)
     assert page.locator(".fd-dynamics canvas").count() >= 4
     assert console_errors == []
+    # on a 390 px phone the tab fits the screen: its row of controls wraps (fixed
+    # widths side by side made the page 764 px wide)
+    page.set_viewport_size({"width": 390, "height": 844})
+    width = settled(page, lambda: page.evaluate("document.documentElement.scrollWidth"),
+                    "the page's width on a phone")
+    assert width <= 390, width
+    page.set_viewport_size({"width": 1600, "height": 1000})
     # downloads
     with page.expect_download() as dl:
         page.locator(".fd-dyn-download button").click()

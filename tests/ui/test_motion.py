@@ -327,9 +327,10 @@ def test_phone_layout_has_no_horizontal_overflow(page, server):
     expect(page.locator(".fd-flange-info")).to_contain_text("static model", timeout=30000)
     assert settled(page, lambda: page_width(page), "the Flange tab's width") <= 390
     # nor any other tab: their rows of controls wrap (a tab seen stays in the page,
-    # so each is measured once it is drawn, the others still there)
-    for tab, shown in (("Studies", ".fd-study-returns"), ("Dynamics", ".fd-dyn-download"),
-                       ("Article", ".fd-claim"), ("Notes", ".fd-model-notes")):
+    # so each is measured once it is drawn, the others still there; Dynamics, whose
+    # computation is dear, is measured on a phone by tests/ui/test_dynamics_tab.py)
+    for tab, shown in (("Studies", ".fd-study-returns"), ("Article", ".fd-claim"),
+                       ("Notes", ".fd-model-notes")):
         open_tab(page, tab)
         expect(page.locator(shown).first).to_be_visible(timeout=60000)
         assert settled(page, lambda: page_width(page), f"the {tab} tab's width") <= 390, tab
