@@ -20,7 +20,10 @@ sys.path.insert(0, ROOT + "/scripts")
 from browser import free_port
 from flangedyn_app import serve
 from flangedyn_app.mends import pages_ahead
-pages_ahead.SPARE_QUIET_S = 0.5  # the next spare once the server has been quiet that long
+# the next spare once the server has been quiet that long: twenty times the sender's
+# 0.1 s cadence below (at 0.5 s, a loaded machine let the sender fall silent for longer,
+# and a spare was rightly made "while busy")
+pages_ahead.SPARE_QUIET_S = 2.0
 pages_ahead.install(ahead=serve.DASHBOARD)
 import panel as pn
 

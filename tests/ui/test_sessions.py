@@ -84,8 +84,9 @@ def test_closed_sessions_free_every_session_object(playwright):
             assert left == []
         browser.close()
         # every kind, not only the first: a study's thread may let go of its plots
-        # after the session's state is gone
-        deadline = time.monotonic() + 30
+        # after the session's state is gone (a study cancelled while its pool's fork
+        # server starts waits for that start: tens of seconds on a loaded machine)
+        deadline = time.monotonic() + 120
         while live(*names) != base and time.monotonic() < deadline:
             time.sleep(0.5)
         assert live(*names) == base
