@@ -26,7 +26,8 @@ from flangedyn.compare import compare_laws, difference_from_linear
 from flangedyn.limits import PAGE_MEMORY, PAGE_SECONDS, check_budget
 
 from .numbers import MM, MRAD, eng, fixed
-from .plotting import MODEL_COLORS, FollowRange, following, legend, make_figure, set_ticks
+from .plotting import (MODEL_COLORS, FollowRange, following, legend, make_figure, presented,
+                       set_fonts, set_ticks)
 from .state import FlangeState
 from .work import beside_the_loop
 
@@ -80,6 +81,7 @@ class CompareView(pn.viewable.Viewer):
 
     def __init__(self, **params):
         super().__init__(**params)
+        self._doc = pn.state.curdoc  # the page's: its presentation mode (`presented`)
         self.keys = list(STYLE)
         cols = {"t": np.zeros(0)}
         for i in range(len(self.keys)):
@@ -255,6 +257,11 @@ class CompareView(pn.viewable.Viewer):
             self._failed(e)
 
     def _draw(self, cases):
+        # the projector's type if the page is presented, whenever the figures are
+        # drawn: the tab may have been opened before the page's mode reached it
+        present = presented(self._doc)
+        for f in self.figures:
+            set_fonts(f, present)
         diffs = difference_from_linear(cases)
         by_label = {c.label: c for c in cases}
         t = by_label["linear"].result.t
