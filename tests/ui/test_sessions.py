@@ -51,7 +51,9 @@ def test_closed_sessions_free_every_session_object(playwright):
                       address="127.0.0.1",
                       threaded=True, show=False, websocket_origin=[f"127.0.0.1:{port}"],
                       check_unused_sessions_milliseconds=500,
-                      unused_session_lifetime_milliseconds=500)
+                      # a session unused for 5 s goes (at 0.5 s, a loaded machine
+                      # lost pages whose scripts took longer to connect)
+                      unused_session_lifetime_milliseconds=5000)
     try:
         url = f"http://127.0.0.1:{port}/dashboard"
         wait_http(url, 120)
