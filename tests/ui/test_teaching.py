@@ -107,9 +107,10 @@ def test_the_labels_read_at_1x_and_a_fit_used_has_no_float_noise(page, server, c
                       (".fd-study-stop1", "to [m]"), (".fd-study-count1", "runs")):
         expect(page.locator(f"{css} label").first).to_have_text(text)
     # the metric's whole label in view: the select is as wide as its text
-    fits = page.locator(".fd-study-metric select").evaluate(
-        "(s) => s.scrollWidth <= s.clientWidth + 1")
-    assert fits
+    # (once the row is laid out: a select measured before has no width yet)
+    select = page.locator(".fd-study-metric select").element_handle()
+    page.wait_for_function("(s) => s.clientWidth > 0 && s.scrollWidth <= s.clientWidth + 1",
+                           arg=select, timeout=15000)
     open_tab(page, "Flange")
     expect(page.locator(".fd-fit-bilinear")).to_be_visible(timeout=30000)
     page.locator(".fd-flange-model select").select_option("bilinear")
