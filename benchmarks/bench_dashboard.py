@@ -12,7 +12,9 @@ the steps. The same is done on the minimal app's slider; the ratio of medians is
 the figure of merit (goal: ≤ 1.5, p95 ≤ 250 ms). The first page of a fresh session
 (a new browser context: nothing cached) is timed from navigation start, three times
 in a row (the first takes the page the server made ahead at its start; the next
-ones, opened within the server's quiet time, are built on request),
+ones, opened within the server's quiet time, are built on request) and twice more,
+each after the server was quiet (app/mends/pages_ahead.py: each takes the page made
+ahead then),
 to three instants: its document arrived (the response source's data in the page), it
 is drawn (BokehJS's document idle: every root rendered and painted) and all of it is
 drawn (the figures below the fold, drawn once the rest is, app/mends/shown_later.py,
@@ -51,7 +53,10 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT / "scripts"))
 from browser import CHROMIUM_ARGS as ARGS, free_port, rss_mb, wait_http  # noqa: E402
 
+from flangedyn_app.mends import pages_ahead  # noqa: E402
 from flangedyn_app.serve import HERE, server_env  # noqa: E402
+#: first pages opened after a quiet moment (each takes the page made ahead then)
+AFTER_QUIET = 2
 # fd-src-time feeds the time histories and both planes; fd-src-zones the zone bands
 DASH_SOURCES = ["fd-src-time", "fd-src-zones", "fd-summary"]
 MIN_SOURCES = ["fd-src-minimal"]
@@ -288,13 +293,17 @@ async def main_async(args, base):
             # first full render: three fresh sessions (each a new browser context,
             # nothing cached), the last one then stepped
             firsts, drawns, completes, answered = [], [], [], []
-            for k in range(3):
+            for k in range(3 + AFTER_QUIET):
+                if k >= 3:  # a visitor after a quiet moment: the next page made ahead
+                    await asyncio.sleep(pages_ahead.SPARE_QUIET_S + 0.5)
+                    await asyncio.get_running_loop().run_in_executor(
+                        None, wait_idle, args.server_pid)
                 page, errors, first_ms = await open_page(browser, base + path, names)
                 firsts.append(first_ms)
                 drawns.append(page.fd_drawn_ms)
                 completes.append(page.fd_complete_ms)
                 answered.append(page.fd_answered_ms)
-                if k < 2:
+                if k < 2 + AFTER_QUIET:
                     await page.context.close()
             # the steps from a settled server (the next visitor's page is made once
             # this one has its document)
@@ -321,7 +330,7 @@ async def main_async(args, base):
         for k, r in results.items():
             print(f"  {k:9}: median {r['median']:6.1f} ms, p95 {r['p95']:6.1f} ms, "
                   f"first page: document {r['first']:.0f} ms, drawn {r['drawn']:.0f} ms "
-                  f"(median of 3, max {r['drawn_max']:.0f}), all drawn {r['complete']:.0f} ms, "
+                  f"(median of {len(r['drawns'])}, max {r['drawn_max']:.0f}), all drawn {r['complete']:.0f} ms, "
                   f"console errors {len(r['errors'])}, "
                   f"CPU per step: browser {r['cpu'] * 1e3:.0f} ms (all its processes), "
                   f"server {r['scpu'] * 1e3:.0f} ms")
@@ -330,15 +339,25 @@ async def main_async(args, base):
               f"first page drawn {d['drawn'] / 1000:.2f} s, at most {d['drawn_max'] / 1000:.2f} s "
               f"= {d['drawn'] / m['drawn']:.2f}x the minimal app's {m['drawn'] / 1000:.2f} s "
               f"(goal <= 2)")
-        # the first of the three takes the page made ahead at the server's start, the
-        # next two are built on request (opened within the server's quiet time)
-        print(f"  first page made ahead: drawn {d['drawns'][0] / 1000:.2f} s = "
-              f"{d['drawns'][0] / m['drawns'][0]:.2f}x the minimal app's first "
-              f"{m['drawns'][0] / 1000:.2f} s (answered at {d['answered'][0]:.0f} ms); built on "
-              f"request: drawn {statistics.mean(d['drawns'][1:]) / 1000:.2f} s = "
-              f"{statistics.mean(d['drawns'][1:]) / statistics.mean(m['drawns'][1:]):.2f}x "
-              f"(answered at {statistics.mean(d['answered'][1:]):.0f} ms, the session's build; "
-              f"the minimal app's at {statistics.mean(m['answered'][1:]):.0f} ms)")
+        # the first of the three in a row takes the page made ahead at the server's
+        # start, the next two are built on request (opened within the server's quiet
+        # time); the last ones come after a quiet moment and take a page made ahead
+        ahead = [0, *range(3, 3 + AFTER_QUIET)]
+
+        def mean(r, key, ks):
+            return statistics.mean(r[key][k] for k in ks)
+        each = ", ".join(f"{d['drawns'][k] / m['drawns'][k]:.2f}x" for k in ahead)
+        print(f"  first page made ahead (at the server's start, then after a quiet moment; "
+              f"{len(ahead)} pages): drawn {mean(d, 'drawns', ahead) / 1000:.2f} s = "
+              f"{mean(d, 'drawns', ahead) / mean(m, 'drawns', ahead):.2f}x the minimal app's "
+              f"{mean(m, 'drawns', ahead) / 1000:.2f} s (goal <= 2; answered at "
+              f"{mean(d, 'answered', ahead):.0f} ms; each "
+              f"{each}); "
+              f"built on request (two opened in a row after it): drawn "
+              f"{mean(d, 'drawns', (1, 2)) / 1000:.2f} s = "
+              f"{mean(d, 'drawns', (1, 2)) / mean(m, 'drawns', (1, 2)):.2f}x "
+              f"(answered at {mean(d, 'answered', (1, 2)):.0f} ms, the session's build; "
+              f"the minimal app's at {mean(m, 'answered', (1, 2)):.0f} ms)")
         r = d["returns"]
         print(f"  back to Response from another tab (Compare, Notes, Studies, Compare): "
               f"median {statistics.median(r):.0f} ms, max {max(r):.0f} ms (goal <= 500); "

@@ -51,11 +51,17 @@ from . import curdocs, local_styles, pull
 #: the page whose next visitor's document is made ahead (the dashboard)
 AHEAD = pathlib.Path(__file__).resolve().parents[1] / "dashboard.py"
 #: a spare document taken, the next one is made once the server has been quiet this
-#: long [s] (no session made, no message from a page): a visitor who comes to a quiet
-#: server finds a page ready, and a busy server builds no page for nobody beside the
-#: pages of its visitors (a build holds the interpreter for a second or two: every
-#: step of every visitor meanwhile waits)
-SPARE_QUIET_S = 30.0
+#: long [s] (no session made, no message from a page): a visitor who comes to a server
+#: left alone for a few seconds finds a page ready, and a busy server builds no page
+#: for nobody beside the pages of its visitors (a build holds the interpreter for a
+#: second or two: every step of every visitor meanwhile waits). A class at work sends
+#: messages many times a second, so it is never quiet this long; a visitor reading
+#: their page is, and the one build (which the next visitor would have waited for)
+#: is done then. (At 30 s, a visitor who came while another used their page, a step
+#: every few seconds, found none ready and waited for a build of their own: drawn
+#: in 2.6-3.0x the one-slider app's first page against 1.6-2.3x for a page made
+#: ahead, docs/benchmarks.md.)
+SPARE_QUIET_S = 3.0
 #: each application context's spare: (document, stand-in session context, its build)
 SPARES: dict = {}
 #: pages whose build was dropped because their client had gone before it started
