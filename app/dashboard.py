@@ -485,7 +485,11 @@ class FlangeApp(pn.viewable.Viewer):
         response = self._response = ShownLater(
             later=[self.time_view, self.energy, self._parts["details"], self._parts["modes"],
                    self._parts["about"]],
-            sizing_mode="stretch_width")
+            sizing_mode="stretch_width",
+            # presentation mode's larger type is for the other tabs' controls and text
+            # (dashboard.css): this tab has a layout of its own for a 1280x720
+            # projector, with the figures' type enlarged in the figures
+            stylesheets=[":host { --bokeh-font-size: initial; }"])
         self._arrange()
         self._apply_dim()  # dimmed already if the values were refused before this
         # The other tabs are built when first opened (most sessions never open

@@ -30,3 +30,24 @@ def pytest_collection_modifyitems(config, items):
         rel = os.path.relpath(str(item.path), here).replace(os.sep, "/")
         return FILE_COST.get(rel, 0)
     items.sort(key=lambda item: -cost(item))  # stable: a file's tests keep their order
+
+
+#: each test file's time [s] over this run, all its tests' setup, call and teardown
+#: (the controller's view, with or without xdist): FILE_COST's measure
+_FILE_SECONDS: dict = {}
+
+
+def pytest_runtest_logreport(report):
+    path = report.nodeid.split("::", 1)[0]
+    _FILE_SECONDS[path] = _FILE_SECONDS.get(path, 0.0) + report.duration
+
+
+def pytest_terminal_summary(terminalreporter):
+    if not _FILE_SECONDS:
+        return
+    tr = terminalreporter
+    tr.write_sep("=", "seconds per test file (setup + call + teardown; FILE_COST's measure)")
+    total = sum(_FILE_SECONDS.values())
+    for path, s in sorted(_FILE_SECONDS.items(), key=lambda kv: -kv[1])[:25]:
+        tr.write_line(f"{s:8.1f} s  {path}")
+    tr.write_line(f"{total:8.1f} s  in all ({len(_FILE_SECONDS)} files)")

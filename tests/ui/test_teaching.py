@@ -139,6 +139,11 @@ def test_presentation_mode_enlarges_compare_and_studies(page, server):
     px = tab.evaluate("(e) => parseFloat(getComputedStyle(e).fontSize)")
     assert px >= 18, px
     open_tab(page, "Studies")
+    # the controls' type too, not only the figures'
+    label = page.locator(".fd-study-count1 label").first
+    expect(label).to_be_visible()
+    px = label.evaluate("(e) => parseFloat(getComputedStyle(e).fontSize)")
+    assert px >= 16, px
     for k, v in {"count1": 3, "returns": 0}.items():
         page.locator(f".fd-study-{k} input").fill(str(v))
         page.locator(f".fd-study-{k} input").press("Enter")
