@@ -59,8 +59,9 @@ table.fd-compare-table { border-collapse: collapse; font-size: 14px; }
 :host-context(body.fd-present) table.fd-compare-table,
 :host-context(body.fd-present) .fd-compare-reference { font-size: 20px; }
 """
-#: the figures' heights: frames of about 200 px, readable from the back of a room
-PLOT_HEIGHT = 270
+#: the figures' heights: frames of about 195 px under a legend strip, readable from
+#: the back of a room
+PLOT_HEIGHT = 290
 
 
 def law_label(model: str, formulation: str) -> str:
@@ -125,12 +126,12 @@ class CompareView(pn.viewable.Viewer):
                 r2 = self.f_du.line("t", f"dLth{i}", **{**kw, "line_width": 1, "alpha": 0.6})
                 self.renderers[key] += [r1, r2]
                 legends[self.f_du].append((key, [r1, r2]))
-        # the legends inside the frames, one entry a row: only the laws shown are
-        # listed (two or three), so they cover a corner, not the curves' width
+        # the legends above the frames, never over the curves (as Response's): only
+        # the laws shown are listed, on one line
         self.legends = {}
         for f, items in legends.items():
-            leg = legend(f, items, location="top_right", label_text_font_size="11pt",
-                         background_fill_alpha=0.8, spacing=0, padding=4, margin=4)
+            leg = legend(f, items, place="above", location="top_left",
+                         orientation="horizontal", label_text_font_size="11pt")
             self.legends[f] = leg
         for f in (self.f_u, self.f_th, self.f_du):
             f.xaxis.axis_label = "t [s]"

@@ -27,13 +27,29 @@ pytestmark = pytest.mark.ui
 HERE = pathlib.Path(__file__).resolve().parent
 
 
-def live(base: str, *names: str):
+def live(base: str, *names: str) -> dict:
     """How many objects of each class named are alive in the server (one collection,
-    one pass over its objects: tests/ui/counting_server.py)."""
+    one pass over its objects: tests/ui/counting_server.py), with "_sessions" (its
+    live sessions) and "_spare_ready" (the next visitor's page made ahead)."""
     query = urllib.parse.urlencode([("name", n) for n in names])
     with urllib.request.urlopen(f"{base}/live?{query}", timeout=60) as r:
-        counts = json.load(r)
-    return counts[names[0]] if len(names) == 1 else counts
+        return json.load(r)
+
+
+def at_rest(base: str, names, timeout: float, like: dict | None = None) -> dict:
+    """The server's counts of ``names`` once it is at rest: no session, the next
+    page made ahead (and, with ``like``, the counts equal to it); what it holds then
+    (the last reading, if ``timeout`` s pass first)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        c = live(base, *names)
+        sessions, ready = c.pop("_sessions"), c.pop("_spare_ready")
+        if sessions == 0 and ready and (like is None or c == like):
+            return c
+        if time.monotonic() > deadline:
+            assert like is not None, f"not at rest in {timeout} s: {sessions} sessions, {c}"
+            return c
+        time.sleep(0.5)
 
 
 def test_closed_sessions_free_every_session_object(playwright, tmp_path):
@@ -50,18 +66,18 @@ def test_closed_sessions_free_every_session_object(playwright, tmp_path):
                                 stdout=log, stderr=subprocess.STDOUT)
     try:
         wait_http(base + "/live?name=FlangeState", 120)
-        # what the server holds with no session (the page made to answer
-        # wait_http's request is gone once its session is): counted above it
-        held = live(base, *names)
+        wait_http(base + "/dashboard", 120)  # a session, gone once unused
+        # what the server holds at rest (its page made ahead among it): the
+        # sessions' objects are counted above it
+        held = at_rest(base, names, 120)
         url = base + "/dashboard"
-        wait_http(url, 120)
-        deadline = time.monotonic() + 30
-        while live(base, "FlangeState") > held["FlangeState"] and time.monotonic() < deadline:
-            time.sleep(0.2)  # wait_http's session
-        assert live(base, "FlangeState") == held["FlangeState"]
         browser = playwright.chromium.launch(executable_path=shutil.which("chromium"),
                                              args=CHROMIUM_ARGS)
-        opened = open_pages(browser, url, 2)
+        try:  # one page drawn, then the other (not both loading at once)
+            opened = open_pages(browser, url, 1) + open_pages(browser, url, 1)
+        except Exception:
+            print(log_path.read_text()[-6000:])  # what the server said meanwhile
+            raise
         page = opened[0][1]  # a lazy tab
         open_tab(page, "Compare")
         page.locator(".fd-compare").first.wait_for(timeout=120000)
@@ -77,7 +93,9 @@ def test_closed_sessions_free_every_session_object(playwright, tmp_path):
         page.wait_for_function("() => window.Bokeh.documents[0].get_model_by_name("
                                "'fd-study-bifurcation')", timeout=120000)
         n = live(base, "FlangeState", "CompareView", "DynamicsView", "StudiesView")
-        assert {k: v - held[k] for k, v in n.items()} == {
+        assert n["_sessions"] == 2
+        assert {k: n[k] - held[k] for k in ("FlangeState", "CompareView", "DynamicsView",
+                                            "StudiesView")} == {
             "FlangeState": 2, "CompareView": 1, "DynamicsView": 1, "StudiesView": 1}
         for ctx, _, left in opened:
             ctx.close()
@@ -86,9 +104,6 @@ def test_closed_sessions_free_every_session_object(playwright, tmp_path):
         # every kind, not only the first: a study's thread may let go of its plots
         # after the session's state is gone (a study cancelled while its pool's fork
         # server starts waits for that start: tens of seconds on a loaded machine)
-        deadline = time.monotonic() + 120
-        while live(base, *names) != held and time.monotonic() < deadline:
-            time.sleep(0.5)
-        assert live(base, *names) == held
+        assert at_rest(base, names, 150, like=held) == held
     finally:
         stop_server(proc)

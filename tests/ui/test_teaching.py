@@ -79,6 +79,12 @@ def test_compare_reads_in_mm_and_mrad_with_two_laws_first(page, server, console_
     heights = settled(page, lambda: page.evaluate(JS_HEIGHTS, COMPARE_FIGURES),
                       "the Compare figures' heights")
     assert None not in heights and min(heights) >= 180, heights
+    # each legend above its frame, over none of the curves
+    placed = page.evaluate("""(names) => names.map((n) => {
+      const m = window.Bokeh.documents[0].get_model_by_name(n);
+      return m.above.some((x) => x.type === 'Legend') && !m.center.some((x) => x.type === 'Legend'); })""",
+                           COMPARE_FIGURES)
+    assert all(placed), dict(zip(COMPARE_FIGURES, placed))
     # the difference plot's y-label fits its figure (it ran out as "ference [mm]…")
     label = page.evaluate("""() => {
       const m = window.Bokeh.documents[0].get_model_by_name('fd-compare-du');
