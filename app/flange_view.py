@@ -41,6 +41,11 @@ USE_NOTE = (f"Simulated with the <b>{FIT_FORMULATION}</b> formulation, f = F(δ)
             "simulate a different law.")
 
 
+#: a long label wraps in its narrow column (in presentation mode's larger type
+#: too), rather than being cut at the column's edge
+WRAPPED_LABEL = "label { white-space: normal; }"
+
+
 class FlangeView(pn.viewable.Viewer):
     state = param.ClassSelector(class_=FlangeState)
     use_model = param.Selector(default="bilinear", objects=list(SPRING_MODELS),
@@ -59,12 +64,13 @@ class FlangeView(pn.viewable.Viewer):
             w = pn.widgets.FloatInput(name=f"{k} — {meaning} [{shown}]",
                                       value=significant(getattr(d, k) * factor),
                                       format=INPUT_FORMAT, css_classes=[f"fd-flange-{k}"],
-                                      sizing_mode="stretch_width", start=None, end=None)
+                                      sizing_mode="stretch_width", start=None, end=None,
+                                      stylesheets=[WRAPPED_LABEL])
             w.param.watch(self._recompute, "value")
             self.inputs[k] = w
         self.w_fmax = pn.widgets.FloatInput.from_param(
             self.param.F_max, name="largest load |F| [N]", css_classes=["fd-flange-F_max"],
-            start=None, end=None, sizing_mode="stretch_width")
+            start=None, end=None, sizing_mode="stretch_width", stylesheets=[WRAPPED_LABEL])
         self.param.watch(self._recompute, "F_max")
         self._doc = pn.state.curdoc
         self.upload = Upload(css_classes=["fd-flange-upload"], on_upload=self._uploaded,

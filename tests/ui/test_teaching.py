@@ -160,6 +160,15 @@ def test_presentation_mode_enlarges_compare_and_studies(page, server):
       m.type === 'Figure' && (m.name || '').startsWith('fd-study'))""", timeout=60000)
     sizes = until_fonts(page, ["fd-study"])
     assert sizes and all(s >= 16 for v in sizes.values() for s in v), sizes
+    # the Flange inputs' long labels, in the larger type, wrap in their column
+    open_tab(page, "Flange")
+    labels = page.locator("[class*='fd-flange-'] label")
+    expect(labels.first).to_be_visible(timeout=30000)
+    # (a label too long runs past its widget's edge, where the column cuts it)
+    cut = [e.evaluate("""(l) => l.getBoundingClientRect().right
+                         > l.getRootNode().host.getBoundingClientRect().right + 1
+                         ? l.textContent : null""") for e in labels.element_handles()]
+    assert labels.count() >= 5 and not any(cut), cut
 
 
 def until_fonts(page, names):
