@@ -44,7 +44,7 @@ from flangedyn.system import State
 
 from .plotting import FIRST, MM, SECOND, THIRD, ZONE_COLORS, presented, set_fonts, ticks
 from .state import SOLVE_POOL, FlangeState
-from .layout import wrapping_row
+from .layout import WRAPPED_LABEL, wrapping_row
 from .work import later
 
 log = logging.getLogger("flangedyn.app")
@@ -433,7 +433,7 @@ class DynamicsView(pn.viewable.Viewer):
                                      sizing_mode="stretch_width") for k in VIEWS}
         self.w_t = pn.widgets.FloatInput.from_param(
             self.param.t_section, name="Section and exponent over [s]", max_width=240,
-            css_classes=["fd-dyn-t"], start=None, end=None)
+            css_classes=["fd-dyn-t"], start=None, end=None, stylesheets=[WRAPPED_LABEL])
         self.w_kind = pn.widgets.Select(label="View", options=list(VIEWS), value="section",
                                         max_width=180, css_classes=["fd-dyn-export-kind"])
         self.w_fmt = pn.widgets.Select(label="Format", options=["png", "svg"], value="png",

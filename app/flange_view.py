@@ -21,6 +21,7 @@ from flangedyn.fit import fit_spring, parse_curve_csv
 from flangedyn.flange import PARAMETERS, RECONSTRUCTION_NOTE, Flange
 from flangedyn.measured import csv_text
 
+from .layout import WRAPPED_LABEL
 from .numbers import INPUT_FORMAT, MM, eng, significant
 from .plotting import MODEL_COLORS, SECOND, following, legend, make_figure, set_ticks
 from .state import CUSTOM, FlangeState
@@ -39,11 +40,6 @@ SHOWN_UNITS = {"Pa": ("GPa", 1e-9), "m": ("mm", 1e3), "m²": ("mm²", 1e6), "N":
 USE_NOTE = (f"Simulated with the <b>{FIT_FORMULATION}</b> formulation, f = F(δ): the fit "
             "is of the load curve F(δ), and the paper formulation (½·k(δ)·δ²) would "
             "simulate a different law.")
-
-
-#: a long label wraps in its narrow column (in presentation mode's larger type
-#: too), rather than being cut at the column's edge
-WRAPPED_LABEL = "label { white-space: normal; }"
 
 
 class FlangeView(pn.viewable.Viewer):

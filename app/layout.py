@@ -22,6 +22,12 @@ WRAP = (":host { flex-wrap: wrap; row-gap: 6px; max-width: 100%; } "
         f".fd-wrap-item {{ min-width: {MIN_WIDTH}px; }}")
 
 
+#: a widget's stylesheet: its label wraps in a narrow column (in presentation mode's
+#: larger type too) instead of running past the widget's edge, where the column cuts
+#: it or the next widget's label runs into it (Bokeh draws a label on one line)
+WRAPPED_LABEL = "label { white-space: normal; }"
+
+
 def wrapping_row(*objects, **params) -> pn.Row:
     """A `pn.Row` of ``objects`` that wraps, each at least `MIN_WIDTH` px wide."""
     for o in objects:

@@ -5,21 +5,22 @@ import sys
 sys.path.insert(0, os.path.dirname(__file__))
 
 
-#: a test file's rough cost on this 2-core machine [s], from `--durations=0` of a
-#: clean-clone run: files are handed to the xdist workers in this order, the
-#: dearest first (the longest-processing-time rule), so no long file starts last
-#: and keeps one worker busy while the others idle. The image test comes after the
-#: first files (it costs 117 s, listed lower): the image is built in the background
-#: from the start of scripts/test.sh, and a fresh machine needs ~5 min for it.
+#: a test file's rough cost on this 2-core machine [s], from the seconds per file
+#: that a clean-clone run prints at its end (2026-12-20): files are handed to the
+#: xdist workers in this order, the dearest first (the longest-processing-time
+#: rule), so no long file starts last and keeps one worker busy while the others
+#: idle. The image test comes after the first files (it costs about 100 s, listed
+#: lower): the image is built in the background from the start of scripts/test.sh,
+#: and a fresh machine needs ~5 min for it.
 FILE_COST = {
-    "ui/test_dashboard.py": 285, "ui/test_safety.py": 215, "ui/test_motion.py": 185,
-    "ui/test_docker.py": 76, "ui/test_offline.py": 116, "ui/test_cluster.py": 110,
-    "ui/test_teaching.py": 78, "ui/test_serving.py": 77, "ui/test_dynamics_tab.py": 75,
-    "ui/test_sessions.py": 58, "ui/test_memory.py": 50, "ui/test_hostile.py": 45,
-    "test_solvers.py": 41, "ui/test_stopping.py": 28, "test_dynamics_view.py": 22,
-    "test_spare.py": 21, "test_app_state.py": 18, "test_reproduce.py": 17,
-    "test_sweep.py": 15, "test_page_document.py": 15, "test_install.py": 15,
-    "test_cli_limits.py": 14,
+    "ui/test_dashboard.py": 232, "ui/test_safety.py": 197, "ui/test_motion.py": 171,
+    "ui/test_sessions.py": 120, "ui/test_offline.py": 103, "ui/test_docker.py": 76,
+    "ui/test_cluster.py": 93, "ui/test_dynamics_tab.py": 85, "ui/test_serving.py": 58,
+    "ui/test_teaching.py": 60, "ui/test_hostile.py": 43, "ui/test_memory.py": 42,
+    "test_sweep.py": 39, "test_dynamics_view.py": 36, "test_solvers.py": 32,
+    "test_spare.py": 32, "test_page_document.py": 31, "test_cli_limits.py": 25,
+    "ui/test_stopping.py": 24, "test_executor.py": 19, "test_install.py": 19,
+    "test_app_state.py": 16, "test_reproduce.py": 15,
 }
 
 
