@@ -672,11 +672,14 @@ class DynamicsView(pn.viewable.Viewer):
             lyap, horizon, cls = data
             hz = ("none within the run (the runs stay together)" if horizon is None
                   else f"{horizon:.4g} s")
-            note = (f"λ = {lyap.lambda_per_s:.4g} 1/s (spread {lyap.spread_per_s:.2g}) over "
-                    f"{lyap.t_reached:g} s, against {lyap.regular_bound_per_s:.2g} 1/s for a "
-                    f"regular motion; predictability horizon: {hz}.")
+            note = (f"λ = {lyap.lambda_per_s:.4g} 1/s (spread {lyap.spread_per_s:.2g}) "
+                    f"over {lyap.t_reached:g} s, against {lyap.regular_bound_per_s:.2g} "
+                    f"1/s for a regular motion; predictability horizon: {hz}.")
             if cls is not None:
-                note = f"**{cls.kind}**: {cls.reason}. " + note
+                # the exponent said once: a classification by it states it already
+                said = f"exponent {lyap.lambda_per_s:.3g} 1/s" in cls.reason
+                note = f"**{cls.kind}**: {cls.reason}" + (
+                    f"; predictability horizon: {hz}." if said else ". " + note)
             if lyap.message:
                 note += f" ({lyap.message})"
         elif kind == "section":

@@ -446,3 +446,24 @@ def test_a_download_is_the_file_or_a_message_never_an_empty_file(case, monkeypat
     click(view.download)
     assert view.download.data.startswith("data:image/png;base64,")
     assert view.download._transfers == 1 and view.export_note.object == ""
+
+
+def test_the_lyapunov_note_states_the_exponent_once():
+    """A classification by the exponent states it; the note does not say it again
+    (a periodic one does not: the note gives it)."""
+    from types import SimpleNamespace
+
+    from flangedyn_app.dynamics_view import DynamicsView
+
+    lyap = SimpleNamespace(lambda_per_s=0.01697, spread_per_s=0.051, t_reached=20.0,
+                           regular_bound_per_s=0.42, message="")
+    # (the reason as flangedyn.dynamics.classification.classify words it)
+    by_exponent = SimpleNamespace(kind="quasi-periodic", reason=(
+        "437 distinct points of 437 returns; largest Lyapunov exponent 0.017 1/s (spread "
+        "0.051) against 0.42 1/s for a regular motion over 20 s: zero exponent"))
+    note = DynamicsView._note("lyapunov", (lyap, None, by_exponent))
+    assert note.count("1/s for a regular motion") == 1, note
+    assert "predictability horizon: none" in note
+    periodic = SimpleNamespace(kind="periodic", reason="40 returns fall on 2 distinct points")
+    note = DynamicsView._note("lyapunov", (lyap, 3.0, periodic))
+    assert "λ = 0.01697 1/s" in note and "predictability horizon: 3 s" in note, note
