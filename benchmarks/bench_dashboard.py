@@ -57,6 +57,9 @@ from flangedyn_app.mends import pages_ahead  # noqa: E402
 from flangedyn_app.serve import HERE, server_env  # noqa: E402
 #: first pages opened after a quiet moment (each takes the page made ahead then)
 AFTER_QUIET = 2
+#: [ms] a first page answered within this was made ahead (a page built on request is
+#: answered once its session is built: 0.8 s and more on this machine)
+MADE_AHEAD_MS = 300
 # fd-src-time feeds the time histories and both planes; fd-src-zones the zone bands
 DASH_SOURCES = ["fd-src-time", "fd-src-zones", "fd-summary"]
 MIN_SOURCES = ["fd-src-minimal"]
@@ -330,7 +333,8 @@ async def main_async(args, base):
         for k, r in results.items():
             print(f"  {k:9}: median {r['median']:6.1f} ms, p95 {r['p95']:6.1f} ms, "
                   f"first page: document {r['first']:.0f} ms, drawn {r['drawn']:.0f} ms "
-                  f"(median of {len(r['drawns'])}, max {r['drawn_max']:.0f}), all drawn {r['complete']:.0f} ms, "
+                  f"(median of {len(r['drawns'])}, max {r['drawn_max']:.0f}), "
+                  f"all drawn {r['complete']:.0f} ms, "
                   f"console errors {len(r['errors'])}, "
                   f"CPU per step: browser {r['cpu'] * 1e3:.0f} ms (all its processes), "
                   f"server {r['scpu'] * 1e3:.0f} ms")
@@ -341,23 +345,26 @@ async def main_async(args, base):
               f"(goal <= 2)")
         # the first of the three in a row takes the page made ahead at the server's
         # start, the next two are built on request (opened within the server's quiet
-        # time); the last ones come after a quiet moment and take a page made ahead
-        ahead = [0, *range(3, 3 + AFTER_QUIET)]
+        # time); the last ones come after a quiet moment and take a page made ahead.
+        # Told apart by what happened, not by their place: a page made ahead is
+        # answered at once, one built on request once its session is built
+        ahead = [k for k, t in enumerate(d["answered"]) if t < MADE_AHEAD_MS]
+        built = [k for k in range(len(d["answered"])) if k not in ahead]
 
-        def mean(r, key, ks):
-            return statistics.mean(r[key][k] for k in ks)
-        each = ", ".join(f"{d['drawns'][k] / m['drawns'][k]:.2f}x" for k in ahead)
-        print(f"  first page made ahead (at the server's start, then after a quiet moment; "
-              f"{len(ahead)} pages): drawn {mean(d, 'drawns', ahead) / 1000:.2f} s = "
-              f"{mean(d, 'drawns', ahead) / mean(m, 'drawns', ahead):.2f}x the minimal app's "
-              f"{mean(m, 'drawns', ahead) / 1000:.2f} s (goal <= 2; answered at "
-              f"{mean(d, 'answered', ahead):.0f} ms; each "
-              f"{each}); "
-              f"built on request (two opened in a row after it): drawn "
-              f"{mean(d, 'drawns', (1, 2)) / 1000:.2f} s = "
-              f"{mean(d, 'drawns', (1, 2)) / mean(m, 'drawns', (1, 2)):.2f}x "
-              f"(answered at {mean(d, 'answered', (1, 2)):.0f} ms, the session's build; "
-              f"the minimal app's at {mean(m, 'answered', (1, 2)):.0f} ms)")
+        def first_pages(ks, what):
+            """The dashboard's first pages ``ks`` against the minimal app's opened
+            at the same turns."""
+            if not ks:
+                return f"{what}: none"
+            dm = statistics.mean(d["drawns"][k] for k in ks)
+            mm = statistics.mean(m["drawns"][k] for k in ks)
+            each = ", ".join(f"{d['drawns'][k] / m['drawns'][k]:.2f}x" for k in ks)
+            return (f"{what} ({len(ks)} pages): drawn {dm / 1000:.2f} s = {dm / mm:.2f}x "
+                    f"the minimal app's {mm / 1000:.2f} s (each {each}; answered at "
+                    f"{statistics.mean(d['answered'][k] for k in ks):.0f} ms, the minimal "
+                    f"app's at {statistics.mean(m['answered'][k] for k in ks):.0f} ms)")
+        print("  first page " + first_pages(ahead, "made ahead (goal <= 2)") + "; "
+              + first_pages(built, "built on request (its session's build first)"))
         r = d["returns"]
         print(f"  back to Response from another tab (Compare, Notes, Studies, Compare): "
               f"median {statistics.median(r):.0f} ms, max {max(r):.0f} ms (goal <= 500); "

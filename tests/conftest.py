@@ -39,7 +39,7 @@ _FILE_SECONDS: dict = {}
 
 
 def pytest_runtest_logreport(report):
-    path = report.nodeid.split("::", 1)[0]
+    path = report.nodeid.split("::", 1)[0].removeprefix("tests/")  # as FILE_COST's keys
     _FILE_SECONDS[path] = _FILE_SECONDS.get(path, 0.0) + report.duration
 
 

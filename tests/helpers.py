@@ -1,5 +1,8 @@
 """Shared test helpers: the list of all models kept in one place."""
 
+import gc
+import sys
+
 import numpy as np
 
 import flangedyn as fd
@@ -38,3 +41,25 @@ def run_cli(*args):
         except SystemExit as e:
             code = e.code
     return subprocess.CompletedProcess(list(args), code or 0, out.getvalue(), err.getvalue())
+
+
+def objects_where(keep) -> list:
+    """The live objects ``o`` for which ``keep(o)`` (a plain test: no I/O, no
+    waiting), listed while no other thread runs.
+
+    ``gc.get_objects()`` holds a reference to every object, one still being made on
+    another thread among them (a server's page, built on its build thread), and a
+    CPython tuple made from a generator fails to grow while another reference to it
+    exists ("SystemError: bad argument to internal function"): that page was never
+    built (seen on CI runs of tests/ui/test_sessions.py). So the interpreter stays
+    with this thread until every reference is given back."""
+    gc.collect()
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(60.0)
+    try:
+        o, objects = None, gc.get_objects()
+        kept = [o for o in objects if keep(o)]
+        del objects, o
+    finally:
+        sys.setswitchinterval(interval)
+    return kept

@@ -14,10 +14,12 @@ import sys
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 CHILD = r"""
-import gc, json, sys, time, urllib.request
+import json, sys, time, urllib.request
 ROOT = sys.argv[1]
 sys.path.insert(0, ROOT + "/scripts")
+sys.path.insert(0, ROOT + "/tests")
 from browser import free_port
+from helpers import objects_where
 from flangedyn_app import serve
 from flangedyn_app.mends import pages_ahead
 # the next spare once the server has been quiet that long: twenty times the sender's
@@ -45,8 +47,7 @@ try:
     from panel.io.state import state
 
     def dashboard(doc):  # the page's FlangeApp (of the session's own run of the script)
-        [app] = [o for o in gc.get_objects()
-                 if type(o).__name__ == "FlangeApp" and o._doc is doc]
+        [app] = objects_where(lambda o: type(o).__name__ == "FlangeApp" and o._doc is doc)
         return app
 
     def get(query=""):  # a page's HTML; its session

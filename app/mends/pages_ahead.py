@@ -51,16 +51,17 @@ from . import curdocs, local_styles, pull
 #: the page whose next visitor's document is made ahead (the dashboard)
 AHEAD = pathlib.Path(__file__).resolve().parents[1] / "dashboard.py"
 #: a spare document taken, the next one is made once the server has been quiet this
-#: long [s] (no session made, no message from a page): a visitor who comes to a server
-#: left alone for a few seconds finds a page ready, and a busy server builds no page
-#: for nobody beside the pages of its visitors (a build holds the interpreter for a
-#: second or two: every step of every visitor meanwhile waits). A class at work sends
-#: messages many times a second, so it is never quiet this long; a visitor reading
-#: their page is, and the one build (which the next visitor would have waited for)
-#: is done then. (At 30 s, a visitor who came while another used their page, a step
-#: every few seconds, found none ready and waited for a build of their own: drawn
-#: in 2.6-3.0x the one-slider app's first page against 1.6-2.3x for a page made
-#: ahead, docs/benchmarks.md.)
+#: long [s] (no session made or built, no message from a page, no page waiting to be
+#: built): a visitor who comes to a server left alone for a few seconds finds a page
+#: ready, and a server at work builds no page for nobody beside its visitors' (a
+#: build holds the interpreter for a second or two: every step of every visitor
+#: meanwhile waits). A class stepping its sliders sends messages many times a
+#: second; a visitor who pauses for 3 s gets the one build (which the next visitor
+#: would have waited for) then. (At 30 s, a visitor who came while another used
+#: their page found none ready and waited for a build of their own: drawn in
+#: 2.8-2.9x the one-slider app's first page against 1.5-1.7x for a page made ahead,
+#: docs/benchmarks.md.) Work of the server's own (a study's workers, the Article
+#: tab's claims) does not count as busy.
 SPARE_QUIET_S = 3.0
 #: each application context's spare: (document, stand-in session context, its build)
 SPARES: dict = {}
@@ -104,8 +105,11 @@ def install(ahead: pathlib.Path | None = AHEAD) -> None:
         if client_gone(request_of(doc)):  # asked for, then abandoned: not built
             DROPPED["pages"] += 1
             return
-        with set_curdoc(doc), doc.models.freeze():
-            initialize(app, doc)
+        try:
+            with set_curdoc(doc), doc.models.freeze():
+                initialize(app, doc)
+        finally:  # a build is work: the quiet time counts from its end
+            busy["last"] = time.monotonic()
 
     def serves_ahead(app_context) -> bool:
         paths = [getattr(getattr(h, "_runner", None), "path", None)
@@ -169,6 +173,8 @@ def install(ahead: pathlib.Path | None = AHEAD) -> None:
         if app_context in SPARES or not _ORIGINAL:
             return
         wait = busy["last"] + SPARE_QUIET_S - time.monotonic()
+        if wait <= 0 and builder.pending():  # visitors' pages waiting to be built
+            wait = SPARE_QUIET_S
         if wait > 0:
             app_context._loop.call_later(wait, spare_when_quiet, app_context)
         else:

@@ -8,7 +8,7 @@ Run: ``python tests/ui/counting_server.py PORT``
 
 from __future__ import annotations
 
-import gc
+import pathlib
 import runpy
 import sys
 
@@ -18,7 +18,19 @@ from tornado.web import RequestHandler
 from flangedyn_app.mends import pages_ahead
 from flangedyn_app.serve import DASHBOARD  # the installed package's page
 
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1]))  # tests/
+from helpers import objects_where  # noqa: E402
+
 WARM = DASHBOARD.with_name("warm.py")
+
+
+def live(names) -> dict:
+    """How many objects of each class named are alive (tests/helpers.py:
+    `objects_where` lists them while no other thread runs)."""
+    counts = dict.fromkeys(names, 0)
+    for o in objects_where(lambda o: type(o).__name__ in counts):
+        counts[type(o).__name__] += 1
+    return counts
 
 
 class Live(RequestHandler):
@@ -26,16 +38,11 @@ class Live(RequestHandler):
     "_spare_ready": the next visitor's page made ahead}"""
 
     def get(self):
-        names = self.get_arguments("name")
-        gc.collect()
-        counts = dict.fromkeys([*names, "ServerSession"], 0)
-        for o in gc.get_objects():
-            n = type(o).__name__
-            if n in counts:
-                counts[n] += 1
+        counts = live(self.get_arguments("name") + ["ServerSession"])
         counts["_sessions"] = counts.pop("ServerSession")  # Bokeh's, one a session
         counts["_spare_ready"] = bool(pages_ahead.SPARES) and all(
-            build.done() for _, _, build in pages_ahead.SPARES.values())
+            build.done() and not build.cancelled() and build.exception() is None
+            for _, _, build in pages_ahead.SPARES.values())
         self.write(counts)
 
 

@@ -36,18 +36,19 @@ def live(base: str, *names: str) -> dict:
         return json.load(r)
 
 
-def at_rest(base: str, names, timeout: float, like: dict | None = None) -> dict:
-    """The server's counts of ``names`` once it is at rest: no session, the next
-    page made ahead (and, with ``like``, the counts equal to it); what it holds then
-    (the last reading, if ``timeout`` s pass first)."""
+def at_rest(base: str, names, timeout: float, like: dict | None = None,
+            sessions: int = 0) -> dict:
+    """The server's counts of ``names`` once it is at rest: ``sessions`` sessions,
+    the next page made ahead (and, with ``like``, the counts equal to it); what it
+    holds then (the last reading, if ``timeout`` s pass first)."""
     deadline = time.monotonic() + timeout
     while True:
         c = live(base, *names)
-        sessions, ready = c.pop("_sessions"), c.pop("_spare_ready")
-        if sessions == 0 and ready and (like is None or c == like):
+        n, ready = c.pop("_sessions"), c.pop("_spare_ready")
+        if n == sessions and ready and (like is None or c == like):
             return c
         if time.monotonic() > deadline:
-            assert like is not None, f"not at rest in {timeout} s: {sessions} sessions, {c}"
+            assert like is not None, f"not at rest in {timeout} s: {n} sessions, {c}"
             return c
         time.sleep(0.5)
 
@@ -66,7 +67,6 @@ def test_closed_sessions_free_every_session_object(playwright, tmp_path):
                                 stdout=log, stderr=subprocess.STDOUT)
     try:
         wait_http(base + "/live?name=FlangeState", 120)
-        wait_http(base + "/dashboard", 120)  # a session, gone once unused
         # what the server holds at rest (its page made ahead among it): the
         # sessions' objects are counted above it
         held = at_rest(base, names, 120)
@@ -92,8 +92,9 @@ def test_closed_sessions_free_every_session_object(playwright, tmp_path):
         page.locator(".fd-study-run button").click()
         page.wait_for_function("() => window.Bokeh.documents[0].get_model_by_name("
                                "'fd-study-bifurcation')", timeout=120000)
-        n = live(base, "FlangeState", "CompareView", "DynamicsView", "StudiesView")
-        assert n["_sessions"] == 2
+        # (counted with the next page made ahead again, as in what it held)
+        n = at_rest(base, ("FlangeState", "CompareView", "DynamicsView", "StudiesView"), 120,
+                    sessions=2)
         assert {k: n[k] - held[k] for k in ("FlangeState", "CompareView", "DynamicsView",
                                             "StudiesView")} == {
             "FlangeState": 2, "CompareView": 1, "DynamicsView": 1, "StudiesView": 1}

@@ -82,8 +82,8 @@ def test_compare_reads_in_mm_and_mrad_with_two_laws_first(page, server, console_
     # each legend above its frame, over none of the curves
     placed = page.evaluate("""(names) => names.map((n) => {
       const m = window.Bokeh.documents[0].get_model_by_name(n);
-      return m.above.some((x) => x.type === 'Legend') && !m.center.some((x) => x.type === 'Legend'); })""",
-                           COMPARE_FIGURES)
+      const legend = (x) => x.type === 'Legend';
+      return m.above.some(legend) && !m.center.some(legend); })""", COMPARE_FIGURES)
     assert all(placed), dict(zip(COMPARE_FIGURES, placed))
     # the difference plot's y-label fits its figure (it ran out as "ference [mm]…")
     label = page.evaluate("""() => {
@@ -164,10 +164,12 @@ def test_presentation_mode_enlarges_compare_and_studies(page, server):
     open_tab(page, "Flange")
     labels = page.locator("[class*='fd-flange-'] label")
     expect(labels.first).to_be_visible(timeout=30000)
-    # (a label too long runs past its widget's edge, where the column cuts it)
-    cut = [e.evaluate("""(l) => l.getBoundingClientRect().right
-                         > l.getRootNode().host.getBoundingClientRect().right + 1
-                         ? l.textContent : null""") for e in labels.element_handles()]
+    # (a label too long runs past its widget's edge, where the column cuts it; read
+    # once the tab's layout has settled)
+    cut = settled(page, lambda: [e.evaluate("""(l) => l.getBoundingClientRect().right
+                  > l.getRootNode().host.getBoundingClientRect().right + 1
+                  ? l.textContent : null""") for e in labels.element_handles()],
+                  "the Flange labels' extents")
     assert labels.count() >= 5 and not any(cut), cut
 
 
