@@ -218,14 +218,20 @@ def test_two_sessions_through_the_proxy_each_on_its_own_server(browser, cluster)
     logs = [cluster["run"] / "logs" / f"server-{i}.log" for i in range(1, K + 1)]
     opened = [log.read_text().count("WebSocket connection opened") for log in logs]
     pages, errors, left = [], [], []
-    # new browsers go to the servers in turn (the prober's /liveness requests share
-    # the turn, so two browsers in a row may land on one server: up to 4 are opened
-    # until both servers have one), then stay there (cookie fdb)
-    while len(pages) < 4 and len({_route(p) for p in pages}) < K:
-        page, lft = _new_page(browser, errors)
-        left.append(lft)
-        open_app(page, cluster["url"], QUERY)
-        pages.append(page)
+    # new browsers go to the servers in turn, then stay there (cookie fdb). The
+    # prober's /liveness requests share the turn, two a second: pages asked for one
+    # after the other, each once the last was drawn (6 s apart on a loaded machine),
+    # landed on the same server four times in a row (CI). So the pages are asked for
+    # together, K at a time, and drawn after (a probe between two of them is rare),
+    # until every server has one
+    while len(pages) < 3 * K and len({_route(p) for p in pages}) < K:
+        batch = [_new_page(browser, errors) for _ in range(K)]
+        for page, lft in batch:
+            left.append(lft)
+            page.goto(cluster["url"] + QUERY, wait_until="commit")
+        for page, _ in batch:
+            wait_app(page)
+            pages.append(page)
     routes = [_route(p) for p in pages]
     assert sorted(set(routes)) == ["b1", "b2"], routes
     for page in pages:
