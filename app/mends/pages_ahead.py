@@ -59,7 +59,7 @@ AHEAD = pathlib.Path(__file__).resolve().parents[1] / "dashboard.py"
 #: second; a visitor who pauses for 3 s gets the one build (which the next visitor
 #: would have waited for) then. (At 30 s, a visitor who came while another used
 #: their page found none ready and waited for a build of their own: drawn in
-#: 2.8-2.9x the one-slider app's first page against 1.5-1.7x for a page made ahead,
+#: 2.5-3.4x the one-slider app's first page against 1.5-2.0x for a page made ahead,
 #: docs/benchmarks.md.) Work of the server's own (a study's workers, the Article
 #: tab's claims) does not count as busy.
 SPARE_QUIET_S = 3.0
