@@ -57,9 +57,9 @@ def objects_where(keep) -> list:
     interval = sys.getswitchinterval()
     sys.setswitchinterval(60.0)
     try:
-        o, objects = None, gc.get_objects()
+        objects = gc.get_objects()
         kept = [o for o in objects if keep(o)]
-        del objects, o
+        del objects
     finally:
         sys.setswitchinterval(interval)
     return kept
